@@ -1,0 +1,1 @@
+"""Analyses of a designed controller beyond the paper: timing, passivity, robustness."""

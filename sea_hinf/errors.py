@@ -1,0 +1,90 @@
+"""Typed errors raised by the core; only the CLI turns them into messages and exit codes.
+
+Two families, matching the CLI's exit codes:
+
+- :class:`SpecError` (exit code 2): the input is wrong (file, YAML, field values).
+- :class:`DesignError` (exit code 1): the input is valid but no verified controller
+  could be produced (assumptions violated, infeasible, numerical failure).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+class SeahinfError(Exception):
+    """Base class of every error the core raises on purpose."""
+
+    exit_code = 1
+
+
+@dataclass(frozen=True)
+class SpecIssue:
+    """One problem found in a spec: where it is and what is wrong.
+
+    Parameters
+    ----------
+    path
+        Dotted field path, e.g. ``actuator.link_mass`` or ``weights.sense[1]``;
+        empty for a problem with the whole document.
+    message
+        What is wrong, in the user's terms.
+    line
+        1-based YAML line of the offending value, when known.
+    """
+
+    path: str
+    message: str
+    line: int | None = None
+
+    def render(self, source: str | None) -> str:
+        """Return ``file:line: path: message`` with the parts that are known."""
+        where = source or "<spec>"
+        if self.line is not None:
+            where += f":{self.line}"
+        field = f"{self.path}: " if self.path else ""
+        return f"{where}: {field}{self.message}"
+
+
+class SpecError(SeahinfError):
+    """A spec could not be read or is not valid; carries every issue found."""
+
+    exit_code = 2
+
+    def __init__(self, issues: list[SpecIssue], source: str | None = None) -> None:
+        self.issues = list(issues)
+        self.source = source
+        super().__init__("\n".join(issue.render(source) for issue in self.issues))
+
+
+class DesignError(SeahinfError):
+    """A valid spec for which no verified controller could be designed.
+
+    Parameters
+    ----------
+    message
+        What failed.
+    hint
+        What the user could change (weights, noise level, target, sensors).
+    """
+
+    exit_code = 1
+
+    def __init__(self, message: str, hint: str = "") -> None:
+        self.message = message
+        self.hint = hint
+        super().__init__(f"{message}\n  hint: {hint}" if hint else message)
+
+
+class AssumptionError(DesignError):
+    """The generalized plant violates an assumption of H-infinity synthesis."""
+
+
+class InfeasibleError(DesignError):
+    """No gamma in the searched range gave a verified controller."""
+
+
+class OutputError(SeahinfError):
+    """The results could not be written (permissions, existing output, disk)."""
+
+    exit_code = 2

@@ -1,0 +1,225 @@
+"""YAML (or plain data) to :class:`~sea_hinf.spec.Spec`, with located error messages.
+
+This is the only module that reads specs. Every failure raises
+:class:`~sea_hinf.errors.SpecError` whose issues name the file, the field path
+(``weights.sense[1]``) and, where the YAML says it, the line.
+"""
+
+from __future__ import annotations
+
+import difflib
+import re
+from collections.abc import Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from sea_hinf.errors import SpecError, SpecIssue
+from sea_hinf.spec import Spec
+
+LineMap = dict[tuple, int]
+_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+SPEC_SUFFIXES = (".yaml", ".yml")
+
+
+def load_spec(path: str | Path) -> Spec:
+    """Read and validate one spec file.
+
+    Parameters
+    ----------
+    path
+        A YAML file. A missing ``name`` defaults to the file's stem.
+
+    Raises
+    ------
+    SpecError
+        The file cannot be read, is not YAML, or does not describe a valid spec.
+    """
+    path = Path(path)
+    text = _read_text(path)
+    return parse_spec(text, source=str(path), default_name=_default_name(path))
+
+
+def parse_spec(text: str, source: str | None = None, default_name: str | None = None) -> Spec:
+    """Validate a spec given as YAML text; ``source`` names it in messages."""
+    data, lines = _parse_yaml(text, source)
+    if isinstance(data, dict) and default_name and "name" not in data:
+        data = {"name": default_name, **data}
+    return spec_from_data(data, source=source, lines=lines)
+
+
+def spec_from_data(data: Any, source: str | None = None, lines: LineMap | None = None) -> Spec:
+    """Validate a spec given as plain data (a dict as YAML would give)."""
+    if data is None:
+        raise SpecError(
+            [SpecIssue("", "the spec is empty; expected a mapping with name, actuator, target")],
+            source,
+        )
+    if not isinstance(data, Mapping):
+        kind = "a list" if isinstance(data, list) else f"a {type(data).__name__}"
+        raise SpecError(
+            [SpecIssue("", f"the spec must be a mapping of sections, not {kind}", _line(lines, ()))],
+            source,
+        )
+    try:
+        return Spec.model_validate(dict(data))
+    except ValidationError as exc:
+        raise SpecError(_issues_from(exc, lines or {}), source) from None
+
+
+def packaged_spec_paths() -> list[Path]:
+    """Return the paper's specs that ship inside the package (the embedded default)."""
+    folder = resources.files("sea_hinf") / "specs"
+    return sorted(Path(str(p)) for p in folder.iterdir() if p.name.endswith(SPEC_SUFFIXES))
+
+
+def find_spec_files(paths: list[Path]) -> list[Path]:
+    """Expand folders into the ``*.yaml``/``*.yml`` files below them, sorted; keep files."""
+    found: list[Path] = []
+    for path in paths:
+        if path.is_dir():
+            found.extend(p for p in sorted(path.rglob("*")) if p.suffix in SPEC_SUFFIXES)
+        else:
+            found.append(path)
+    return found
+
+
+def _default_name(path: Path) -> str:
+    return re.sub(r"[^A-Za-z0-9._-]", "-", path.stem).lstrip("._-") or "spec"
+
+
+def _read_text(path: Path) -> str:
+    def fail(message: str) -> SpecError:
+        return SpecError([SpecIssue("", message)], str(path))
+
+    if path.is_dir():
+        raise fail("is a directory, not a spec file")
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise fail("no such file") from None
+    except PermissionError:
+        raise fail("cannot be read: permission denied") from None
+    except OSError as exc:
+        raise fail(f"cannot be read: {exc.strerror or exc}") from None
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise SpecError(
+            [SpecIssue("", f"is not UTF-8 text (byte 0x{raw[exc.start]:02x})", line)], str(path)
+        ) from None
+
+
+def _parse_yaml(text: str, source: str | None) -> tuple[Any, LineMap]:
+    loader = yaml.SafeLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None, {}
+        lines: LineMap = {}
+        duplicates: list[SpecIssue] = []
+        _map_lines(node, (), lines, duplicates)
+        if duplicates:
+            raise SpecError(duplicates, source)
+        return loader.construct_document(node), lines
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        message = f"YAML syntax error: {exc.problem or exc.context}"
+        raise SpecError([SpecIssue("", message, mark.line + 1 if mark else None)], source) from None
+    except yaml.YAMLError as exc:
+        raise SpecError([SpecIssue("", f"YAML error: {exc}")], source) from None
+    finally:
+        loader.dispose()
+
+
+def _map_lines(node: yaml.Node, path: tuple, lines: LineMap, duplicates: list[SpecIssue]) -> None:
+    lines[path] = node.start_mark.line + 1
+    if isinstance(node, yaml.MappingNode):
+        seen: set = set()
+        for key_node, value_node in node.value:
+            key = key_node.value
+            if key in seen:
+                duplicates.append(
+                    SpecIssue(_render_path((*path, key)), "duplicate key", key_node.start_mark.line + 1)
+                )
+            seen.add(key)
+            lines[(*path, key, "<key>")] = key_node.start_mark.line + 1
+            _map_lines(value_node, (*path, key), lines, duplicates)
+    elif isinstance(node, yaml.SequenceNode):
+        for index, item in enumerate(node.value):
+            _map_lines(item, (*path, index), lines, duplicates)
+
+
+def _issues_from(exc: ValidationError, lines: LineMap) -> list[SpecIssue]:
+    issues: dict[str, SpecIssue] = {}
+    for error in exc.errors(include_url=False):
+        loc = tuple(p for p in error["loc"] if isinstance(p, int) or _IDENT.match(str(p)))
+        path = _render_path(loc)
+        message = _message(error, loc)
+        line = _line(lines, loc, key=error["type"] == "extra_forbidden")
+        if path in issues:
+            previous = issues[path]
+            if message not in previous.message:
+                issues[path] = SpecIssue(path, f"{previous.message}; or {message}", previous.line)
+        else:
+            issues[path] = SpecIssue(path, message, line)
+    return list(issues.values())
+
+
+def _message(error: dict, loc: tuple) -> str:
+    kind = error["type"]
+    if kind == "extra_forbidden":
+        return "unknown key" + _suggestion(loc)
+    if kind == "missing":
+        return "required field is missing"
+    if kind == "value_error":
+        return str(error["ctx"]["error"]) if "ctx" in error else error["msg"]
+    if kind in ("float_parsing", "int_parsing", "float_type", "int_type"):
+        return f"expected a number, got {error['input']!r}"
+    if kind == "finite_number":
+        return f"must be a finite number, got {error['input']!r}"
+    if kind == "literal_error":
+        return f"{error['input']!r} is not a known signal; expected {error['ctx']['expected']}"
+    return error["msg"][0].lower() + error["msg"][1:]
+
+
+def _suggestion(loc: tuple) -> str:
+    model: type[BaseModel] = Spec
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue
+        field = model.model_fields.get(part)
+        annotation = getattr(field, "annotation", None) if field else None
+        candidates = [a for a in getattr(annotation, "__args__", (annotation,)) if _is_model(a)]
+        if not candidates:
+            return ""
+        model = candidates[0]
+    close = difflib.get_close_matches(str(loc[-1]), list(model.model_fields), n=1, cutoff=0.6)
+    allowed = ", ".join(model.model_fields)
+    return f"; did you mean '{close[0]}'?" if close else f" (allowed: {allowed})"
+
+
+def _is_model(annotation: Any) -> bool:
+    return isinstance(annotation, type) and issubclass(annotation, BaseModel)
+
+
+def _line(lines: LineMap | None, loc: tuple, key: bool = False) -> int | None:
+    if not lines:
+        return None
+    if key and (*loc, "<key>") in lines:
+        return lines[(*loc, "<key>")]
+    for end in range(len(loc), -1, -1):
+        if loc[:end] in lines:
+            return lines[loc[:end]]
+    return None
+
+
+def _render_path(loc: tuple) -> str:
+    text = ""
+    for part in loc:
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
+    return text

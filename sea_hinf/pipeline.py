@@ -1,0 +1,96 @@
+"""Spec in, verified design out: the one code path that ``synth``, ``compare``, ``batch``
+and the Python API share.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from sea_hinf.lti import Lti, lower_lft
+from sea_hinf.plant import (
+    GeneralizedPlant,
+    build_desired,
+    build_generalized_plant,
+    build_physical_loop_plant,
+)
+from sea_hinf.simulate import StepMetrics, StepResponse, measure_step, simulate_step
+from sea_hinf.spec import Spec
+from sea_hinf.synthesis import SynthesisResult, synthesize
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """A controller closed around the (noise-free) SEA and tested with a force step.
+
+    Attributes
+    ----------
+    loop
+        F_ext to ``[theta, theta', q, q', u]``.
+    desired
+        P_des, F_ext to ``q_des``.
+    response, desired_response
+        Step responses of ``loop`` and ``desired``.
+    metrics
+        Tracking and effort figures read from them.
+    """
+
+    loop: Lti
+    desired: Lti
+    response: StepResponse
+    desired_response: StepResponse
+    metrics: StepMetrics
+
+
+@dataclass(frozen=True)
+class Design:
+    """A verified H-infinity design of one spec and its evaluation."""
+
+    spec: Spec
+    plant: GeneralizedPlant
+    synthesis: SynthesisResult
+    evaluation: Evaluation
+
+    @property
+    def controller(self) -> Lti:
+        """The verified controller ``u = K y``."""
+        return self.synthesis.controller
+
+
+def close_physical_loop(spec: Spec, controller: Lti) -> Lti:
+    """Return the noise-free SEA closed by ``controller``: F_ext -> [states, u]."""
+    plant = build_physical_loop_plant(spec)
+    return lower_lft(plant, controller, n_u=1, n_y=controller.B.shape[1])
+
+
+def evaluate_controller(spec: Spec, controller: Lti) -> Evaluation:
+    """Close the loop with any controller of the spec's sensors and measure its step.
+
+    Used for the H-infinity design and for any other controller with the same
+    measurements (a reduced or sampled one, or one loaded from a file).
+    """
+    loop = close_physical_loop(spec, controller)
+    desired = build_desired(spec)
+    response = simulate_step(loop, spec.simulation)
+    desired_response = simulate_step(desired, spec.simulation)
+    metrics = measure_step(
+        loop,
+        desired,
+        response,
+        desired_response,
+        spec.actuator.max_force,
+        spec.simulation.settling_band,
+    )
+    return Evaluation(loop, desired, response, desired_response, metrics)
+
+
+def design(spec: Spec) -> Design:
+    """Synthesize, verify and simulate the H-infinity controller of one spec.
+
+    Raises
+    ------
+    DesignError
+        When no verified controller exists (see :func:`sea_hinf.synthesis.synthesize`).
+    """
+    plant = build_generalized_plant(spec)
+    result = synthesize(plant, spec.synthesis)
+    return Design(spec, plant, result, evaluate_controller(spec, result.controller))

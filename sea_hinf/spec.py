@@ -1,0 +1,413 @@
+"""Typed design specs (pydantic v2): actuator, desired impedance, weights, sensors.
+
+One spec describes one synthesis problem of the paper's Fig. 4. Every quantity is in SI
+units; the field descriptions say which. Defaults reproduce the paper's Section III.
+Specs are read from YAML by :mod:`sea_hinf.loading`, the only place that loads them.
+
+Signal conventions (the paper's Section III-A): the SEA state is
+``x = [theta, theta_dot, q, q_dot]`` = motor position and velocity, link position and
+velocity. ``W_out`` and ``W_sense`` pick among these (plus the spring deflection
+``theta - q``), by name or as the paper's 0/1 vectors.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+STATE_NAMES = ("motor_position", "motor_velocity", "link_position", "link_velocity")
+"""The SEA states in the paper's order; index i is column i of W_out and W_sense."""
+
+SIGNAL_ROWS: dict[str, tuple[float, float, float, float]] = {
+    "motor_position": (1.0, 0.0, 0.0, 0.0),
+    "motor_velocity": (0.0, 1.0, 0.0, 0.0),
+    "link_position": (0.0, 0.0, 1.0, 0.0),
+    "link_velocity": (0.0, 0.0, 0.0, 1.0),
+    "spring_deflection": (1.0, 0.0, -1.0, 0.0),
+}
+"""Signals a sensor or the matched output can be, as rows over the SEA state."""
+
+SIGNAL_UNITS = {
+    "motor_position": "m",
+    "motor_velocity": "m/s",
+    "link_position": "m",
+    "link_velocity": "m/s",
+    "spring_deflection": "m",
+}
+
+MAX_MAGNITUDE = 1e9
+"""Largest accepted magnitude of a physical parameter; beyond it the numerics are meaningless."""
+
+SignalName = Literal[
+    "motor_position", "motor_velocity", "link_position", "link_velocity", "spring_deflection"
+]
+Positive = Annotated[float, Field(gt=0, le=MAX_MAGNITUDE)]
+NonNegative = Annotated[float, Field(ge=0, le=MAX_MAGNITUDE)]
+Coefficient = Annotated[float, Field(ge=-MAX_MAGNITUDE, le=MAX_MAGNITUDE)]
+
+
+class StrictModel(BaseModel):
+    """Base of all spec sections: unknown keys and non-finite numbers are rejected."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+class TransferFunction(StrictModel):
+    """A SISO transfer function num(s)/den(s), coefficients in descending powers of s.
+
+    Must be proper (deg num <= deg den) and stable (all poles in the open left half-plane),
+    because it enters the generalized plant as a stable, realizable block.
+    """
+
+    numerator: list[Coefficient] = Field(min_length=1, description="Descending powers of s.")
+    denominator: list[Coefficient] = Field(min_length=1, description="Descending powers of s.")
+
+    @model_validator(mode="after")
+    def _check_proper_stable(self) -> TransferFunction:
+        num = _strip(self.numerator)
+        den = _strip(self.denominator)
+        if not den:
+            raise ValueError("denominator must not be all zeros")
+        if not num:
+            raise ValueError("numerator must not be all zeros")
+        if len(num) > len(den):
+            raise ValueError(
+                f"transfer function is improper (numerator degree {len(num) - 1} > "
+                f"denominator degree {len(den) - 1}); it cannot be realized"
+            )
+        poles = np.roots(den) if len(den) > 1 else np.array([])
+        if poles.size and np.max(poles.real) >= 0:
+            worst = poles[np.argmax(poles.real)]
+            raise ValueError(
+                f"transfer function is not stable (pole at {_fmt_complex(worst)}); "
+                "all poles must have negative real part"
+            )
+        return self
+
+    def coefficients(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return (num, den) with leading zeros removed, as float arrays."""
+        return np.array(_strip(self.numerator)), np.array(_strip(self.denominator))
+
+    def dc_gain(self) -> float:
+        """Return the transfer function's value at s = 0."""
+        num, den = self.coefficients()
+        return float(num[-1] / den[-1])
+
+
+class Actuator(StrictModel):
+    """The series elastic actuator of the paper's Fig. 1 and Table I (SI units)."""
+
+    spring_stiffness: Positive = Field(description="Series spring rate k, N/m.")
+    link_damping: NonNegative = Field(description="Output viscous damping b_L, N/(m/s).")
+    motor_damping: NonNegative = Field(description="Motor viscous damping b_m, N/(m/s).")
+    link_mass: Positive = Field(description="Output mass m_L, kg.")
+    motor_mass: Positive = Field(description="Motor (reflected) mass m_m, kg.")
+    max_force: Positive = Field(description="Maximum actuator force, N; sets the default W_u.")
+
+
+class Target(StrictModel):
+    """Desired impedance P_des: external force F_ext (N) to link position q (m), Eq. (3).
+
+    Either the mass-spring-damper of Eq. (3), ``1/(mass s^2 + damping s + stiffness)``, or a
+    general proper, stable transfer function given by ``numerator`` and ``denominator``
+    (the framework does not limit the order of the desired model).
+    """
+
+    mass: Positive | None = Field(None, description="Desired mass m_des, kg.")
+    damping: Positive | None = Field(None, description="Desired damping b_des, N/(m/s).")
+    stiffness: Positive | None = Field(None, description="Desired stiffness k_des, N/m.")
+    numerator: list[Coefficient] | None = Field(None, description="General P_des numerator.")
+    denominator: list[Coefficient] | None = Field(None, description="General P_des denominator.")
+
+    @model_validator(mode="after")
+    def _check_form(self) -> Target:
+        msd = [self.mass, self.damping, self.stiffness]
+        tf = [self.numerator, self.denominator]
+        if any(v is not None for v in msd) and any(v is not None for v in tf):
+            raise ValueError(
+                "give either mass/damping/stiffness or numerator/denominator, not both"
+            )
+        if any(v is not None for v in tf):
+            if None in tf:
+                raise ValueError("a general target needs both numerator and denominator")
+            gain = self.transfer_function().dc_gain()
+            if not gain > 0:
+                raise ValueError(
+                    f"static compliance (DC gain) is {gain:g} m/N; it must be > 0, "
+                    "i.e. the rendered stiffness must be positive"
+                )
+            return self
+        missing = [n for n, v in zip(("mass", "damping", "stiffness"), msd) if v is None]
+        if missing:
+            raise ValueError(
+                "missing " + ", ".join(missing) + " (or give numerator/denominator instead)"
+            )
+        return self
+
+    @property
+    def is_mass_spring_damper(self) -> bool:
+        """True for the Eq. (3) form, the only form the passivity-based baseline renders."""
+        return self.stiffness is not None
+
+    def transfer_function(self) -> TransferFunction:
+        """Return P_des as a transfer function F_ext -> q."""
+        if self.is_mass_spring_damper:
+            return TransferFunction(
+                numerator=[1.0], denominator=[self.mass, self.damping, self.stiffness]
+            )
+        return TransferFunction(numerator=self.numerator, denominator=self.denominator)
+
+    def static_stiffness(self) -> float:
+        """Return the desired static stiffness 1/P_des(0), N/m."""
+        return 1.0 / self.transfer_function().dc_gain()
+
+    def label(self) -> str:
+        """Return a short human-readable form of P_des for titles and reports."""
+        if self.is_mass_spring_damper:
+            return f"1/({self.mass:g}s² + {self.damping:g}s + {self.stiffness:g})"
+        num, den = self.transfer_function().coefficients()
+        return f"[{' '.join(f'{c:g}' for c in num)}]/[{' '.join(f'{c:g}' for c in den)}]"
+
+
+class ErrorWeight(StrictModel):
+    """W_error: weight on the model-matching error q - P_des F_ext.
+
+    By default the paper's low-pass ``dc_gain_factor * k_des / (s/cutoff + 1)``: it focuses
+    the optimization below ``cutoff`` and bounds the steady-state error to about
+    ``gamma / dc_gain_factor`` of the desired deflection. Raise ``dc_gain_factor`` for
+    tighter static matching, raise ``cutoff`` to match over a wider band (at the price of
+    more control effort). Or give any proper stable ``numerator``/``denominator``.
+    """
+
+    dc_gain_factor: Positive = Field(100.0, description="DC gain as a multiple of k_des, 1.")
+    cutoff: Positive = Field(10.0, description="Low-pass cut-off frequency, rad/s.")
+    numerator: list[Coefficient] | None = Field(None, description="Explicit W_error numerator.")
+    denominator: list[Coefficient] | None = Field(
+        None, description="Explicit W_error denominator."
+    )
+
+    @model_validator(mode="after")
+    def _check_form(self) -> ErrorWeight:
+        given = [self.numerator is not None, self.denominator is not None]
+        if any(given) and not all(given):
+            raise ValueError("an explicit error weight needs both numerator and denominator")
+        if all(given):
+            fields = self.model_fields_set
+            if {"dc_gain_factor", "cutoff"} & fields:
+                raise ValueError(
+                    "give either dc_gain_factor/cutoff or numerator/denominator, not both"
+                )
+            self.explicit()  # validates proper and stable
+        return self
+
+    def explicit(self) -> TransferFunction | None:
+        """Return the explicit transfer function, or None for the parametric form."""
+        if self.numerator is None:
+            return None
+        return TransferFunction(numerator=self.numerator, denominator=self.denominator)
+
+    def transfer_function(self, target_stiffness: float) -> TransferFunction:
+        """Return W_error(s) for a target of static stiffness ``target_stiffness`` (N/m)."""
+        explicit = self.explicit()
+        if explicit is not None:
+            return explicit
+        return TransferFunction(
+            numerator=[self.dc_gain_factor * target_stiffness],
+            denominator=[1.0 / self.cutoff, 1.0],
+        )
+
+
+Row = Annotated[list[Coefficient], Field(min_length=4, max_length=4)]
+
+
+class Weights(StrictModel):
+    """The weights and signal selections of the paper's Fig. 4."""
+
+    control: Positive | None = Field(
+        None,
+        description="W_u, 1/N: penalty on motor force. Default 1/max_force. Raise it to "
+        "lower peak force, lower it for closer matching.",
+    )
+    external: Positive | TransferFunction = Field(
+        1.0, description="W_ext: scale or shaping filter of the external force F_ext, 1."
+    )
+    error: ErrorWeight = Field(default_factory=ErrorWeight, description="W_error.")
+    output: SignalName | Row = Field(
+        "link_position",
+        description="W_out: the SEA signal compared with P_des; a name or a 4-vector over "
+        "[theta, theta_dot, q, q_dot] (paper: [0, 0, 1, 0]).",
+    )
+    sense: list[SignalName] | Row | list[Row] = Field(
+        default_factory=lambda: ["motor_position", "link_position"],
+        description="W_sense: measured signals; names, the paper's 0/1 selector "
+        "[1, 0, 1, 0], or explicit rows.",
+    )
+
+    @field_validator("output")
+    @classmethod
+    def _output_nonzero(cls, value: str | list[float]) -> str | list[float]:
+        if not isinstance(value, str) and not any(value):
+            raise ValueError("W_out selects nothing (all zeros)")
+        return value
+
+    @field_validator("sense")
+    @classmethod
+    def _sense_nonempty(cls, value: list) -> list:
+        if not value:
+            raise ValueError("W_sense selects no sensor; at least one signal must be measured")
+        if value and isinstance(value[0], float):
+            if any(v not in (0.0, 1.0) for v in value):
+                raise ValueError(
+                    "a flat W_sense is a 0/1 selector over the 4 states; use a list of rows "
+                    "for a general measurement matrix"
+                )
+            if not any(value):
+                raise ValueError("W_sense selects no sensor (all zeros)")
+        if value and isinstance(value[0], list) and not all(any(r) for r in value):
+            raise ValueError("a W_sense row is all zeros")
+        return value
+
+    def output_row(self) -> np.ndarray:
+        """Return W_out as a 1x4 matrix."""
+        if isinstance(self.output, str):
+            return np.array([SIGNAL_ROWS[self.output]])
+        return np.array([self.output], dtype=float)
+
+    def sense_matrix(self) -> np.ndarray:
+        """Return W_sense as an (n_sensors x 4) matrix of measured combinations of x."""
+        rows = [SIGNAL_ROWS[name] for name in self.sense_names()] if self._named() else None
+        if rows is not None:
+            return np.array(rows)
+        if isinstance(self.sense[0], list):
+            return np.array(self.sense, dtype=float)
+        return np.eye(4)[[i for i, v in enumerate(self.sense) if v]]
+
+    def sense_names(self) -> list[str]:
+        """Return a name per measured signal (state names where the row is one of them)."""
+        if self._named():
+            return list(self.sense)
+        if isinstance(self.sense[0], list):
+            return [_row_name(row, i) for i, row in enumerate(self.sense)]
+        return [STATE_NAMES[i] for i, v in enumerate(self.sense) if v]
+
+    def _named(self) -> bool:
+        return isinstance(self.sense[0], str)
+
+
+class Synthesis(StrictModel):
+    """Settings of the gamma iteration (numerics.md, section 3)."""
+
+    sensor_noise: Positive | list[Positive] = Field(
+        1e-6,
+        description="Sensor-noise amplitude per measured signal (m for positions, m/s for "
+        "velocities), one value or one per sensor. It regularizes the otherwise singular "
+        "problem and is physical: smaller noise gives closer matching and faster controller "
+        "poles. Default 1e-6 m, a good position encoder.",
+    )
+    gamma_tolerance: float = Field(
+        1e-4,
+        gt=1e-9,
+        lt=0.5,
+        description="Relative width of the final bracket [lower, upper] of the optimal gamma.",
+    )
+    backoff: float = Field(
+        0.01,
+        ge=0,
+        le=1,
+        description="The final controller is designed at (1 + backoff) * upper; a little "
+        "above the optimum gives a better-conditioned, slower controller.",
+    )
+    gamma_min: Positive = Field(1e-6, description="Smallest gamma searched.")
+    gamma_max: Positive = Field(1e8, description="Largest gamma searched before giving up.")
+
+    @model_validator(mode="after")
+    def _check_range(self) -> Synthesis:
+        if self.gamma_min >= self.gamma_max:
+            raise ValueError("gamma_min must be smaller than gamma_max")
+        return self
+
+    def noise_levels(self, n_sensors: int) -> np.ndarray:
+        """Return one noise amplitude per sensor."""
+        if isinstance(self.sensor_noise, list):
+            if len(self.sensor_noise) != n_sensors:
+                raise ValueError(
+                    f"synthesis.sensor_noise has {len(self.sensor_noise)} values for {n_sensors} sensors"
+                )
+            return np.array(self.sensor_noise)
+        return np.full(n_sensors, self.sensor_noise)
+
+
+class Simulation(StrictModel):
+    """The closed-loop test: a step in F_ext, as in the paper's Figs. 5 to 8."""
+
+    step: float = Field(1.0, description="Step amplitude of F_ext, N.", gt=0, le=MAX_MAGNITUDE)
+    duration: float = Field(0.3, gt=0, le=1000, description="Simulated time, s.")
+    samples: int = Field(3001, ge=101, le=1_000_000, description="Time points, 1.")
+    settling_band: float = Field(
+        0.02, gt=0, lt=1, description="Relative band around the final value for settling time."
+    )
+
+
+NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
+
+
+class Spec(StrictModel):
+    """A complete design spec: one SEA, one desired impedance, one synthesis problem."""
+
+    name: str = Field(
+        description="Design name; also the output folder's name (letters, digits, . _ -)."
+    )
+    description: str = Field("", description="Free text for the report.")
+    actuator: Actuator
+    target: Target
+    weights: Weights = Field(default_factory=Weights)
+    synthesis: Synthesis = Field(default_factory=Synthesis)
+    simulation: Simulation = Field(default_factory=Simulation)
+
+    @field_validator("name")
+    @classmethod
+    def _check_name(cls, value: str) -> str:
+        if not NAME_PATTERN.match(value) or len(value) > 100:
+            raise ValueError(
+                "must start with a letter or digit and contain only letters, digits, '.', '_' "
+                "and '-' (at most 100 characters): it names the output folder"
+            )
+        return value
+
+    @model_validator(mode="after")
+    def _resolve(self) -> Spec:
+        n_sensors = self.weights.sense_matrix().shape[0]
+        self.synthesis.noise_levels(n_sensors)  # raises on a length mismatch
+        if self.weights.control is None:
+            # Fill the documented default so that the spec echo shows the value used.
+            weights = self.weights.model_copy(update={"control": 1.0 / self.actuator.max_force})
+            object.__setattr__(self, "weights", weights)
+        return self
+
+    def echo(self) -> dict:
+        """Return the resolved spec, defaults included, as plain data for reports."""
+        return self.model_dump(mode="json")
+
+
+def _strip(coefficients: list[float]) -> list[float]:
+    values = [float(c) for c in coefficients]
+    while values and values[0] == 0.0:
+        values.pop(0)
+    return values
+
+
+def _row_name(row: list[float], index: int) -> str:
+    for name, signal in SIGNAL_ROWS.items():
+        if tuple(row) == signal:
+            return name
+    return f"sensor_{index}"
+
+
+def _fmt_complex(z: complex) -> str:
+    if abs(z.imag) < 1e-12 * max(1.0, abs(z.real)):
+        return f"{z.real:g}"
+    return f"{z.real:g}{'+' if z.imag >= 0 else '-'}{abs(z.imag):g}j"
+

@@ -1,0 +1,1 @@
+../sea_hinf/specs/paper-k3000.yaml
