@@ -54,7 +54,16 @@ class SpecError(SeahinfError):
     def __init__(self, issues: list[SpecIssue], source: str | None = None) -> None:
         self.issues = list(issues)
         self.source = source
-        super().__init__("\n".join(issue.render(source) for issue in self.issues))
+        self.lines = [issue.render(source) for issue in self.issues]
+        super().__init__("\n".join(self.lines))
+
+    @classmethod
+    def merge(cls, errors: list[SpecError]) -> SpecError:
+        """Return one error holding the issues of several files, each with its file."""
+        merged = cls([issue for error in errors for issue in error.issues])
+        merged.lines = [line for error in errors for line in error.lines]
+        merged.args = ("\n".join(merged.lines),)
+        return merged
 
 
 class DesignError(SeahinfError):

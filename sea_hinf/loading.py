@@ -61,7 +61,11 @@ def spec_from_data(data: Any, source: str | None = None, lines: LineMap | None =
     if not isinstance(data, Mapping):
         kind = "a list" if isinstance(data, list) else f"a {type(data).__name__}"
         raise SpecError(
-            [SpecIssue("", f"the spec must be a mapping of sections, not {kind}", _line(lines, ()))],
+            [
+                SpecIssue(
+                    "", f"the spec must be a mapping of sections, not {kind}", _line(lines, ())
+                )
+            ],
             source,
         )
     try:
@@ -144,7 +148,9 @@ def _map_lines(node: yaml.Node, path: tuple, lines: LineMap, duplicates: list[Sp
             key = key_node.value
             if key in seen:
                 duplicates.append(
-                    SpecIssue(_render_path((*path, key)), "duplicate key", key_node.start_mark.line + 1)
+                    SpecIssue(
+                        _render_path((*path, key)), "duplicate key", key_node.start_mark.line + 1
+                    )
                 )
             seen.add(key)
             lines[(*path, key, "<key>")] = key_node.start_mark.line + 1
@@ -182,6 +188,11 @@ def _message(error: dict, loc: tuple) -> str:
         return f"expected a number, got {error['input']!r}"
     if kind == "finite_number":
         return f"must be a finite number, got {error['input']!r}"
+    if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
+              "less_than_equal": "<="}[kind]  # fmt: skip
+        bound = next(iter(error["ctx"].values()))
+        return f"must be {op} {bound:g}, got {error['input']!r}"
     if kind == "literal_error":
         return f"{error['input']!r} is not a known signal; expected {error['ctx']['expected']}"
     return error["msg"][0].lower() + error["msg"][1:]

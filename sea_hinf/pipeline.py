@@ -5,8 +5,11 @@ and the Python API share.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 from sea_hinf.lti import Lti, lower_lft
+from sea_hinf.outputs.design_files import write_design_files
+from sea_hinf.outputs.folder import write_folder_atomically
 from sea_hinf.plant import (
     GeneralizedPlant,
     build_desired,
@@ -94,3 +97,10 @@ def design(spec: Spec) -> Design:
     plant = build_generalized_plant(spec)
     result = synthesize(plant, spec.synthesis)
     return Design(spec, plant, result, evaluate_controller(spec, result.controller))
+
+
+def write_design(design: Design, out_root: Path, force: bool = False) -> Path:
+    """Write the design's folder ``out_root/<spec name>`` atomically; return its path."""
+    folder = Path(out_root) / design.spec.name
+    write_folder_atomically(folder, lambda tmp: write_design_files(design, tmp), force)
+    return folder

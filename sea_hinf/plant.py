@@ -91,8 +91,10 @@ def build_error_weight(spec: Spec) -> Lti:
 def build_external_weight(spec: Spec) -> Lti:
     """Return W_ext realized as w_ext -> F_ext (a static gain by default)."""
     weight = spec.weights.external
-    tf = weight if isinstance(weight, TransferFunction) else TransferFunction(
-        numerator=[weight], denominator=[1.0]
+    tf = (
+        weight
+        if isinstance(weight, TransferFunction)
+        else TransferFunction(numerator=[weight], denominator=[1.0])
     )
     num, den = tf.coefficients()
     return _named(tf_to_lti(num, den, "wext"), "w_ext", "F_ext")
@@ -168,6 +170,4 @@ def build_physical_loop_plant(spec: Spec) -> Lti:
 
 
 def _named(system: Lti, input_name: str, output_name: str) -> Lti:
-    return Lti(
-        system.A, system.B, system.C, system.D, (input_name,), (output_name,), system.states
-    )
+    return Lti(system.A, system.B, system.C, system.D, (input_name,), (output_name,), system.states)

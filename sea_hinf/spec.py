@@ -12,6 +12,7 @@ velocity. ``W_out`` and ``W_sense`` pick among these (plus the spring deflection
 
 from __future__ import annotations
 
+import difflib
 import re
 from typing import Annotated, Literal
 
@@ -140,7 +141,8 @@ class Target(StrictModel):
                     "i.e. the rendered stiffness must be positive"
                 )
             return self
-        missing = [n for n, v in zip(("mass", "damping", "stiffness"), msd) if v is None]
+        names = ("mass", "damping", "stiffness")
+        missing = [n for n, v in zip(names, msd, strict=True) if v is None]
         if missing:
             raise ValueError(
                 "missing " + ", ".join(missing) + " (or give numerator/denominator instead)"
@@ -185,9 +187,7 @@ class ErrorWeight(StrictModel):
     dc_gain_factor: Positive = Field(100.0, description="DC gain as a multiple of k_des, 1.")
     cutoff: Positive = Field(10.0, description="Low-pass cut-off frequency, rad/s.")
     numerator: list[Coefficient] | None = Field(None, description="Explicit W_error numerator.")
-    denominator: list[Coefficient] | None = Field(
-        None, description="Explicit W_error denominator."
-    )
+    denominator: list[Coefficient] | None = Field(None, description="Explicit W_error denominator.")
 
     @model_validator(mode="after")
     def _check_form(self) -> ErrorWeight:
@@ -246,28 +246,47 @@ class Weights(StrictModel):
         "[1, 0, 1, 0], or explicit rows.",
     )
 
-    @field_validator("output")
+    @field_validator("output", mode="before")
     @classmethod
-    def _output_nonzero(cls, value: str | list[float]) -> str | list[float]:
-        if not isinstance(value, str) and not any(value):
-            raise ValueError("W_out selects nothing (all zeros)")
+    def _check_output(cls, value: object) -> object:
+        if isinstance(value, str):
+            _check_signal_name(value)
+        elif isinstance(value, list):
+            _check_row(value, "W_out")
+            if not any(value):
+                raise ValueError("W_out selects nothing (all zeros)")
+        else:
+            raise ValueError("expected a signal name or a list of 4 numbers")
         return value
 
-    @field_validator("sense")
+    @field_validator("sense", mode="before")
     @classmethod
-    def _sense_nonempty(cls, value: list) -> list:
+    def _check_sense(cls, value: object) -> object:
+        if not isinstance(value, list):
+            raise ValueError("expected a list of signal names, a 0/1 selector or rows")
         if not value:
             raise ValueError("W_sense selects no sensor; at least one signal must be measured")
-        if value and isinstance(value[0], float):
-            if any(v not in (0.0, 1.0) for v in value):
+        if all(isinstance(v, str) for v in value):
+            for name in value:
+                _check_signal_name(name)
+            if len(set(value)) < len(value):
+                raise ValueError("a signal is listed twice")
+        elif all(isinstance(v, list) for v in value):
+            for row in value:
+                _check_row(row, "a W_sense row")
+                if not any(row):
+                    raise ValueError("a W_sense row is all zeros")
+        elif all(_is_number(v) for v in value):
+            _check_row(value, "a flat W_sense")
+            if any(v not in (0, 1) for v in value):
                 raise ValueError(
                     "a flat W_sense is a 0/1 selector over the 4 states; use a list of rows "
                     "for a general measurement matrix"
                 )
             if not any(value):
                 raise ValueError("W_sense selects no sensor (all zeros)")
-        if value and isinstance(value[0], list) and not all(any(r) for r in value):
-            raise ValueError("a W_sense row is all zeros")
+        else:
+            raise ValueError("mixes names, numbers and rows; use one form")
         return value
 
     def output_row(self) -> np.ndarray:
@@ -334,7 +353,8 @@ class Synthesis(StrictModel):
         if isinstance(self.sensor_noise, list):
             if len(self.sensor_noise) != n_sensors:
                 raise ValueError(
-                    f"synthesis.sensor_noise has {len(self.sensor_noise)} values for {n_sensors} sensors"
+                    f"synthesis.sensor_noise has {len(self.sensor_noise)} values "
+                    f"for {n_sensors} sensors"
                 )
             return np.array(self.sensor_noise)
         return np.full(n_sensors, self.sensor_noise)
@@ -392,6 +412,24 @@ class Spec(StrictModel):
         return self.model_dump(mode="json")
 
 
+def _is_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _check_signal_name(name: str) -> None:
+    if name not in SIGNAL_ROWS:
+        close = difflib.get_close_matches(name, list(SIGNAL_ROWS), n=1)
+        hint = (
+            f"did you mean '{close[0]}'?" if close else "expected one of " + ", ".join(SIGNAL_ROWS)
+        )
+        raise ValueError(f"unknown signal '{name}'; {hint}")
+
+
+def _check_row(row: list, what: str) -> None:
+    if len(row) != 4 or not all(_is_number(v) for v in row):
+        raise ValueError(f"{what} must be 4 numbers over [theta, theta_dot, q, q_dot], got {row!r}")
+
+
 def _strip(coefficients: list[float]) -> list[float]:
     values = [float(c) for c in coefficients]
     while values and values[0] == 0.0:
@@ -410,4 +448,3 @@ def _fmt_complex(z: complex) -> str:
     if abs(z.imag) < 1e-12 * max(1.0, abs(z.real)):
         return f"{z.real:g}"
     return f"{z.real:g}{'+' if z.imag >= 0 else '-'}{abs(z.imag):g}j"
-

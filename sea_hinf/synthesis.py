@@ -193,7 +193,7 @@ def synthesize(plant: GeneralizedPlant, settings: Synthesis) -> SynthesisResult:
         gamma_design=gamma_design,
         norm=norm,
         noise_free_norm=hinf_norm(noise_free),
-        rcond=dict(zip(RCOND_NAMES, (float(r) for r in rcond))),
+        rcond=dict(zip(RCOND_NAMES, (float(r) for r in rcond), strict=True)),
         attempts=search.attempts,
     )
 

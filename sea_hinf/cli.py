@@ -1,0 +1,161 @@
+"""The ``seahinf`` command line; the only module that imports typer.
+
+Exit codes: 0 success, 1 a design failed (no verified controller, or a requirement
+missed), 2 bad input (spec, arguments, output folder), 3 an internal error (a bug:
+please report it with the ``--debug`` traceback). Messages go to stderr without a
+traceback unless ``--debug`` is given.
+"""
+
+from __future__ import annotations
+
+import sys
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from sea_hinf import __version__
+from sea_hinf.errors import DesignError, SeahinfError, SpecError, SpecIssue
+from sea_hinf.loading import load_spec, packaged_spec_paths
+from sea_hinf.spec import Spec
+
+EXIT_OK, EXIT_DESIGN_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="H-infinity model-matching impedance control design for series elastic actuators.",
+)
+
+SpecArgs = Annotated[
+    list[Path] | None,
+    typer.Argument(
+        help="Spec files (YAML). Without any: the paper's three cases, shipped with seahinf.",
+        show_default=False,
+    ),
+]
+OutOption = Annotated[Path, typer.Option("--out", "-o", help="Output folder.")]
+ForceOption = Annotated[
+    bool,
+    typer.Option(
+        "--force", help="Replace an existing output folder even if seahinf did not write it."
+    ),
+]
+DebugOption = Annotated[bool, typer.Option("--debug", help="Show tracebacks of errors.")]
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"seahinf {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: Annotated[
+        bool,
+        typer.Option("--version", callback=_version, is_eager=True, help="Show the version."),
+    ] = False,
+) -> None:
+    """H-infinity model-matching impedance control design for series elastic actuators."""
+
+
+def run_guarded(body: Callable[[], int], debug: bool) -> None:
+    """Run a command body, mapping seahinf errors to messages and exit codes."""
+    try:
+        code = body()
+    except SeahinfError as exc:
+        if debug:
+            traceback.print_exc()
+        typer.echo(f"error: {exc}" if not isinstance(exc, SpecError) else str(exc), err=True)
+        code = exc.exit_code
+    except KeyboardInterrupt:
+        typer.echo("interrupted", err=True)
+        code = 130
+    except Exception as exc:  # a bug: say so, briefly, unless asked for the traceback
+        if debug:
+            traceback.print_exc()
+        typer.echo(
+            f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback)",
+            err=True,
+        )
+        code = EXIT_INTERNAL
+    raise typer.Exit(code)
+
+
+def load_specs(paths: list[Path] | None) -> list[Spec]:
+    """Load every spec before anything runs; all problems of all files in one error."""
+    errors: list[SpecError] = []
+    specs: list[Spec] = []
+    for path in paths or packaged_spec_paths():
+        try:
+            specs.append(load_spec(path))
+        except SpecError as exc:
+            errors.append(exc)
+    if errors:
+        raise SpecError.merge(errors)
+    names = [spec.name for spec in specs]
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise SpecError(
+            [
+                SpecIssue("name", f"'{n}' is used by more than one spec; names pick output folders")
+                for n in duplicates
+            ]
+        )
+    return specs
+
+
+@app.command()
+def synth(
+    specs: SpecArgs = None,
+    out: OutOption = Path("out"),
+    force: ForceOption = False,
+    debug: DebugOption = False,
+) -> None:
+    """Synthesize, verify and simulate the H-infinity controller of each spec.
+
+    Writes OUT/<name>/ with controller.json/.npz/.mat, report.json, report.md and plots.
+
+    Example: seahinf synth specs/paper-k3000.yaml --out out
+    """
+    from sea_hinf.pipeline import design, write_design
+
+    def body() -> int:
+        failed = 0
+        for spec in load_specs(specs):
+            try:
+                result = design(spec)
+            except DesignError as exc:
+                typer.echo(f"{spec.name}: design failed: {exc}", err=True)
+                failed += 1
+                continue
+            folder = write_design(result, out, force)
+            typer.echo(summary_line(result) + f" -> {folder}")
+        return EXIT_DESIGN_FAILED if failed else EXIT_OK
+
+    run_guarded(body, debug)
+
+
+def summary_line(result) -> str:
+    """One line per design: the verified gamma and the tracking it gives."""
+    syn, m = result.synthesis, result.evaluation.metrics
+    return (
+        f"{result.spec.name}: gamma {syn.gamma_design:.4g} "
+        f"(optimum in [{syn.gamma_lower:.4g}, {syn.gamma_upper:.4g}]), "
+        f"verified norm {syn.norm:.4g}, closed loop stable; "
+        f"max tracking error {m.max_tracking_error * 100:.2f} %, "
+        f"peak force {m.peak_force:.3g} N"
+    )
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app(prog_name="seahinf")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

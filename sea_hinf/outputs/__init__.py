@@ -1,0 +1,1 @@
+"""Everything written to disk: controller files, reports, plots (the only matplotlib user)."""

@@ -1,0 +1,96 @@
+"""Controller files: ``controller.json``, ``controller.npz``, ``controller.mat``, and back.
+
+All three hold the same matrices of ``x_K' = A x_K + B y``, ``u = C x_K + D y`` (paper
+Eq. 4). Sign convention: ``u`` is the motor force added to the plant, ``u = K y`` (the
+lower linear fractional transformation of the paper's Fig. 3; no minus sign).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from scipy import io
+
+from sea_hinf.lti import Lti
+from sea_hinf.spec import SIGNAL_UNITS
+
+SIGN_CONVENTION = (
+    "u = K y: the controller output u (N) is the motor force applied to the SEA; "
+    "x_K' = A x_K + B y, u = C x_K + D y, with y the measurements in the order of 'inputs'"
+)
+FORMATS = ("controller.json", "controller.npz", "controller.mat")
+
+
+def controller_document(controller: Lti, continuous: bool = True, dt: float = 0.0) -> dict:
+    """Return the JSON document of a controller (nested lists, names, units, convention)."""
+    inputs = [name.removeprefix("y_") for name in controller.inputs]
+    return {
+        "A": controller.A.tolist(),
+        "B": controller.B.tolist(),
+        "C": controller.C.tolist(),
+        "D": controller.D.tolist(),
+        "inputs": inputs,
+        "outputs": ["u"],
+        "units": {
+            "inputs": [SIGNAL_UNITS.get(name, "mixed") for name in inputs],
+            "outputs": ["N"],
+            "time": "s",
+        },
+        "time_domain": "continuous" if continuous else "discrete",
+        "sample_time": dt,
+        "sign_convention": SIGN_CONVENTION,
+        "order": controller.order,
+    }
+
+
+def write_controller(controller: Lti, folder: Path) -> list[Path]:
+    """Write the controller in all three formats into ``folder``; return the paths."""
+    document = controller_document(controller)
+    json_path = folder / "controller.json"
+    json_path.write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
+    arrays = {key: getattr(controller, key) for key in "ABCD"}
+    names = {"inputs": np.array(document["inputs"]), "outputs": np.array(["u"])}
+    np.savez(folder / "controller.npz", **arrays, **names)
+    io.savemat(
+        folder / "controller.mat",
+        {**arrays, "inputs": np.array(document["inputs"], dtype=object), "outputs": "u"},
+        do_compression=False,
+        oned_as="column",
+    )
+    return [folder / name for name in FORMATS]
+
+
+def read_controller(path: str | Path) -> Lti:
+    """Read a ``controller.json``, ``.npz`` or ``.mat`` written by seahinf.
+
+    Raises
+    ------
+    ValueError
+        The file is not one of these formats or lacks a matrix.
+    """
+    path = Path(path)
+    if path.suffix == ".json":
+        data = json.loads(path.read_text(encoding="utf-8"))
+        inputs = data.get("inputs")
+    elif path.suffix == ".npz":
+        with np.load(path, allow_pickle=False) as archive:
+            data = {key: archive[key] for key in archive.files}
+        inputs = [str(x) for x in data.get("inputs", [])]
+    elif path.suffix == ".mat":
+        data = io.loadmat(path, squeeze_me=False)
+        inputs = [str(np.ravel(x)[0]) for x in np.ravel(data.get("inputs", []))]
+    else:
+        raise ValueError(f"{path}: not a controller file (expected .json, .npz or .mat)")
+    missing = [key for key in "ABCD" if key not in data]
+    if missing:
+        raise ValueError(f"{path}: missing matrices {', '.join(missing)}")
+    D = np.atleast_2d(np.asarray(data["D"], dtype=float))
+    (p, m), n = D.shape, round(np.sqrt(np.asarray(data["A"]).size))
+    A, B, C = (
+        np.asarray(data[key], dtype=float).reshape(shape)
+        for key, shape in (("A", (n, n)), ("B", (n, m)), ("C", (p, n)))
+    )
+    names = tuple(f"y_{name}" for name in inputs) if inputs else ()
+    return Lti(A, B, C, D, names, ("u",), tuple(f"xk{i}" for i in range(n)))

@@ -1,0 +1,65 @@
+"""Atomic output folders: a run's results appear complete or not at all.
+
+A folder is filled in a temporary sibling (``.NAME.*.tmp``) and renamed into place only
+when complete, so an interrupted or failed run leaves no partial folder and never
+destroys the previous good output. An existing folder is replaced only when seahinf
+wrote it (it holds one of :data:`MARKERS`) or it is empty; anything else needs ``force``.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import TypeVar
+
+from sea_hinf.errors import OutputError
+
+MARKERS = ("report.json", "summary.json", "comparison.json", "sweep.json")
+T = TypeVar("T")
+
+
+def write_folder_atomically(target: Path, fill: Callable[[Path], T], force: bool = False) -> T:
+    """Create ``target`` with the contents ``fill(tmp)`` writes into a temporary folder.
+
+    Raises
+    ------
+    OutputError
+        ``target`` exists, is not a seahinf output and ``force`` is not set, or the
+        parent folder cannot be written.
+    """
+    target = Path(target)
+    check_replaceable(target, force)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+    except OSError as exc:
+        raise OutputError(f"{target.parent}: cannot write output: {exc.strerror or exc}") from None
+    try:
+        result = fill(tmp)
+        if target.exists():
+            old = Path(
+                tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent)
+            )
+            target.rename(old / target.name)
+            tmp.rename(target)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            tmp.rename(target)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return result
+
+
+def check_replaceable(target: Path, force: bool = False) -> None:
+    """Raise :class:`OutputError` unless ``target`` is absent, empty, ours, or ``force``."""
+    if not target.exists() or force:
+        return
+    if not target.is_dir():
+        raise OutputError(f"{target}: exists and is not a folder; remove it or pick --out")
+    if any(target.iterdir()) and not any((target / m).exists() for m in MARKERS):
+        raise OutputError(
+            f"{target}: exists and was not written by seahinf; use --force to replace it"
+        )

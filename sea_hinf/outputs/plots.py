@@ -1,0 +1,110 @@
+"""PNG plots; the only module that imports matplotlib.
+
+Colours and line styles are fixed per role (desired model, H-infinity, baseline) so the
+same curve looks the same in every command's output.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+STYLES = {
+    "desired": {"color": "black", "linestyle": "--", "linewidth": 1.6},
+    "hinf": {"color": "tab:blue", "linestyle": "-", "linewidth": 1.8},
+    "baseline": {"color": "tab:orange", "linestyle": "-", "linewidth": 1.5},
+    "limit": {"color": "tab:red", "linestyle": ":", "linewidth": 1.2},
+    "extra": {"color": "tab:green", "linestyle": "-.", "linewidth": 1.4},
+}
+DPI = 120
+
+
+@dataclass(frozen=True)
+class Trace:
+    """One curve: x and y values, a legend label and a role from :data:`STYLES`."""
+
+    x: np.ndarray
+    y: np.ndarray
+    label: str
+    role: str
+
+
+def plot_time(
+    traces: Sequence[Trace],
+    ylabel: str,
+    title: str,
+    path: Path,
+    limits: Sequence[float] = (),
+) -> Path:
+    """Plot time responses (time in ms); ``limits`` draws horizontal lines (e.g. +-max_force)."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for trace in traces:
+        ax.plot(trace.x * 1e3, trace.y, label=trace.label, **STYLES[trace.role])
+    for i, value in enumerate(limits):
+        ax.axhline(value, label="actuator limit" if i == 0 else None, **STYLES["limit"])
+    ax.set_xlabel("time (ms)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_frequency(
+    traces: Sequence[Trace],
+    ylabel: str,
+    title: str,
+    path: Path,
+    hlines: Sequence[tuple[float, str]] = (),
+    phase: Sequence[Trace] = (),
+) -> Path:
+    """Plot magnitudes against frequency (log-log); optional phase traces below."""
+    rows = 2 if phase else 1
+    fig, axes = plt.subplots(rows, 1, figsize=(6.4, 4.0 + 1.6 * (rows - 1)), sharex=True)
+    axes = np.atleast_1d(axes)
+    for trace in traces:
+        axes[0].loglog(trace.x, trace.y, label=trace.label, **STYLES[trace.role])
+    for value, label in hlines:
+        axes[0].axhline(value, label=label, **STYLES["limit"])
+    axes[0].set_ylabel(ylabel)
+    axes[0].set_title(title, fontsize=10)
+    axes[0].legend(fontsize=8)
+    for trace in phase:
+        axes[1].semilogx(trace.x, trace.y, label=trace.label, **STYLES[trace.role])
+    if phase:
+        axes[1].set_ylabel("phase (deg)")
+    for ax in axes:
+        ax.grid(True, which="major", alpha=0.3)
+    axes[-1].set_xlabel("frequency (rad/s)")
+    return _save(fig, path)
+
+
+def plot_grid(
+    panels: Sequence[tuple[str, Sequence[Trace]]], ylabel: str, title: str, path: Path
+) -> Path:
+    """Plot several time-response panels side by side (the comparison summary)."""
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.8), squeeze=False)
+    for ax, (panel_title, traces) in zip(axes[0], panels, strict=True):
+        for trace in traces:
+            ax.plot(trace.x * 1e3, trace.y, label=trace.label, **STYLES[trace.role])
+        ax.set_title(panel_title, fontsize=9)
+        ax.set_xlabel("time (ms)")
+        ax.grid(True, alpha=0.3)
+    axes[0][0].set_ylabel(ylabel)
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle(title, fontsize=11)
+    return _save(fig, path)
+
+
+def _save(fig: plt.Figure, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI, metadata={"Software": None})
+    plt.close(fig)
+    return path

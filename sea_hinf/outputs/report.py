@@ -1,0 +1,172 @@
+"""``report.json`` (machine-readable) and ``report.md`` (for people) of one design.
+
+The JSON holds no timestamps or timings, so equal specs give byte-identical files.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from sea_hinf.analysis.timing import SAMPLES_PER_MODE, fastest_pole, required_loop_rate
+from sea_hinf.simulate import StepMetrics
+
+if TYPE_CHECKING:  # outputs sit below the pipeline: they read its results, never call it
+    from sea_hinf.pipeline import Design
+
+PLOTS = {
+    "step.png": "Step response of the link position against the desired model (Figs. 5-7)",
+    "force.png": "Motor force during the step (Fig. 8)",
+    "impedance.png": "Rendered dynamic stiffness F_ext/q against the desired one",
+    "sigma.png": "Largest singular value of the weighted closed loop against gamma",
+}
+
+
+def metrics_document(metrics: StepMetrics) -> dict:
+    """Return the step metrics as plain data, with units."""
+    return {
+        "desired_deflection_m": metrics.desired_deflection,
+        "steady_state_error": metrics.steady_state_error,
+        "max_tracking_error": metrics.max_tracking_error,
+        "overshoot": metrics.overshoot,
+        "settling_time_s": metrics.settling_time,
+        "peak_force_N": metrics.peak_force,
+        "peak_force_share_of_max": metrics.force_ratio,
+    }
+
+
+def poles_document(poles: np.ndarray) -> list[list[float]]:
+    """Return poles as ``[real, imag]`` pairs (JSON has no complex numbers)."""
+    return [[float(p.real), float(p.imag)] for p in poles]
+
+
+def build_report(design: Design) -> dict:
+    """Return everything a user needs to trust the design, as plain data."""
+    spec, syn, ev = design.spec, design.synthesis, design.evaluation
+    controller_poles = syn.controller.poles()
+    closed_poles = syn.closed_loop.poles()
+    physical_poles = ev.loop.poles()
+    return {
+        "name": spec.name,
+        "spec": spec.echo(),
+        "plant": {
+            "order": design.plant.system.order,
+            "states": list(design.plant.system.states),
+            "inputs": list(design.plant.system.inputs),
+            "outputs": list(design.plant.system.outputs),
+            "sensors": list(design.plant.sensors),
+            "sensor_noise": design.plant.noise.tolist(),
+            "regularization": "sensor-noise inputs n_i scaled by sensor_noise make D21 "
+            "full row rank (the literal problem of the paper is singular)",
+        },
+        "synthesis": {
+            "method": "gamma bisection on SLICOT SB10FD, state-balanced plant",
+            "gamma_lower": syn.gamma_lower,
+            "gamma_upper": syn.gamma_upper,
+            "gamma_design": syn.gamma_design,
+            "backoff": spec.synthesis.backoff,
+            "attempts": len(syn.attempts),
+            "rcond": syn.rcond,
+            "trace": [
+                {"gamma": a.gamma, "verdict": a.verdict, "norm": a.norm} for a in syn.attempts
+            ],
+        },
+        "verification": {
+            "method": "closed loop formed on the unscaled plant; H-infinity norm by SLICOT "
+            "AB13DD, independent of SB10FD",
+            "closed_loop_stable": syn.closed_loop.is_stable(),
+            "closed_loop_max_real_pole": float(np.max(closed_poles.real)),
+            "norm": syn.norm,
+            "norm_within_gamma": bool(syn.norm <= syn.gamma_design),
+            "noise_free_norm": syn.noise_free_norm,
+            "physical_loop_stable": ev.loop.is_stable(),
+        },
+        "controller": {
+            "order": syn.controller.order,
+            "inputs": [n.removeprefix("y_") for n in syn.controller.inputs],
+            "outputs": ["u"],
+            "poles": poles_document(controller_poles),
+            "stable": syn.controller.is_stable(),
+            "fastest_pole_rad_s": fastest_pole(controller_poles),
+            "required_loop_rate_Hz": required_loop_rate(controller_poles),
+            "loop_rate_rule": f"{SAMPLES_PER_MODE:g} samples per period of the fastest mode",
+        },
+        "closed_loop": {"poles": poles_document(physical_poles)},
+        "step": metrics_document(ev.metrics),
+        "plots": list(PLOTS),
+    }
+
+
+def write_report(report: dict, folder: Path) -> None:
+    """Write ``report.json`` and ``report.md`` into ``folder``."""
+    (folder / "report.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    (folder / "report.md").write_text(render_markdown(report), encoding="utf-8")
+
+
+def render_markdown(report: dict) -> str:
+    """Return the report for people: verification first, then tracking, then the spec."""
+    syn, ver, ctl, step = (report[k] for k in ("synthesis", "verification", "controller", "step"))
+    spec = report["spec"]
+    target = spec["target"]
+    target_text = (
+        f"1/({target['mass']:g} s² + {target['damping']:g} s + {target['stiffness']:g})"
+        if target.get("stiffness") is not None
+        else f"num {target['numerator']} / den {target['denominator']}"
+    )
+    verdict = "verified" if ver["closed_loop_stable"] and ver["norm_within_gamma"] else "FAILED"
+    settling = step["settling_time_s"]
+    lines = [
+        f"# Design `{report['name']}`",
+        "",
+        spec.get("description") or "",
+        "",
+        f"Desired impedance P_des(s) = {target_text} (F_ext to link position).",
+        "",
+        "## Verification",
+        "",
+        "| check | value |",
+        "|---|---|",
+        f"| optimal gamma bracket | [{syn['gamma_lower']:.6g}, {syn['gamma_upper']:.6g}] |",
+        f"| design gamma (back-off {syn['backoff']:g}) | {syn['gamma_design']:.6g} |",
+        f"| verified closed-loop H-inf norm (AB13DD) | {ver['norm']:.6g} |",
+        f"| norm <= design gamma | {'yes' if ver['norm_within_gamma'] else 'NO'} |",
+        f"| noise-free channel F_ext -> z norm | {ver['noise_free_norm']:.6g} |",
+        f"| closed loop stable (max Re pole) | {'yes' if ver['closed_loop_stable'] else 'NO'}"
+        f" ({ver['closed_loop_max_real_pole']:.4g} rad/s) |",
+        f"| sensor noise (regularization) | {report['plant']['sensor_noise']} |",
+        f"| SB10FD rcond (X, Y Riccati) | {syn['rcond']['x_riccati']:.3g}, "
+        f"{syn['rcond']['y_riccati']:.3g} |",
+        f"| gamma attempts | {syn['attempts']} |",
+        "",
+        f"Verdict: **{verdict}**. {ver['method']}.",
+        "",
+        "## Controller",
+        "",
+        f"Order {ctl['order']}, inputs {', '.join(ctl['inputs'])}, output u (N). "
+        f"Fastest pole {ctl['fastest_pole_rad_s']:.4g} rad/s: run it at "
+        f"**{ctl['required_loop_rate_Hz']:.4g} Hz** or faster ({ctl['loop_rate_rule']}).",
+        "Matrices: `controller.json`, `controller.npz`, `controller.mat`.",
+        "",
+        "## 1 N force step",
+        "",
+        "| metric | value |",
+        "|---|---|",
+        f"| desired static deflection | {step['desired_deflection_m'] * 1e3:.4g} mm |",
+        f"| steady-state error | {step['steady_state_error'] * 100:.3g} % |",
+        f"| max tracking error / desired deflection | {step['max_tracking_error'] * 100:.3g} % |",
+        f"| overshoot | {step['overshoot'] * 100:.3g} % |",
+        f"| settling time | {'not settled' if settling is None else f'{settling * 1e3:.4g} ms'} |",
+        f"| peak motor force | {step['peak_force_N']:.4g} N "
+        f"({step['peak_force_share_of_max'] * 100:.3g} % of max) |",
+        "",
+        "## Plots",
+        "",
+    ]
+    for name in report["plots"]:
+        lines += [f"![{PLOTS.get(name, name)}]({name})", ""]
+    lines += ["## Spec (resolved, defaults included)", "", "```json", json.dumps(spec, indent=2),
+              "```", ""]  # fmt: skip
+    return "\n".join(lines)

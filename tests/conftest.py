@@ -1,0 +1,44 @@
+"""Shared fixtures: the paper's specs and their designs, computed once per session."""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+
+import pytest
+
+from sea_hinf.loading import load_spec
+from sea_hinf.pipeline import Design, design
+from sea_hinf.spec import Spec
+
+ROOT = Path(__file__).resolve().parent.parent
+SPECS = ROOT / "specs"
+PAPER_STIFFNESS = (300, 3000, 4500)
+
+
+def paper_spec(k_des: int) -> Spec:
+    """The paper's spec for target stiffness ``k_des`` (from ``specs/``)."""
+    return load_spec(SPECS / f"paper-k{k_des}.yaml")
+
+
+@cache
+def paper_design(k_des: int) -> Design:
+    """The verified design of a paper case, synthesized once per test session."""
+    return design(paper_spec(k_des))
+
+
+def spec_with(k_des: int = 3000, **sections: dict) -> Spec:
+    """A paper spec with some sections' fields replaced, e.g. ``weights={"sense": [...]}``."""
+    data = paper_spec(k_des).model_dump()
+    for section, fields in sections.items():
+        if isinstance(fields, dict) and isinstance(data.get(section), dict):
+            data[section] = {**data[section], **fields}
+        else:
+            data[section] = fields
+    return Spec.model_validate(data)
+
+
+@pytest.fixture(params=PAPER_STIFFNESS, ids=lambda k: f"k{k}")
+def paper_case(request) -> Design:
+    """Each paper case's design, as a parametrized fixture."""
+    return paper_design(request.param)
