@@ -140,6 +140,70 @@ def synth(
     run_guarded(body, debug)
 
 
+@app.command()
+def validate(specs: SpecArgs = None, debug: DebugOption = False) -> None:
+    """Check specs without synthesizing: the same messages and exit codes as synth.
+
+    Validates each file (fields, types, bounds, a proper and stable target), builds the
+    generalized plant and checks the synthesis assumptions (e.g. sensors that can see
+    the actuator's position). Nothing is written. Fast, for editors and pre-commit hooks.
+
+    Example: seahinf validate specs/*.yaml
+    """
+    from sea_hinf.pipeline import check_spec
+
+    def body() -> int:
+        failed = 0
+        for spec in load_specs(specs):
+            try:
+                check_spec(spec)
+            except DesignError as exc:
+                typer.echo(f"{spec.name}: design failed: {exc}", err=True)
+                failed += 1
+            else:
+                typer.echo(f"{spec.name}: ok")
+        return EXIT_DESIGN_FAILED if failed else EXIT_OK
+
+    run_guarded(body, debug)
+
+
+@app.command()
+def init(
+    path: Annotated[Path, typer.Argument(help="File to write.")] = Path("spec.yaml"),
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
+    debug: DebugOption = False,
+) -> None:
+    """Write a commented example spec (the paper's actuator) to start a design from.
+
+    Refuses to overwrite an existing file unless --force is given.
+
+    Example: seahinf init my-sea.yaml && seahinf synth my-sea.yaml --out out
+    """
+    from sea_hinf.outputs.spec_template import write_spec_template
+
+    def body() -> int:
+        written = write_spec_template(path, force)
+        typer.echo(f"wrote {written}; check it with: seahinf validate {written}")
+        return EXIT_OK
+
+    run_guarded(body, debug)
+
+
+@app.command()
+def schema() -> None:
+    """Print the JSON Schema of spec files, for editors that check YAML as it is typed.
+
+    Point a YAML language server at the saved file (README, "Editor support").
+
+    Example: seahinf schema > seahinf-spec.schema.json
+    """
+    import json
+
+    from sea_hinf.loading import spec_json_schema
+
+    typer.echo(json.dumps(spec_json_schema(), indent=2))
+
+
 def summary_line(result) -> str:
     """One line per design: the verified gamma and the tracking it gives."""
     syn, m = result.synthesis, result.evaluation.metrics

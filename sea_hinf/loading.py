@@ -74,6 +74,21 @@ def spec_from_data(data: Any, source: str | None = None, lines: LineMap | None =
         raise SpecError(_issues_from(exc, lines or {}), source) from None
 
 
+def spec_json_schema() -> dict:
+    """Return the JSON Schema (draft 2020-12) of a spec file, from the pydantic models.
+
+    For editors: YAML language servers use it to complete and check specs as they are
+    typed. It checks structure, types and bounds; rules across fields (a proper, stable
+    target, sensor-noise count) are checked only by :func:`spec_from_data`. ``name`` is
+    optional because :func:`load_spec` defaults it to the file's stem.
+    """
+    schema = Spec.model_json_schema()
+    schema["required"] = [key for key in schema["required"] if key != "name"]
+    schema["properties"]["name"]["description"] += " Default: the spec file's stem."
+    schema["title"] = "seahinf design spec"
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", **schema}
+
+
 def packaged_spec_paths() -> list[Path]:
     """Return the paper's specs that ship inside the package (the embedded default)."""
     folder = resources.files("sea_hinf") / "specs"

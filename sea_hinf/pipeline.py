@@ -10,6 +10,7 @@ from pathlib import Path
 from sea_hinf.lti import Lti, lower_lft
 from sea_hinf.outputs.design_files import write_design_files
 from sea_hinf.outputs.folder import write_folder_atomically
+from sea_hinf.outputs.report import build_report
 from sea_hinf.plant import (
     GeneralizedPlant,
     build_desired,
@@ -18,7 +19,7 @@ from sea_hinf.plant import (
 )
 from sea_hinf.simulate import StepMetrics, StepResponse, measure_step, simulate_step
 from sea_hinf.spec import Spec
-from sea_hinf.synthesis import SynthesisResult, synthesize
+from sea_hinf.synthesis import SynthesisResult, check_assumptions, synthesize
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,38 @@ class Design:
     def controller(self) -> Lti:
         """The verified controller ``u = K y``."""
         return self.synthesis.controller
+
+    @property
+    def metrics(self) -> StepMetrics:
+        """Tracking and effort figures of the step test (see :class:`StepMetrics`)."""
+        return self.evaluation.metrics
+
+    @property
+    def gamma_bracket(self) -> tuple[float, float]:
+        """``(lower, upper)``: the optimal gamma lies in between (upper was verified)."""
+        return self.synthesis.gamma_lower, self.synthesis.gamma_upper
+
+    def controller_ss(self):  # -> control.StateSpace (python-control imports slowly)
+        """Return the controller as a ``control.StateSpace``.
+
+        Inputs ``y_<sensor>`` (the measurements, SI units), output ``u`` (motor force, N),
+        sign convention ``u = K y`` (added to the motor force, paper Fig. 3).
+        """
+        return self.controller.to_control()
+
+    def closed_loop_ss(self, weighted: bool = False):  # -> control.StateSpace
+        """Return the closed loop as a ``control.StateSpace``.
+
+        By default the physical loop, F_ext (N) to the SEA states and ``u``, without sensor
+        noise: use it to simulate or to plot the rendered impedance. ``weighted=True``
+        gives the generalized loop ``w -> z`` whose norm was verified against gamma.
+        """
+        loop = self.synthesis.closed_loop if weighted else self.evaluation.loop
+        return loop.to_control()
+
+    def report(self) -> dict:
+        """Return the design's report as plain data, the content of ``report.json``."""
+        return build_report(self)
 
 
 def close_physical_loop(spec: Spec, controller: Lti) -> Lti:
@@ -97,6 +130,20 @@ def design(spec: Spec) -> Design:
     plant = build_generalized_plant(spec)
     result = synthesize(plant, spec.synthesis)
     return Design(spec, plant, result, evaluate_controller(spec, result.controller))
+
+
+def check_spec(spec: Spec) -> None:
+    """Run every check of :func:`design` that needs no synthesis (``seahinf validate``).
+
+    Builds the generalized plant and checks the synthesis assumptions, e.g. that the
+    sensors can see the actuator's position; fast, for editors and pre-commit hooks.
+
+    Raises
+    ------
+    AssumptionError
+        With the same message :func:`design` would give.
+    """
+    check_assumptions(build_generalized_plant(spec))
 
 
 def write_design(design: Design, out_root: Path, force: bool = False) -> Path:
