@@ -204,6 +204,57 @@ def schema() -> None:
     typer.echo(json.dumps(spec_json_schema(), indent=2))
 
 
+@app.command()
+def compare(
+    specs: SpecArgs = None,
+    out: OutOption = Path("out"),
+    force: ForceOption = False,
+    debug: DebugOption = False,
+) -> None:
+    """Benchmark each spec's H-infinity design against the passivity-based controller.
+
+    The paper's Figs. 5 to 8: both controllers under the same force step. Writes OUT as a
+    whole (replacing a previous seahinf output there): comparison.md/.csv/.json (metrics
+    of both controllers in every case), summary.png and summary_force.png (all cases side
+    by side) and OUT/<name>/ (the synth folder plus compare_step.png, compare_force.png).
+    A target the baseline cannot render is reported as such; exit code 1 only when an
+    H-infinity design fails.
+
+    Example: seahinf compare --out out
+    """
+    from sea_hinf.pipeline import compare as compare_spec
+    from sea_hinf.pipeline import write_comparison
+
+    def body() -> int:
+        comparisons = [compare_spec(spec) for spec in load_specs(specs)]
+        for comparison in comparisons:
+            name = comparison.spec.name
+            if comparison.hinf_error is not None:
+                typer.echo(f"{name}: design failed: {comparison.hinf_error}", err=True)
+            if comparison.baseline_error is not None:
+                typer.echo(f"{name}: baseline unavailable: {comparison.baseline_error.message}")
+            typer.echo(comparison_line(comparison))
+        folder = write_comparison(comparisons, out, force)
+        typer.echo(f"comparison -> {folder / 'comparison.md'}")
+        return EXIT_DESIGN_FAILED if any(c.hinf_error for c in comparisons) else EXIT_OK
+
+    run_guarded(body, debug)
+
+
+def comparison_line(comparison) -> str:
+    """One line per compared spec: tracking and peak force of each controller that exists."""
+    parts = []
+    sides = (("H-infinity", comparison.design), ("passivity-based", comparison.baseline))
+    for label, side in sides:
+        if side is not None:
+            m = side.evaluation.metrics
+            parts.append(
+                f"{label} max error {m.max_tracking_error * 100:.2f} %, overshoot "
+                f"{m.overshoot * 100:.2f} %, peak force {m.peak_force:.3g} N"
+            )
+    return f"{comparison.spec.name}: " + ("; ".join(parts) or "no controller")
+
+
 def summary_line(result) -> str:
     """One line per design: the verified gamma and the tracking it gives."""
     syn, m = result.synthesis, result.evaluation.metrics

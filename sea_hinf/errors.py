@@ -93,6 +93,16 @@ class InfeasibleError(DesignError):
     """No gamma in the searched range gave a verified controller."""
 
 
+class BaselineUnavailableError(DesignError):
+    """The passivity-based baseline cannot render the target.
+
+    The target is at least as stiff as the spring, is not a mass-spring-damper, or asks
+    for less damping than the actuator's own.
+
+    Expected, not a failure of seahinf: ``compare`` reports it and still runs H-infinity.
+    """
+
+
 class OutputError(SeahinfError):
     """The results could not be written (permissions, existing output, disk)."""
 

@@ -4,10 +4,14 @@ and the Python API share.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from sea_hinf.baseline import BASELINE_SENSORS, BaselineGains, build_baseline, compute_gains
+from sea_hinf.errors import BaselineUnavailableError, DesignError
 from sea_hinf.lti import Lti, lower_lft
+from sea_hinf.outputs.comparison import write_comparison_files
 from sea_hinf.outputs.design_files import write_design_files
 from sea_hinf.outputs.folder import write_folder_atomically
 from sea_hinf.outputs.report import build_report
@@ -92,19 +96,25 @@ class Design:
         return build_report(self)
 
 
-def close_physical_loop(spec: Spec, controller: Lti) -> Lti:
-    """Return the noise-free SEA closed by ``controller``: F_ext -> [states, u]."""
-    plant = build_physical_loop_plant(spec)
+def close_physical_loop(spec: Spec, controller: Lti, sense: Sequence[str] | None = None) -> Lti:
+    """Return the noise-free SEA closed by ``controller``: F_ext -> [states, u].
+
+    ``sense`` names the controller's measurements when they are not the spec's sensors.
+    """
+    plant = build_physical_loop_plant(spec, sense)
     return lower_lft(plant, controller, n_u=1, n_y=controller.B.shape[1])
 
 
-def evaluate_controller(spec: Spec, controller: Lti) -> Evaluation:
-    """Close the loop with any controller of the spec's sensors and measure its step.
+def evaluate_controller(
+    spec: Spec, controller: Lti, sense: Sequence[str] | None = None
+) -> Evaluation:
+    """Close the loop with any controller and measure its step.
 
     Used for the H-infinity design and for any other controller with the same
-    measurements (a reduced or sampled one, or one loaded from a file).
+    measurements (a reduced or sampled one, or one loaded from a file); ``sense`` names
+    other measurements, e.g. the passivity-based baseline's (see :mod:`sea_hinf.baseline`).
     """
-    loop = close_physical_loop(spec, controller)
+    loop = close_physical_loop(spec, controller, sense)
     desired = build_desired(spec)
     response = simulate_step(loop, spec.simulation)
     desired_response = simulate_step(desired, spec.simulation)
@@ -130,6 +140,67 @@ def design(spec: Spec) -> Design:
     plant = build_generalized_plant(spec)
     result = synthesize(plant, spec.synthesis)
     return Design(spec, plant, result, evaluate_controller(spec, result.controller))
+
+
+@dataclass(frozen=True)
+class BaselineDesign:
+    """The passivity-based baseline of one spec and its evaluation under the same step."""
+
+    gains: BaselineGains
+    controller: Lti
+    evaluation: Evaluation
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Both controllers of one spec, the paper's Figs. 5 to 8; a side may be missing.
+
+    Attributes
+    ----------
+    design, hinf_error
+        The H-infinity design, or the :class:`DesignError` that stopped it.
+    baseline, baseline_error
+        The baseline, or the :class:`BaselineUnavailableError` that says why it cannot exist.
+    """
+
+    spec: Spec
+    design: Design | None
+    hinf_error: DesignError | None
+    baseline: BaselineDesign | None
+    baseline_error: BaselineUnavailableError | None
+
+
+def design_baseline(spec: Spec) -> BaselineDesign:
+    """Build the passivity-based baseline of ``spec`` and simulate it like the design.
+
+    Raises
+    ------
+    BaselineUnavailableError
+        When the baseline cannot render the target (see :func:`compute_gains`).
+    """
+    gains = compute_gains(spec)
+    controller = build_baseline(gains, spec.actuator.spring_stiffness)
+    evaluation = evaluate_controller(spec, controller, BASELINE_SENSORS)
+    return BaselineDesign(gains, controller, evaluation)
+
+
+def compare(spec: Spec) -> Comparison:
+    """Design the H-infinity controller and the baseline of one spec; neither stops the other."""
+    try:
+        hinf, hinf_error = design(spec), None
+    except DesignError as exc:
+        hinf, hinf_error = None, exc
+    try:
+        baseline, baseline_error = design_baseline(spec), None
+    except BaselineUnavailableError as exc:
+        baseline, baseline_error = None, exc
+    return Comparison(spec, hinf, hinf_error, baseline, baseline_error)
+
+
+def write_comparison(comparisons: Sequence[Comparison], out: Path, force: bool = False) -> Path:
+    """Write the folder ``out`` atomically (layout: :mod:`sea_hinf.outputs.comparison`)."""
+    write_folder_atomically(Path(out), lambda tmp: write_comparison_files(comparisons, tmp), force)
+    return Path(out)
 
 
 def check_spec(spec: Spec) -> None:

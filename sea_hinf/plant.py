@@ -19,13 +19,14 @@ more rows than columns and H-infinity synthesis by Riccati equations is impossib
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import linalg
 
 from sea_hinf.lti import Lti, tf_to_lti
-from sea_hinf.spec import STATE_NAMES, Actuator, Spec, TransferFunction
+from sea_hinf.spec import SIGNAL_ROWS, STATE_NAMES, Actuator, Spec, TransferFunction
 
 
 @dataclass(frozen=True)
@@ -151,16 +152,22 @@ def build_generalized_plant(spec: Spec) -> GeneralizedPlant:
     return GeneralizedPlant(system, 1 + p, 2, 1, p, noise, sensors)
 
 
-def build_physical_loop_plant(spec: Spec) -> Lti:
+def build_physical_loop_plant(spec: Spec, sense: Sequence[str] | None = None) -> Lti:
     """Return the SEA with its noise-free sensors, for closing the loop in simulation.
 
     Inputs ``[F_ext, u]``; outputs ``[theta, theta', q, q', u, y_1..]``, the last ``p``
     being the measurements, so that :func:`~sea_hinf.lti.lower_lft` can close ``u = K y``
-    and the states and motor force remain visible.
+    and the states and motor force remain visible. ``sense`` names the measured signals
+    (keys of :data:`~sea_hinf.spec.SIGNAL_ROWS`) for a controller that does not use the
+    spec's W_sense, such as the passivity-based baseline; by default the spec's sensors.
     """
     sea = build_sea(spec.actuator)
-    w_sense = spec.weights.sense_matrix()
-    sensors = spec.weights.sense_names()
+    if sense is None:
+        w_sense = spec.weights.sense_matrix()
+        sensors = spec.weights.sense_names()
+    else:
+        w_sense = np.array([SIGNAL_ROWS[name] for name in sense])
+        sensors = list(sense)
     B = sea.B[:, ::-1]  # [F_ext, u]
     C = np.vstack([np.eye(4), np.zeros((1, 4)), w_sense])
     D = np.zeros((C.shape[0], 2))

@@ -371,6 +371,34 @@ class Simulation(StrictModel):
     )
 
 
+class Baseline(StrictModel):
+    """The passivity-based impedance controller the paper compares against ([17]).
+
+    Used by ``seahinf compare`` (see :mod:`sea_hinf.baseline`). Its stiffness gain follows
+    from the target and the spring; only the apparent motor inertia is a free choice
+    (the paper gives no rule for it).
+    """
+
+    inertia_ratio: float = Field(
+        0.1,
+        gt=0,
+        le=1,
+        description="B_theta / m_m, 1: apparent motor inertia that the torque feedback "
+        "leaves, as a fraction of the motor mass. Smaller values make the motor lighter "
+        "(closer to a second-order impedance) but need a larger torque-feedback gain "
+        "m_m/B_theta and faster loops. Default 0.1, a tenfold reduction: on the paper's "
+        "softest target it renders the closest match (larger ratios leave the motor's "
+        "inertia visible as overshoot, smaller ones add no accuracy), so the comparison "
+        "gives the baseline its best setting.",
+    )
+    damping_gain: NonNegative | None = Field(
+        None,
+        description="D_theta, N/(m/s): motor-side damping gain. Default (null): chosen so "
+        "that the rendered impedance's low-frequency damping equals the target's, passive "
+        "motor and link damping included. Set it to trade overshoot for sluggishness.",
+    )
+
+
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 
 
@@ -386,6 +414,9 @@ class Spec(StrictModel):
     weights: Weights = Field(default_factory=Weights)
     synthesis: Synthesis = Field(default_factory=Synthesis)
     simulation: Simulation = Field(default_factory=Simulation)
+    baseline: Baseline = Field(
+        default_factory=Baseline, description="The passivity-based controller of compare."
+    )
 
     @field_validator("name")
     @classmethod

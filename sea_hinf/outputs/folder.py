@@ -3,7 +3,8 @@
 A folder is filled in a temporary sibling (``.NAME.*.tmp``) and renamed into place only
 when complete, so an interrupted or failed run leaves no partial folder and never
 destroys the previous good output. An existing folder is replaced only when seahinf
-wrote it (it holds one of :data:`MARKERS`) or it is empty; anything else needs ``force``.
+wrote it (it holds one of :data:`MARKERS`, or only folders that do) or it is empty;
+anything else needs ``force``.
 """
 
 from __future__ import annotations
@@ -59,7 +60,21 @@ def check_replaceable(target: Path, force: bool = False) -> None:
         return
     if not target.is_dir():
         raise OutputError(f"{target}: exists and is not a folder; remove it or pick --out")
-    if any(target.iterdir()) and not any((target / m).exists() for m in MARKERS):
+    if any(target.iterdir()) and not is_seahinf_output(target):
         raise OutputError(
             f"{target}: exists and was not written by seahinf; use --force to replace it"
         )
+
+
+def is_seahinf_output(folder: Path) -> bool:
+    """True when ``folder`` holds a marker, or holds only folders that do.
+
+    The second case is the parent ``--out`` folder of ``synth`` (one folder per spec), so
+    that ``compare --out`` can replace it without ``--force``.
+    """
+    if any((folder / m).exists() for m in MARKERS):
+        return True
+    entries = list(folder.iterdir())
+    return bool(entries) and all(
+        entry.is_dir() and any((entry / m).exists() for m in MARKERS) for entry in entries
+    )

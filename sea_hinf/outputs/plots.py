@@ -89,7 +89,10 @@ def plot_frequency(
 def plot_grid(
     panels: Sequence[tuple[str, Sequence[Trace]]], ylabel: str, title: str, path: Path
 ) -> Path:
-    """Plot several time-response panels side by side (the comparison summary)."""
+    """Plot several time-response panels side by side (the comparison summary).
+
+    The legend goes on the panel with the most curves, so that it names every role.
+    """
     fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.8), squeeze=False)
     for ax, (panel_title, traces) in zip(axes[0], panels, strict=True):
         for trace in traces:
@@ -98,7 +101,8 @@ def plot_grid(
         ax.set_xlabel("time (ms)")
         ax.grid(True, alpha=0.3)
     axes[0][0].set_ylabel(ylabel)
-    axes[0][0].legend(fontsize=8)
+    fullest = max(range(len(panels)), key=lambda i: len(panels[i][1]))  # first on a tie
+    axes[0][fullest].legend(fontsize=8)
     fig.suptitle(title, fontsize=11)
     return _save(fig, path)
 

@@ -1,0 +1,350 @@
+"""The output folder of ``seahinf compare``: the paper's benchmark (Figs. 5 to 8).
+
+Layout of ``OUT/`` (written as a whole, atomically)::
+
+    comparison.md / .csv / .json   metrics of both controllers in every case
+    summary.png                    link position of every case side by side
+    summary_force.png              motor force of every case side by side
+    <name>/                        one folder per spec: the full ``synth`` output of the
+                                   H-infinity design (controller files, report, plots)
+                                   plus compare_step.png (Figs. 5-7) and
+                                   compare_force.png (Fig. 8)
+
+The JSON holds no timestamps, so equal specs give equal files.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from sea_hinf.outputs.design_files import write_design_files
+from sea_hinf.outputs.report import metrics_document
+
+if TYPE_CHECKING:  # outputs sit below the pipeline: they read its results, never call it
+    from sea_hinf.errors import DesignError
+    from sea_hinf.outputs.plots import Trace
+    from sea_hinf.pipeline import Comparison, Evaluation
+
+HINF_LABEL = "H-infinity"
+BASELINE_LABEL = "passivity-based [17]"
+CSV_FIELDS = (
+    "case",
+    "target",
+    "controller",
+    "status",
+    "max_tracking_error_pct",
+    "overshoot_pct",
+    "settling_time_ms",
+    "steady_state_error_pct",
+    "peak_force_N",
+    "peak_force_share_pct",
+    "note",
+)
+
+
+def write_comparison_files(comparisons: Sequence[Comparison], folder: Path) -> dict:
+    """Write the whole comparison (layout above) into the empty ``folder``; return the JSON."""
+    document = build_comparison_document(comparisons)
+    for comparison in comparisons:
+        case = folder / comparison.spec.name
+        case.mkdir()
+        if comparison.design is not None:
+            write_design_files(comparison.design, case)
+        write_case_plots(comparison, case)
+    write_summary_plots(comparisons, folder)
+    (folder / "comparison.json").write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
+    write_metrics_csv(document, folder / "comparison.csv")
+    (folder / "comparison.md").write_text(render_comparison_markdown(document), encoding="utf-8")
+    return document
+
+
+def build_comparison_document(comparisons: Sequence[Comparison]) -> dict:
+    """Return every case's metrics for both controllers as plain data."""
+    return {
+        "metrics": {
+            "max_tracking_error": "max |q - q_des| over the run / desired static deflection",
+            "overshoot": "peak of q above its final value / final value",
+            "settling_time_s": "time after which q stays in the settling band of its final "
+            "value (null: not settled within the simulated time)",
+            "steady_state_error": "(q_final - q_des_final) / q_des_final, from DC gains",
+            "peak_force_share_of_max": "max |u| / actuator max_force",
+        },
+        "cases": [_case_document(c) for c in comparisons],
+    }
+
+
+def _case_document(comparison: Comparison) -> dict:
+    spec = comparison.spec
+    return {
+        "name": spec.name,
+        "target": spec.target.label(),
+        "target_static_stiffness_N_per_m": spec.target.static_stiffness(),
+        "spring_stiffness_N_per_m": spec.actuator.spring_stiffness,
+        "max_force_N": spec.actuator.max_force,
+        "step_N": spec.simulation.step,
+        "settling_band": spec.simulation.settling_band,
+        "hinf": _hinf_document(comparison),
+        "baseline": _baseline_document(comparison),
+    }
+
+
+def _hinf_document(comparison: Comparison) -> dict:
+    design = comparison.design
+    if design is None:
+        return _failure_document("failed", comparison.hinf_error)
+    syn = design.synthesis
+    return {
+        "status": "ok",
+        "controller_order": design.controller.order,
+        "sensors": list(design.plant.sensors),
+        "gamma_design": syn.gamma_design,
+        "verified_norm": syn.norm,
+        "closed_loop_stable": design.evaluation.loop.is_stable(),
+        "step": metrics_document(design.evaluation.metrics),
+    }
+
+
+def _baseline_document(comparison: Comparison) -> dict:
+    baseline = comparison.baseline
+    if baseline is None:
+        return _failure_document("unavailable", comparison.baseline_error)
+    gains = baseline.gains
+    return {
+        "status": "ok",
+        "controller_order": 0,
+        "sensors": [name.removeprefix("y_") for name in baseline.controller.inputs],
+        "gains": {
+            "inertia_ratio": comparison.spec.baseline.inertia_ratio,
+            "B_theta_kg": gains.inertia,
+            "torque_gain": gains.torque_gain,
+            "K_theta_N_per_m": gains.stiffness,
+            "D_theta_N_s_per_m": gains.damping,
+            "damping_rule": gains.damping_rule,
+        },
+        "closed_loop_stable": baseline.evaluation.loop.is_stable(),
+        "step": metrics_document(baseline.evaluation.metrics),
+    }
+
+
+def _failure_document(status: str, error: DesignError | None) -> dict:
+    return {
+        "status": status,
+        "reason": error.message if error else "",
+        "hint": error.hint if error else "",
+    }
+
+
+def metric_rows(document: dict) -> list[dict]:
+    """Return one table row per case and controller, in display units (%, ms, N)."""
+    rows = []
+    for case in document["cases"]:
+        for key, label in (("hinf", HINF_LABEL), ("baseline", BASELINE_LABEL)):
+            side = case[key]
+            row = dict.fromkeys(CSV_FIELDS, "")
+            row.update(case=case["name"], target=case["target"], controller=label)
+            row["status"] = side["status"]
+            if side["status"] != "ok":
+                row["note"] = side["reason"]
+                rows.append(row)
+                continue
+            step = side["step"]
+            settling = step["settling_time_s"]
+            row.update(
+                max_tracking_error_pct=_percent(step["max_tracking_error"]),
+                overshoot_pct=_percent(step["overshoot"]),
+                settling_time_ms="" if settling is None else f"{settling * 1e3:.1f}",
+                steady_state_error_pct=_percent(step["steady_state_error"]),
+                peak_force_N=f"{step['peak_force_N']:.2f}",
+                peak_force_share_pct=f"{step['peak_force_share_of_max'] * 100:.1f}",
+                note="" if side["closed_loop_stable"] else "closed loop UNSTABLE",
+            )
+            rows.append(row)
+    return rows
+
+
+def _percent(value: float) -> str:
+    text = f"{value * 100:.2f}"
+    return "0.00" if text == "-0.00" else text  # a rounding residue is no sign
+
+
+def write_metrics_csv(document: dict, path: Path) -> None:
+    """Write :func:`metric_rows` as CSV (%, ms, N; an empty settling time: not settled)."""
+    with path.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.DictWriter(handle, fieldnames=CSV_FIELDS, lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(metric_rows(document))
+
+
+def render_metrics_table(document: dict) -> str:
+    """Return the metrics as a Markdown table (also used for the README's headline)."""
+    lines = [
+        "| case | target P_des | controller | max error | overshoot | settling time "
+        "| steady-state error | peak force |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for row in metric_rows(document):
+        if row["status"] != "ok":
+            lines.append(
+                f"| {row['case']} | {row['target']} | {row['controller']} "
+                f"| {row['status']}: {row['note']} | | | | |"
+            )
+            continue
+        settling = f"{row['settling_time_ms']} ms" if row["settling_time_ms"] else "not settled"
+        lines.append(
+            f"| {row['case']} | {row['target']} | {row['controller']} "
+            f"| {row['max_tracking_error_pct']} % | {row['overshoot_pct']} % | {settling} "
+            f"| {row['steady_state_error_pct']} % "
+            f"| {row['peak_force_N']} N ({row['peak_force_share_pct']} % of max) |"
+        )
+    return "\n".join(lines)
+
+
+def render_comparison_markdown(document: dict) -> str:
+    """Return the comparison for people: figure, table, definitions, per-case links."""
+    lines = [
+        "# H-infinity model matching against passivity-based impedance control",
+        "",
+        "Step of the external force on each spec's SEA, both controllers closed around "
+        "the same noise-free model (the paper's Figs. 5 to 8).",
+        "",
+        "![Link position of every case](summary.png)",
+        "",
+        "![Motor force of every case](summary_force.png)",
+        "",
+        render_metrics_table(document),
+        "",
+        "Definitions: " + "; ".join(f"{k}: {v}" for k, v in document["metrics"].items()) + ".",
+        "",
+        "## Cases",
+        "",
+    ]
+    for case in document["cases"]:
+        lines += [f"### `{case['name']}`: P_des = {case['target']}", ""]
+        hinf, base = case["hinf"], case["baseline"]
+        if hinf["status"] == "ok":
+            lines.append(
+                f"- {HINF_LABEL}: order {hinf['controller_order']}, sensors "
+                f"{', '.join(hinf['sensors'])}, verified norm {hinf['verified_norm']:.4g} "
+                f"(design gamma {hinf['gamma_design']:.4g}); full design in "
+                f"[`{case['name']}/report.md`]({case['name']}/report.md)."
+            )
+        else:
+            lines.append(f"- {HINF_LABEL}: failed: {hinf['reason']} (hint: {hinf['hint']}).")
+        if base["status"] == "ok":
+            g = base["gains"]
+            lines.append(
+                f"- {BASELINE_LABEL}: static feedback over {', '.join(base['sensors'])}; "
+                f"B_theta = {g['B_theta_kg']:.4g} kg (ratio {g['inertia_ratio']:g}), "
+                f"K_theta = {g['K_theta_N_per_m']:.5g} N/m, "
+                f"D_theta = {g['D_theta_N_s_per_m']:.5g} N/(m/s) ({g['damping_rule']})."
+            )
+        else:
+            lines.append(f"- {BASELINE_LABEL}: unavailable: {base['reason']}.")
+        lines += [
+            "",
+            f"![Step response]({case['name']}/compare_step.png)",
+            f"![Motor force]({case['name']}/compare_force.png)",
+            "",
+        ]
+    return "\n".join(lines)
+
+
+def write_case_plots(comparison: Comparison, folder: Path) -> None:
+    """Write compare_step.png (Figs. 5-7) and compare_force.png (Fig. 8) of one case."""
+    from sea_hinf.outputs.plots import plot_time
+
+    spec = comparison.spec
+    step = f"{spec.simulation.step:g} N step in F_ext, "
+    plot_time(
+        position_traces(comparison),
+        "link position q (mm)",
+        step + panel_title(comparison),
+        folder / "compare_step.png",
+    )
+    plot_time(
+        force_traces(comparison),
+        "motor force u (N)",
+        "Motor force, " + panel_title(comparison),
+        folder / "compare_force.png",
+    )
+
+
+def write_summary_plots(comparisons: Sequence[Comparison], folder: Path) -> None:
+    """Write summary.png (link position) and summary_force.png (motor force), all cases."""
+    from sea_hinf.outputs.plots import plot_grid
+
+    step = ", ".join(sorted({f"{c.spec.simulation.step:g} N" for c in comparisons}))
+    plot_grid(
+        [(panel_title(c), position_traces(c)) for c in comparisons],
+        "link position q (mm)",
+        f"Link position under a {step} step in F_ext: desired model, H-infinity and "
+        "passivity-based control (paper Figs. 5-7)",
+        folder / "summary.png",
+    )
+    plot_grid(
+        [(panel_title(c), force_traces(c)) for c in comparisons],
+        "motor force u (N)",
+        f"Motor force under a {step} step in F_ext (paper Fig. 8)",
+        folder / "summary_force.png",
+    )
+
+
+def case_title(comparison: Comparison) -> str:
+    """Return the name and the target, as plot titles name it."""
+    return f"{comparison.spec.name}: P_des = {comparison.spec.target.label()}"
+
+
+def panel_title(comparison: Comparison) -> str:
+    """Return :func:`case_title`, noting a controller that is missing from the panel."""
+    notes = [
+        f"{label}: {reason}"
+        for label, error, reason in (
+            (HINF_LABEL, comparison.hinf_error, "design failed"),
+            (BASELINE_LABEL, comparison.baseline_error, "cannot render this target"),
+        )
+        if error is not None
+    ]
+    return "\n".join([case_title(comparison), *notes])
+
+
+def position_traces(comparison: Comparison) -> list[Trace]:
+    """Return desired, H-infinity and baseline link positions (mm), those that exist."""
+    from sea_hinf.outputs.plots import Trace
+
+    traces = []
+    sides = _sides(comparison)
+    if sides:
+        first = sides[0][2]
+        q_des = first.desired_response.outputs[:, 0]
+        traces.append(Trace(first.response.time, q_des * 1e3, "desired model", "desired"))
+    for label, role, evaluation in sides:
+        q = evaluation.response.signal("link_position")
+        traces.append(Trace(evaluation.response.time, q * 1e3, label, role))
+    return traces
+
+
+def force_traces(comparison: Comparison) -> list[Trace]:
+    """Return the motor force of each controller, labelled with its peak and share."""
+    from sea_hinf.outputs.plots import Trace
+
+    max_force = comparison.spec.actuator.max_force
+    traces = []
+    for label, role, evaluation in _sides(comparison):
+        m = evaluation.metrics
+        share = f"{m.force_ratio * 100:.0f} % of {max_force:g} N"
+        text = f"{label} (peak {m.peak_force:.3g} N, {share})"
+        traces.append(Trace(evaluation.response.time, evaluation.response.signal("u"), text, role))
+    return traces
+
+
+def _sides(comparison: Comparison) -> list[tuple[str, str, Evaluation]]:
+    sides = []
+    if comparison.design is not None:
+        sides.append((HINF_LABEL, "hinf", comparison.design.evaluation))
+    if comparison.baseline is not None:
+        sides.append((BASELINE_LABEL, "baseline", comparison.baseline.evaluation))
+    return sides
