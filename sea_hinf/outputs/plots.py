@@ -107,6 +107,64 @@ def plot_grid(
     return _save(fig, path)
 
 
+def plot_signed_frequency(
+    traces: Sequence[Trace],
+    ylabel: str,
+    title: str,
+    path: Path,
+    markers: Sequence[tuple[float, float, str]] = (),
+    threshold: float = 0.0,
+) -> Path:
+    """Plot a signed quantity against log frequency (e.g. Re Y(jw)), zero line drawn.
+
+    ``threshold > 0`` uses a symmetric-log y axis, linear within ``+-threshold``, so that a
+    small negative dip stays visible next to large positive values. ``markers`` are
+    ``(x, y, label)`` points, e.g. the minimum.
+    """
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for trace in traces:
+        ax.semilogx(trace.x, trace.y, label=trace.label, **STYLES[trace.role])
+    ax.axhline(0.0, **STYLES["limit"])
+    for x, y, label in markers:
+        ax.plot([x], [y], "v", color="tab:red", markersize=7, label=label)
+    if threshold > 0:
+        ax.set_yscale("symlog", linthresh=threshold)
+    ax.set_xlabel("frequency (rad/s)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, which="major", alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_panels(
+    panels: Sequence[tuple[str, Sequence[Trace], bool]],
+    xlabel: str,
+    title: str,
+    path: Path,
+    vlines: Sequence[tuple[float, str]] = (),
+) -> Path:
+    """Plot stacked panels over a shared linear x axis (e.g. a parameter sweep).
+
+    Each panel is ``(ylabel, traces, log_y)``; ``vlines`` marks x values on every panel.
+    """
+    fig, axes = plt.subplots(len(panels), 1, figsize=(6.4, 2.4 * len(panels)), sharex=True)
+    for ax, (ylabel, traces, log_y) in zip(np.atleast_1d(axes), panels, strict=True):
+        for trace in traces:
+            ax.plot(trace.x, trace.y, marker=".", label=trace.label, **STYLES[trace.role])
+        for value, label in vlines:
+            ax.axvline(value, label=label, **STYLES["limit"])
+        if log_y:
+            ax.set_yscale("log")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+    top = np.atleast_1d(axes)
+    top[0].set_title(title, fontsize=10)
+    top[0].legend(fontsize=8)
+    top[-1].set_xlabel(xlabel)
+    return _save(fig, path)
+
+
 def _save(fig: plt.Figure, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=DPI, metadata={"Software": None})

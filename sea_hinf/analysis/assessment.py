@@ -1,0 +1,108 @@
+"""Everything beyond the paper that ``synth`` checks on a design, in one result.
+
+Always: coupled stability (:mod:`~sea_hinf.analysis.passivity`) and the force step with the
+motor force clipped (:mod:`~sea_hinf.analysis.saturation`). As the spec configures them:
+order reduction, discretization at the hardware's loop rate (``implementation``) and the
+parameter-tolerance check (``uncertainty``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from sea_hinf.analysis.discretization import SamplingResult, assess_sampling
+from sea_hinf.analysis.passivity import PassivityResult, assess_passivity
+from sea_hinf.analysis.reduction import ReductionResult, assess_reduction
+from sea_hinf.analysis.saturation import SaturationResult, assess_saturation
+from sea_hinf.analysis.uncertainty import UncertaintyResult, assess_uncertainty
+from sea_hinf.lti import Lti
+from sea_hinf.plant import GeneralizedPlant
+from sea_hinf.simulate import StepMetrics
+from sea_hinf.spec import Spec
+
+
+@dataclass(frozen=True)
+class Assessment:
+    """The analyses of one design.
+
+    Attributes
+    ----------
+    passivity
+        Of the H-infinity loop's admittance F_ext -> link velocity.
+    baseline_passivity
+        The same for the passivity-based baseline, when it can render the target.
+    saturation
+        The spec's force step with ``|u| <= max_force``.
+    reduction
+        Every reduced order and the selected one (None unless the spec asks).
+    sampling
+        The implemented controller in a sampled loop (None without a control rate).
+    uncertainty
+        The controller over the actuator's tolerance box (None without tolerances).
+    implemented
+        The controller meant for hardware: the reduced one if reduced, else the design's.
+    """
+
+    passivity: PassivityResult
+    baseline_passivity: PassivityResult | None
+    saturation: SaturationResult
+    reduction: ReductionResult | None
+    sampling: SamplingResult | None
+    uncertainty: UncertaintyResult | None
+    implemented: Lti
+
+
+def assess_design(
+    spec: Spec,
+    plant: GeneralizedPlant,
+    controller: Lti,
+    loop: Lti,
+    evaluate: Callable[[Spec, Lti], StepMetrics],
+    baseline_loop: Lti | None = None,
+) -> Assessment:
+    """Run the analyses ``spec`` asks for on a verified design.
+
+    Parameters
+    ----------
+    spec, plant, controller
+        The design's spec, generalized plant and full-order controller.
+    loop
+        The physical closed loop (F_ext -> states, u) with ``controller``.
+    evaluate
+        Step metrics of a spec's loop with a controller (the pipeline's, passed in so that
+        analyses stay below the pipeline).
+    baseline_loop
+        The baseline's physical loop, if the baseline exists for this target.
+    """
+    impl = spec.implementation
+    reduction = None
+    implemented = controller
+    if impl.reduces:
+        reduction = assess_reduction(
+            plant,
+            controller,
+            lambda k: evaluate(spec, k),
+            order=impl.reduce_to,
+            tolerance=impl.reduction_tolerance,
+        )
+        implemented = reduction.selected.controller
+    sampling = (
+        assess_sampling(spec, implemented, impl.control_rate_hz, impl.discretization)
+        if impl.control_rate_hz is not None
+        else None
+    )
+    uncertainty = (
+        assess_uncertainty(spec, controller, evaluate, spec.uncertainty)
+        if spec.uncertainty is not None
+        else None
+    )
+    return Assessment(
+        passivity=assess_passivity(loop),
+        baseline_passivity=assess_passivity(baseline_loop) if baseline_loop is not None else None,
+        saturation=assess_saturation(spec, controller),
+        reduction=reduction,
+        sampling=sampling,
+        uncertainty=uncertainty,
+        implemented=implemented,
+    )

@@ -1,0 +1,222 @@
+"""The controller on a real control loop: discretized, closed around the sampled SEA.
+
+The synthesized controller is continuous; hardware runs it at a fixed rate. This module
+discretizes it (Tustin by default, zero-order hold as an option), samples the SEA with a
+zero-order hold at the same rate (exact for a motor force held between samples), closes
+the loop in discrete time and checks what changes: stability (spectral radius of the
+sampled closed loop), and the force step of the paper's Figs. 5 to 8 with the sampled
+controller. The loop is assumed to compute ``u[k]`` from ``y[k]`` within the sample (no
+extra delay of a whole period). A rate below the rule of :mod:`sea_hinf.analysis.timing`
+is flagged even when the sampled loop happens to remain stable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from scipy import signal
+
+from sea_hinf.analysis.timing import SAMPLES_PER_MODE, required_loop_rate
+from sea_hinf.lti import Lti, lower_lft
+from sea_hinf.plant import build_desired, build_physical_loop_plant
+from sea_hinf.simulate import StepMetrics, StepResponse, measure_step
+from sea_hinf.spec import Spec
+
+Method = Literal["tustin", "zoh"]
+SCIPY_METHOD = {"tustin": "bilinear", "zoh": "zoh"}
+MAX_STEPS = 200_000
+"""Most samples simulated; a longer run is cut (and says so) to keep reports fast."""
+
+
+@dataclass(frozen=True)
+class DiscreteController:
+    """``x[k+1] = A x[k] + B y[k]``, ``u[k] = C x[k] + D y[k]``, run every ``sample_time``.
+
+    ``inputs`` are the measurements in order (as in the continuous controller); the
+    output is the motor force u (N), with the sign convention ``u = K y``.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    inputs: tuple[str, ...]
+    sample_time: float
+    method: Method
+
+    @property
+    def order(self) -> int:
+        """Number of controller states."""
+        return self.A.shape[0]
+
+    def as_lti(self) -> Lti:
+        """Return the matrices in an :class:`Lti` container (for the LFT algebra only)."""
+        states = tuple(f"xk{i}" for i in range(self.order))
+        return Lti(self.A, self.B, self.C, self.D, self.inputs, ("u",), states)
+
+
+@dataclass(frozen=True)
+class SamplingResult:
+    """The controller run at ``rate_hz`` in a sampled loop.
+
+    Attributes
+    ----------
+    rate_hz, method
+        Control rate and discretization method.
+    controller
+        The discrete controller (what a C header exports).
+    stable
+        True when the sampled closed loop is stable (spectral radius < 1).
+    spectral_radius
+        Largest closed-loop eigenvalue magnitude of the sampled loop.
+    required_rate_hz
+        The rate the continuous controller's fastest pole asks for (timing rule).
+    too_slow
+        ``rate_hz < required_rate_hz``.
+    warning
+        A sentence for reports when the rate is too slow or the loop unstable, else None.
+    response, desired_response
+        The force step at the sample instants (None when unstable).
+    metrics
+        Its step metrics (None when unstable).
+    simulated_duration
+        Simulated time, s: the spec's duration, or less when cut at :data:`MAX_STEPS`.
+    """
+
+    rate_hz: float
+    method: Method
+    controller: DiscreteController
+    stable: bool
+    spectral_radius: float
+    required_rate_hz: float
+    too_slow: bool
+    warning: str | None
+    response: StepResponse | None
+    desired_response: StepResponse | None
+    metrics: StepMetrics | None
+    simulated_duration: float
+
+
+def discretize_controller(
+    controller: Lti, rate_hz: float, method: Method = "tustin"
+) -> DiscreteController:
+    """Return the controller discretized at ``rate_hz`` (Tustin keeps its DC gain exactly)."""
+    dt = 1.0 / rate_hz
+    A, B, C, D, _ = signal.cont2discrete(
+        (controller.A, controller.B, controller.C, controller.D), dt, method=SCIPY_METHOD[method]
+    )
+    return DiscreteController(A, B, C, D, controller.inputs, dt, method)
+
+
+def sample_system(system: Lti, sample_time: float) -> Lti:
+    """Return the zero-order-hold sampled system (exact for inputs held between samples)."""
+    A, B, C, D, _ = signal.cont2discrete(
+        (system.A, system.B, system.C, system.D), sample_time, method="zoh"
+    )
+    return Lti(A, B, C, D, system.inputs, system.outputs, system.states)
+
+
+def assess_sampling(
+    spec: Spec, controller: Lti, rate_hz: float, method: Method = "tustin"
+) -> SamplingResult:
+    """Run ``controller`` at ``rate_hz`` on the ZOH-sampled SEA of ``spec``.
+
+    Parameters
+    ----------
+    spec
+        Actuator, sensors (the controller's inputs), target and the force step.
+    controller
+        Continuous controller ``u = K y`` of the spec's sensors.
+    rate_hz
+        Control loop rate, Hz.
+    method
+        ``"tustin"`` (bilinear; keeps stability of the controller and its DC gain) or
+        ``"zoh"`` (holds the measurements; adds about half a sample of delay).
+    """
+    discrete = discretize_controller(controller, rate_hz, method)
+    plant = build_physical_loop_plant(spec)
+    # The LFT algebra is the same in discrete time: close u[k] = K_d y[k].
+    loop = lower_lft(
+        sample_system(plant, discrete.sample_time), discrete.as_lti(), 1, controller.B.shape[1]
+    )
+    radius = float(np.max(np.abs(np.linalg.eigvals(loop.A))))
+    stable = radius < 1.0
+    required = required_loop_rate(controller.poles())
+    too_slow = rate_hz < required
+    steps = min(int(np.floor(spec.simulation.duration * rate_hz)), MAX_STEPS)
+    response = desired_response = metrics = None
+    if stable:
+        amplitude = spec.simulation.step
+        desired = build_desired(spec)
+        response = simulate_discrete_step(loop, amplitude, steps, discrete.sample_time)
+        desired_response = simulate_discrete_step(
+            sample_system(desired, discrete.sample_time), amplitude, steps, discrete.sample_time
+        )
+        metrics = measure_step(
+            lower_lft(plant, controller, 1, controller.B.shape[1]),  # DC gains are kept
+            desired,
+            response,
+            desired_response,
+            spec.actuator.max_force,
+            spec.simulation.settling_band,
+        )
+    return SamplingResult(
+        rate_hz=rate_hz,
+        method=method,
+        controller=discrete,
+        stable=stable,
+        spectral_radius=radius,
+        required_rate_hz=required,
+        too_slow=too_slow,
+        warning=_warning(rate_hz, required, stable, radius),
+        response=response,
+        desired_response=desired_response,
+        metrics=metrics,
+        simulated_duration=steps * discrete.sample_time,
+    )
+
+
+def simulate_discrete_step(
+    system: Lti, amplitude: float, steps: int, sample_time: float
+) -> StepResponse:
+    """Return the response of a discrete system (matrices in ``system``) to a step."""
+    b = system.B[:, 0] * amplitude
+    states = np.empty((steps + 1, system.order))
+    x = np.zeros(system.order)
+    for k in range(steps + 1):
+        states[k] = x
+        x = system.A @ x + b
+    outputs = states @ system.C.T + system.D[:, 0] * amplitude
+    time = np.arange(steps + 1) * sample_time
+    return StepResponse(time, outputs, system.outputs, amplitude)
+
+
+def run_controller(controller: DiscreteController, measurements: np.ndarray) -> np.ndarray:
+    """Return ``u[k]`` for a sequence of measurements ``y[k]`` (rows), from ``x[0] = 0``.
+
+    The reference for the C header's ``seahinf_step``: same order of operations.
+    """
+    x = np.zeros(controller.order)
+    forces = np.empty(len(measurements))
+    for k, y in enumerate(measurements):
+        forces[k] = (controller.C @ x + controller.D @ y)[0]
+        x = controller.A @ x + controller.B @ y
+    return forces
+
+
+def _warning(rate_hz: float, required: float, stable: bool, radius: float) -> str | None:
+    parts = []
+    if not stable:
+        parts.append(
+            f"the sampled closed loop is UNSTABLE at {rate_hz:.6g} Hz (spectral radius "
+            f"{radius:.6g})"
+        )
+    if rate_hz < required:
+        parts.append(
+            f"{rate_hz:.6g} Hz is below the {required:.6g} Hz the controller's fastest pole "
+            f"needs ({SAMPLES_PER_MODE:g} samples per period); raise the rate, or raise "
+            "synthesis.sensor_noise to slow the controller's poles"
+        )
+    return "; ".join(parts) + "." if parts else None

@@ -1,0 +1,157 @@
+"""The fixed controller on actuators that differ from the nominal one (parameter tolerances).
+
+A real SEA's spring rate, masses and damping are known to some percent; the controller is
+designed for the nominal values. This evaluates the *same* controller on perturbed
+actuators: every corner of the tolerance box (where the worst case of such problems
+usually lies) and a seeded uniform sample inside it, and reports the worst closed-loop
+stability, weighted norm (the gamma the controller achieves on the perturbed plant, with
+the nominal weights and target) and step tracking error.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from sea_hinf.lti import Lti, lower_lft
+from sea_hinf.plant import build_generalized_plant
+from sea_hinf.simulate import StepMetrics
+from sea_hinf.spec import Spec, Uncertainty
+from sea_hinf.synthesis import hinf_norm
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """One perturbed actuator and how the controller does on it.
+
+    Attributes
+    ----------
+    factors
+        Parameter name -> multiplier of its nominal value (1 + relative deviation).
+    corner
+        True for a corner of the tolerance box, False for a random sample.
+    stable
+        True when the generalized closed loop is stable.
+    norm
+        Its verified H-infinity norm (None when unstable).
+    metrics
+        Step metrics of the physical loop (None when unstable).
+    """
+
+    factors: dict[str, float]
+    corner: bool
+    stable: bool
+    norm: float | None
+    metrics: StepMetrics | None
+
+
+@dataclass(frozen=True)
+class UncertaintyResult:
+    """Worst case of the controller over the tolerance box.
+
+    Attributes
+    ----------
+    tolerances
+        Parameter name -> relative tolerance (only the nonzero ones).
+    cases
+        Every evaluated actuator: the corners first, then the random samples.
+    all_stable
+        True when every case is stable.
+    worst_norm, worst_norm_case
+        Largest verified norm (inf if a case is unstable) and the case giving it.
+    worst_tracking_error, worst_tracking_case
+        Largest max tracking error over the stable cases and the case giving it.
+    worst_peak_force
+        Largest peak motor force over the stable cases, N.
+    """
+
+    tolerances: dict[str, float]
+    cases: tuple[Perturbation, ...]
+    all_stable: bool
+    worst_norm: float
+    worst_norm_case: Perturbation
+    worst_tracking_error: float | None
+    worst_tracking_case: Perturbation | None
+    worst_peak_force: float | None
+
+
+def perturbation_factors(uncertainty: Uncertainty) -> list[tuple[dict[str, float], bool]]:
+    """Return (factors, is_corner) of every corner, then of ``samples`` seeded draws.
+
+    With all tolerances zero there is a single corner: the nominal actuator.
+    """
+    tolerances = uncertainty.tolerances()
+    names = list(tolerances)
+    cases = []
+    for signs in itertools.product((-1.0, 1.0), repeat=len(names)):
+        corner = {n: 1 + sign * tolerances[n] for n, sign in zip(names, signs, strict=True)}
+        cases.append((corner, True))
+    rng = np.random.default_rng(uncertainty.seed)
+    for _ in range(uncertainty.samples if names else 0):
+        draws = rng.uniform(-1.0, 1.0, len(names))
+        cases.append(({n: 1 + d * tolerances[n] for n, d in zip(names, draws, strict=True)}, False))
+    return cases
+
+
+def perturbed_spec(spec: Spec, factors: dict[str, float]) -> Spec:
+    """Return ``spec`` with actuator parameters scaled by ``factors`` (weights unchanged)."""
+    actuator = spec.actuator.model_copy(
+        update={name: getattr(spec.actuator, name) * f for name, f in factors.items()}
+    )
+    return spec.model_copy(update={"actuator": actuator})
+
+
+def assess_uncertainty(
+    spec: Spec,
+    controller: Lti,
+    evaluate: Callable[[Spec, Lti], StepMetrics],
+    uncertainty: Uncertainty,
+) -> UncertaintyResult:
+    """Evaluate ``controller`` over the tolerance box of ``uncertainty``.
+
+    Parameters
+    ----------
+    spec
+        The nominal spec (its weights and W_u stay those of the nominal design).
+    controller
+        The fixed controller.
+    evaluate
+        Step metrics of a spec's physical loop with a controller
+        (:func:`sea_hinf.pipeline.evaluate_controller`'s, passed in to keep layers apart).
+    uncertainty
+        Tolerances, sample count and seed.
+    """
+    cases = []
+    for factors, corner in perturbation_factors(uncertainty):
+        perturbed = perturbed_spec(spec, factors)
+        plant = build_generalized_plant(perturbed)  # W_u stays the nominal, resolved value
+        loop = lower_lft(plant.system, controller, plant.n_control, plant.n_measurements)
+        stable = loop.is_stable()
+        cases.append(
+            Perturbation(
+                factors=factors,
+                corner=corner,
+                stable=stable,
+                norm=hinf_norm(loop) if stable else None,
+                metrics=evaluate(perturbed, controller) if stable else None,
+            )
+        )
+    stable_cases = [c for c in cases if c.stable]
+    unstable = [c for c in cases if not c.stable]
+    worst_norm_case = unstable[0] if unstable else max(cases, key=lambda c: c.norm)
+    worst_tracking = (
+        max(stable_cases, key=lambda c: c.metrics.max_tracking_error) if stable_cases else None
+    )
+    return UncertaintyResult(
+        tolerances=uncertainty.tolerances(),
+        cases=tuple(cases),
+        all_stable=not unstable,
+        worst_norm=np.inf if unstable else float(worst_norm_case.norm),
+        worst_norm_case=worst_norm_case,
+        worst_tracking_error=worst_tracking.metrics.max_tracking_error if worst_tracking else None,
+        worst_tracking_case=worst_tracking,
+        worst_peak_force=max((c.metrics.peak_force for c in stable_cases), default=None),
+    )

@@ -1,0 +1,92 @@
+"""``controller.h``: the discrete controller as a self-contained C99 header for embedded use.
+
+The header holds the matrices as ``static const double`` arrays (17 significant digits,
+so they round-trip exactly), their dimensions as macros, the sample time and the input
+order, and one ``static inline`` step function to call once per control period::
+
+    static inline void seahinf_step(double x[SEAHINF_N], const double y[SEAHINF_P],
+                                    double *u);
+
+``x`` is the controller state (zero it once before the first call), ``y`` the
+measurements of this period in SI units and in the order of ``SEAHINF_INPUTS``, ``*u``
+receives the motor force (N) to apply until the next call: ``u = C x + D y``, then
+``x <- A x + B y`` (the sign convention ``u = K y`` of ``controller.json``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from sea_hinf.analysis.discretization import DiscreteController
+
+GUARD = "SEAHINF_CONTROLLER_H"
+
+
+def render_c_header(controller: DiscreteController, name: str) -> str:
+    """Return the C header text of a discrete controller (at least one state)."""
+    if controller.order == 0:
+        raise ValueError("a static controller has no state; C cannot declare empty arrays")
+    n, p = controller.order, controller.B.shape[1]
+    inputs = ", ".join(f'"{s.removeprefix("y_")}"' for s in controller.inputs)
+    lines = [
+        f"/* Discrete H-infinity impedance controller of design '{name}', written by seahinf.",
+        f" * Discretization: {controller.method}, sample time {controller.sample_time!r} s.",
+        " * Call seahinf_step once per sample: u = C x + D y, then x <- A x + B y.",
+        " * y: measurements in SI units (m, m/s) in the order of SEAHINF_INPUTS;",
+        " * u: motor force in N, added to the actuator (u = K y). Zero x before the first call.",
+        " */",
+        f"#ifndef {GUARD}",
+        f"#define {GUARD}",
+        "",
+        f"#define SEAHINF_N {n} /* controller states */",
+        f"#define SEAHINF_P {p} /* measurements */",
+        f"#define SEAHINF_SAMPLE_TIME {controller.sample_time!r} /* s */",
+        f"#define SEAHINF_INPUTS {{{inputs}}}",
+        "",
+        _array("seahinf_A", controller.A, "[SEAHINF_N][SEAHINF_N]"),
+        _array("seahinf_B", controller.B, "[SEAHINF_N][SEAHINF_P]"),
+        _array("seahinf_C", controller.C[0], "[SEAHINF_N]"),
+        _array("seahinf_D", controller.D[0], "[SEAHINF_P]"),
+        "static inline void seahinf_step(double x[SEAHINF_N], const double y[SEAHINF_P],",
+        "                                double *u)",
+        "{",
+        "    double next[SEAHINF_N];",
+        "    double out = 0.0;",
+        "    int i, j;",
+        "    for (j = 0; j < SEAHINF_N; ++j) out += seahinf_C[j] * x[j];",
+        "    for (j = 0; j < SEAHINF_P; ++j) out += seahinf_D[j] * y[j];",
+        "    for (i = 0; i < SEAHINF_N; ++i) {",
+        "        double acc = 0.0;",
+        "        for (j = 0; j < SEAHINF_N; ++j) acc += seahinf_A[i][j] * x[j];",
+        "        for (j = 0; j < SEAHINF_P; ++j) acc += seahinf_B[i][j] * y[j];",
+        "        next[i] = acc;",
+        "    }",
+        "    for (i = 0; i < SEAHINF_N; ++i) x[i] = next[i];",
+        "    *u = out;",
+        "}",
+        "",
+        f"#endif /* {GUARD} */",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def write_c_header(controller: DiscreteController, name: str, path: Path) -> Path:
+    """Write ``render_c_header`` to ``path``; return it."""
+    path.write_text(render_c_header(controller, name), encoding="utf-8")
+    return path
+
+
+def _array(name: str, values: np.ndarray, dims: str) -> str:
+    if values.ndim == 1:
+        body = "{" + ", ".join(_number(v) for v in values) + "}"
+    else:
+        rows = ",\n    ".join("{" + ", ".join(_number(v) for v in row) + "}" for row in values)
+        body = "{\n    " + rows + "\n}"
+    return f"static const double {name}{dims} = {body};\n"
+
+
+def _number(value: float) -> str:
+    return f"{float(value):.17g}"
