@@ -2,6 +2,8 @@
 
 The core works on plain numpy matrices; importing python-control costs over a second,
 so it is only used where users ask for ``control.StateSpace`` objects (:meth:`Lti.to_control`).
+For the same reason transfer functions are realized here rather than by ``scipy.signal``,
+whose import alone took over half a second of every ``seahinf synth`` (benchmarks/).
 """
 
 from __future__ import annotations
@@ -9,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import linalg, signal
+from scipy import linalg
 
 
 @dataclass(frozen=True)
@@ -107,20 +109,33 @@ class Lti:
 
 
 def tf_to_lti(num: np.ndarray, den: np.ndarray, name: str = "") -> Lti:
-    """Realize a proper SISO transfer function (controllable canonical form)."""
-    if len(den) == 1:  # a static gain: no states (tf2ss would add a spurious one)
-        gain = np.array([[num[-1] / den[0]]])
-        return Lti(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), gain)
-    A, B, C, D = signal.tf2ss(num, den)
-    n = A.shape[0]
+    """Realize a proper SISO transfer function (controllable canonical form).
+
+    The same realization as ``scipy.signal.tf2ss``: with the denominator made monic,
+    ``A`` has ``-den[1:]`` as first row and ones below the diagonal, ``B = e_1``,
+    ``D = num[0]`` and ``C = num[1:] - D den[1:]`` (the numerator padded to ``den``'s length).
+
+    Raises
+    ------
+    ValueError
+        The numerator is longer than the denominator (improper).
+    """
+    num = np.trim_zeros(np.atleast_1d(np.asarray(num, dtype=float)), "f")
+    den = np.trim_zeros(np.atleast_1d(np.asarray(den, dtype=float)), "f")
+    if len(num) > len(den):
+        raise ValueError("improper transfer function: the numerator is longer than the denominator")
+    num = np.concatenate([np.zeros(len(den) - len(num)), num]) / den[0]
+    den = den / den[0]
+    n = len(den) - 1
+    D = np.array([[num[0]]])
+    if n == 0:  # a static gain: no states
+        return Lti(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), D)
+    A = np.eye(n, k=-1)
+    A[0] = -den[1:]
+    B = np.eye(n, 1)
+    C = (num[1:] - num[0] * den[1:]).reshape(1, n)
     states = tuple(f"{name}_x{i}" for i in range(n)) if name else ()
-    return Lti(
-        np.atleast_2d(A).reshape(n, n),
-        np.atleast_2d(B).reshape(n, 1),
-        np.atleast_2d(C).reshape(1, n),
-        np.atleast_2d(D).reshape(1, 1),
-        states=states,
-    )
+    return Lti(A, B, C, D, states=states)
 
 
 def lower_lft(plant: Lti, controller: Lti, n_u: int, n_y: int) -> Lti:

@@ -1,0 +1,36 @@
+"""Transfer-function realization: the state-space model must have the same response."""
+
+import numpy as np
+import pytest
+
+from sea_hinf.lti import tf_to_lti
+
+TRANSFER_FUNCTIONS = [
+    ([1.0], [0.2, 49.0, 3000.0]),  # the paper's P_des at k_des 3000
+    ([300000.0], [0.1, 1.0]),  # the paper's W_error
+    ([1.0, 2.0, 3.0], [4.0, 5.0, 6.0]),  # biproper: feedthrough
+    ([0.0, 0.0, 1.0], [1e-3, 0.3, 60.0, 3000.0]),  # leading zeros, third order
+    ([0.0], [1.0, 2.0]),  # zero numerator
+]
+
+
+@pytest.mark.parametrize(("num", "den"), TRANSFER_FUNCTIONS)
+def test_realization_has_the_transfer_functions_response(num, den):
+    system = tf_to_lti(np.array(num), np.array(den), "g")
+    omega = np.logspace(-2, 5, 40)
+    expected = np.polyval(num, 1j * omega) / np.polyval(den, 1j * omega)
+    got = system.freqresp(omega)[:, 0, 0]
+    np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-15)
+    assert system.order == len(np.trim_zeros(den, "f")) - 1
+    assert all(name.startswith("g_x") for name in system.states)
+
+
+def test_static_gain_has_no_states():
+    system = tf_to_lti(np.array([6.0]), np.array([2.0]))
+    assert system.order == 0
+    assert system.D[0, 0] == 3.0
+
+
+def test_improper_transfer_function_is_rejected():
+    with pytest.raises(ValueError, match="improper"):
+        tf_to_lti(np.array([1.0, 0.0, 0.0]), np.array([1.0, 1.0]))
