@@ -18,11 +18,13 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from sea_hinf.errors import SpecError, SpecIssue
-from sea_hinf.spec import Spec
+from sea_hinf.spec import MAX_NAME_LENGTH, NAME_PATTERN, Spec
 
 LineMap = dict[tuple, int]
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 SPEC_SUFFIXES = (".yaml", ".yml")
+MAX_NODES = 100_000
+"""Most values a spec's YAML may expand to: aliases can blow a small file up exponentially."""
 
 
 def load_spec(path: str | Path) -> Spec:
@@ -84,7 +86,9 @@ def spec_json_schema() -> dict:
     """
     schema = Spec.model_json_schema()
     schema["required"] = [key for key in schema["required"] if key != "name"]
-    schema["properties"]["name"]["description"] += " Default: the spec file's stem."
+    name = schema["properties"]["name"]
+    name["description"] += " Default: the spec file's stem."
+    name.update(pattern=NAME_PATTERN.pattern, maxLength=MAX_NAME_LENGTH)
     schema["title"] = "seahinf design spec"
     return {"$schema": "https://json-schema.org/draft/2020-12/schema", **schema}
 
@@ -145,9 +149,18 @@ def _parse_yaml(text: str, source: str | None) -> tuple[Any, LineMap]:
         if duplicates:
             raise SpecError(duplicates, source)
         return loader.construct_document(node), lines
+    except _ShapeError as exc:
+        raise SpecError([exc.issue], source) from None
+    except RecursionError:
+        raise SpecError(
+            [SpecIssue("", "the YAML is nested too deeply to be a spec")], source
+        ) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         message = f"YAML syntax error: {exc.problem or exc.context}"
+        start = exc.context_mark
+        if exc.problem and exc.context and start and mark and start.line != mark.line:
+            message += f" ({exc.context} that starts on line {start.line + 1})"
         raise SpecError([SpecIssue("", message, mark.line + 1 if mark else None)], source) from None
     except yaml.YAMLError as exc:
         raise SpecError([SpecIssue("", f"YAML error: {exc}")], source) from None
@@ -155,11 +168,38 @@ def _parse_yaml(text: str, source: str | None) -> tuple[Any, LineMap]:
         loader.dispose()
 
 
-def _map_lines(node: yaml.Node, path: tuple, lines: LineMap, duplicates: list[SpecIssue]) -> None:
-    lines[path] = node.start_mark.line + 1
+class _ShapeError(Exception):
+    """YAML that is well-formed but cannot be a spec: recursive, huge, or non-name keys."""
+
+    def __init__(self, issue: SpecIssue) -> None:
+        self.issue = issue
+
+
+def _map_lines(
+    node: yaml.Node,
+    path: tuple,
+    lines: LineMap,
+    duplicates: list[SpecIssue],
+    parents: frozenset[int] = frozenset(),
+) -> None:
+    line = node.start_mark.line + 1
+    if id(node) in parents:
+        raise _ShapeError(SpecIssue(_render_path(path), "a YAML alias refers to itself", line))
+    if len(lines) > MAX_NODES:
+        raise _ShapeError(
+            SpecIssue("", f"the YAML expands to more than {MAX_NODES} values (through aliases?)")
+        )
+    lines[path] = line
+    parents = parents | {id(node)}
     if isinstance(node, yaml.MappingNode):
         seen: set = set()
         for key_node, value_node in node.value:
+            if not isinstance(key_node, yaml.ScalarNode):
+                raise _ShapeError(
+                    SpecIssue(
+                        _render_path(path), "keys must be plain names", key_node.start_mark.line + 1
+                    )
+                )
             key = key_node.value
             if key in seen:
                 duplicates.append(
@@ -169,10 +209,10 @@ def _map_lines(node: yaml.Node, path: tuple, lines: LineMap, duplicates: list[Sp
                 )
             seen.add(key)
             lines[(*path, key, "<key>")] = key_node.start_mark.line + 1
-            _map_lines(value_node, (*path, key), lines, duplicates)
+            _map_lines(value_node, (*path, key), lines, duplicates, parents)
     elif isinstance(node, yaml.SequenceNode):
         for index, item in enumerate(node.value):
-            _map_lines(item, (*path, index), lines, duplicates)
+            _map_lines(item, (*path, index), lines, duplicates, parents)
 
 
 def _issues_from(exc: ValidationError, lines: LineMap) -> list[SpecIssue]:
@@ -181,7 +221,7 @@ def _issues_from(exc: ValidationError, lines: LineMap) -> list[SpecIssue]:
         loc = tuple(p for p in error["loc"] if isinstance(p, int) or _IDENT.match(str(p)))
         path = _render_path(loc)
         message = _message(error, loc)
-        line = _line(lines, loc, key=error["type"] == "extra_forbidden")
+        line = _line(lines, loc)
         if path in issues:
             previous = issues[path]
             if message not in previous.message:
@@ -200,17 +240,24 @@ def _message(error: dict, loc: tuple) -> str:
     if kind == "value_error":
         return str(error["ctx"]["error"]) if "ctx" in error else error["msg"]
     if kind in ("float_parsing", "int_parsing", "float_type", "int_type"):
-        return f"expected a number, got {error['input']!r}"
+        return f"expected a number, got {_shown(error['input'])}"
+    if kind in ("model_type", "dict_type", "model_attributes_type"):
+        return f"expected a mapping of fields (key: value), got {_shown(error['input'])}"
     if kind == "finite_number":
-        return f"must be a finite number, got {error['input']!r}"
+        return f"must be a finite number, got {_shown(error['input'])}"
     if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
         op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
               "less_than_equal": "<="}[kind]  # fmt: skip
         bound = next(iter(error["ctx"].values()))
-        return f"must be {op} {bound:g}, got {error['input']!r}"
+        return f"must be {op} {bound:g}, got {_shown(error['input'])}"
     if kind == "literal_error":
         return f"{error['input']!r} is not a known signal; expected {error['ctx']['expected']}"
     return error["msg"][0].lower() + error["msg"][1:]
+
+
+def _shown(value: Any) -> str:
+    text = "nothing" if value is None else repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _suggestion(loc: tuple) -> str:
@@ -233,14 +280,12 @@ def _is_model(annotation: Any) -> bool:
     return isinstance(annotation, type) and issubclass(annotation, BaseModel)
 
 
-def _line(lines: LineMap | None, loc: tuple, key: bool = False) -> int | None:
-    if not lines:
-        return None
-    if key and (*loc, "<key>") in lines:
-        return lines[(*loc, "<key>")]
+def _line(lines: LineMap | None, loc: tuple) -> int | None:
+    """Return the line of the field's key (or of its value, for list items), else a parent's."""
     for end in range(len(loc), -1, -1):
-        if loc[:end] in lines:
-            return lines[loc[:end]]
+        for where in ((*loc[:end], "<key>"), loc[:end]):
+            if lines and where in lines:
+                return lines[where]
     return None
 
 

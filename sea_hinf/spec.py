@@ -14,10 +14,17 @@ from __future__ import annotations
 
 import difflib
 import re
-from typing import Annotated, Literal
+from typing import Annotated, Literal, get_args
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 STATE_NAMES = ("motor_position", "motor_velocity", "link_position", "link_velocity")
 """The SEA states in the paper's order; index i is column i of W_out and W_sense."""
@@ -54,6 +61,18 @@ class StrictModel(BaseModel):
     """Base of all spec sections: unknown keys and non-finite numbers are rejected."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _reject_booleans(cls, value: object, info: ValidationInfo) -> object:
+        # YAML 1.1 reads yes/no/on/off as booleans, which pydantic would take as 1 and 0.
+        field = cls.model_fields.get(info.field_name or "")
+        if field is not None and _contains_bool(value) and not _allows_bool(field.annotation):
+            raise ValueError(
+                f"expected a number, got {value!r} (YAML reads yes/no/on/off/true/false "
+                "as booleans)"
+            )
+        return value
 
 
 class TransferFunction(StrictModel):
@@ -400,6 +419,7 @@ class Baseline(StrictModel):
 
 
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
+MAX_NAME_LENGTH = 100
 
 
 class Spec(StrictModel):
@@ -421,7 +441,7 @@ class Spec(StrictModel):
     @field_validator("name")
     @classmethod
     def _check_name(cls, value: str) -> str:
-        if not NAME_PATTERN.match(value) or len(value) > 100:
+        if not NAME_PATTERN.match(value) or len(value) > MAX_NAME_LENGTH:
             raise ValueError(
                 "must start with a letter or digit and contain only letters, digits, '.', '_' "
                 "and '-' (at most 100 characters): it names the output folder"
@@ -445,6 +465,16 @@ class Spec(StrictModel):
 
 def _is_number(value: object) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _contains_bool(value: object) -> bool:
+    if isinstance(value, list):
+        return any(_contains_bool(v) for v in value)
+    return isinstance(value, bool)
+
+
+def _allows_bool(annotation: object) -> bool:
+    return annotation is bool or any(_allows_bool(a) for a in get_args(annotation))
 
 
 def _check_signal_name(name: str) -> None:

@@ -1,0 +1,11 @@
+# expect: {file}:8: actuator.link_mass: duplicate key
+# schema: not structural (only the loader's checks catch it)
+actuator:
+  spring_stiffness: 5500
+  link_damping: 0
+  motor_damping: 10
+  link_mass: 0.2
+  link_mass: 0.3
+  motor_mass: 0.45
+  max_force: 22
+target: {mass: 0.2, damping: 49, stiffness: 3000}

@@ -1,0 +1,2 @@
+# expect: {file}: the spec is empty
+# schema: rejects

@@ -1,0 +1,11 @@
+# expect: {file}:11: synthesis: gamma_min must be smaller than gamma_max
+# schema: not structural (only the loader's checks catch it)
+actuator:
+  spring_stiffness: 5500
+  link_damping: 0
+  motor_damping: 10
+  link_mass: 0.2
+  motor_mass: 0.45
+  max_force: 22
+target: {mass: 0.2, damping: 49, stiffness: 3000}
+synthesis: {gamma_min: 10, gamma_max: 1}

@@ -1,0 +1,10 @@
+# expect: {file}:4: actuator.spring_stiffness: must be <= 1e+09, got '1.0e300'
+# schema: rejects
+actuator:
+  spring_stiffness: 1.0e300
+  link_damping: 0
+  motor_damping: 10
+  link_mass: 0.2
+  motor_mass: 0.45
+  max_force: 22
+target: {mass: 0.2, damping: 49, stiffness: 3000}

@@ -1,0 +1,9 @@
+# expect: {file}:3: target: required field is missing
+# schema: rejects
+actuator:
+  spring_stiffness: 5500
+  link_damping: 0
+  motor_damping: 10
+  link_mass: 0.2
+  motor_mass: 0.45
+  max_force: 22

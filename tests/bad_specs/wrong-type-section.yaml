@@ -1,0 +1,10 @@
+# expect: {file}:10: target: expected a mapping of fields (key: value), got 3000
+# schema: rejects
+actuator:
+  spring_stiffness: 5500
+  link_damping: 0
+  motor_damping: 10
+  link_mass: 0.2
+  motor_mass: 0.45
+  max_force: 22
+target: 3000
