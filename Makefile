@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)  ## design and compare the paper's three cases into out/
-	$(BIN)/seahinf synth --out out
+	$(BIN)/seahinf compare --out out
 
 test: $(STAMP)  ## lint, then the test suite
 	$(BIN)/ruff check .

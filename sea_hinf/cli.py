@@ -8,6 +8,7 @@ traceback unless ``--debug`` is given.
 
 from __future__ import annotations
 
+import shutil
 import sys
 import traceback
 from collections.abc import Callable
@@ -253,6 +254,80 @@ def comparison_line(comparison) -> str:
                 f"{m.overshoot * 100:.2f} %, peak force {m.peak_force:.3g} N"
             )
     return f"{comparison.spec.name}: " + ("; ".join(parts) or "no controller")
+
+
+@app.command()
+def batch(
+    paths: Annotated[
+        list[Path],
+        typer.Argument(
+            help="Spec files, and folders searched for *.yaml/*.yml at any depth.",
+            show_default=False,
+        ),
+    ],
+    out: OutOption = Path("out"),
+    jobs: Annotated[
+        int | None,
+        typer.Option("--jobs", "-j", min=1, help="Specs run at once. Default: all cores."),
+    ] = None,
+    timeout: Annotated[
+        float,
+        typer.Option(
+            "--timeout", min=0, help="Per-spec limit, s; its worker is killed after it (0: none)."
+        ),
+    ] = 600.0,
+    no_plots: Annotated[
+        bool,
+        typer.Option("--no-plots", help="Skip the PNG plots: several times faster per spec."),
+    ] = False,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler",
+            help="Run on this Dask scheduler (e.g. tcp://host:8786) instead of local "
+            "processes; needs seahinf[distributed].",
+            show_default=False,
+        ),
+    ] = None,
+    force: ForceOption = False,
+    debug: DebugOption = False,
+) -> None:
+    """Design every spec below PATHS in parallel, check its requirements, summarize.
+
+    Writes OUT/<name>/ per spec (as synth does) and OUT/summary.json, summary.md and
+    junit.xml. Exit code: 0 all passed; 1 a synthesis failed, a requirement was missed,
+    a spec crashed or timed out; 2 a spec was invalid; 130 interrupted (Ctrl-C).
+
+    Example: seahinf batch specs/ designs/ --out out --jobs 2
+    """
+    from sea_hinf.batch import BatchOptions, run_batch, summary_document
+    from sea_hinf.outputs.summary import render_outcome_line, render_progress, render_table
+
+    live = sys.stdout.isatty()
+
+    def progress(outcome, outcomes, total: int) -> None:
+        if live:
+            typer.echo("\r" + render_progress([o.status for o in outcomes], total), nl=False)
+        else:
+            typer.echo(render_outcome_line(outcome.as_dict(), len(outcomes), total))
+
+    def body() -> int:
+        settings = {"jobs": jobs} if jobs else {}
+        options = BatchOptions(
+            out=out, timeout=timeout or None, force=force, plots=not no_plots,
+            scheduler=scheduler, **settings,
+        )  # fmt: skip
+        result = run_batch(paths, options, progress)
+        if live:
+            typer.echo()
+        width = shutil.get_terminal_size().columns
+        typer.echo(render_table(summary_document(result), width))
+        typer.echo(f"summary: {out / 'summary.md'}, {out / 'summary.json'}, {out / 'junit.xml'}")
+        if result.interrupted:
+            typer.echo("interrupted: specs marked not_run did not run", err=True)
+        return result.exit_code()
+
+    run_guarded(body, debug)
 
 
 def summary_line(result) -> str:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 from sea_hinf.baseline import BASELINE_SENSORS, BaselineGains, build_baseline, compute_gains
@@ -21,6 +22,7 @@ from sea_hinf.plant import (
     build_generalized_plant,
     build_physical_loop_plant,
 )
+from sea_hinf.requirements import Check, check_requirements
 from sea_hinf.simulate import StepMetrics, StepResponse, measure_step, simulate_step
 from sea_hinf.spec import Spec
 from sea_hinf.synthesis import SynthesisResult, check_assumptions, synthesize
@@ -62,6 +64,11 @@ class Design:
     def controller(self) -> Lti:
         """The verified controller ``u = K y``."""
         return self.synthesis.controller
+
+    @cached_property
+    def checks(self) -> list[Check]:
+        """The spec's requirements applied to this design (computed on first use)."""
+        return check_requirements(self)
 
     @property
     def metrics(self) -> StepMetrics:
@@ -217,8 +224,13 @@ def check_spec(spec: Spec) -> None:
     check_assumptions(build_generalized_plant(spec))
 
 
-def write_design(design: Design, out_root: Path, force: bool = False) -> Path:
-    """Write the design's folder ``out_root/<spec name>`` atomically; return its path."""
+def write_design(
+    design: Design, out_root: Path, force: bool = False, plots: bool = True
+) -> Path:
+    """Write the design's folder ``out_root/<spec name>`` atomically; return its path.
+
+    ``plots=False`` leaves out the PNG plots, which take most of the time of a design.
+    """
     folder = Path(out_root) / design.spec.name
-    write_folder_atomically(folder, lambda tmp: write_design_files(design, tmp), force)
+    write_folder_atomically(folder, lambda tmp: write_design_files(design, tmp, plots), force)
     return folder

@@ -418,6 +418,50 @@ class Baseline(StrictModel):
     )
 
 
+class Requirements(StrictModel):
+    """Pass/fail limits on a finished design, checked by ``synth`` and ``batch``.
+
+    Checked after synthesis and simulation (see :mod:`sea_hinf.requirements`); a missed one
+    makes the run exit with code 1, so CI fails when a design no longer meets its limits.
+    Every field is optional and a field left out is not checked, except ``max_peak_force``,
+    which defaults to the actuator's ``max_force`` (raise it to accept saturating designs).
+    """
+
+    max_gamma: Positive | None = Field(
+        None,
+        description="Largest accepted verified closed-loop H-infinity norm (the achieved "
+        "gamma of the weighted loop), 1. Bounds the weighted matching error for any F_ext.",
+    )
+    max_tracking_error: Positive | None = Field(
+        None,
+        description="Largest accepted max |q - q_des| during the step, relative to the "
+        "desired static deflection, 1 (0.1 = 10 %).",
+    )
+    max_overshoot: NonNegative | None = Field(
+        None, description="Largest accepted step overshoot of q, relative, 1 (0.05 = 5 %)."
+    )
+    max_settling_time: Positive | None = Field(
+        None,
+        description="Latest accepted settling time of q into simulation.settling_band, s; a "
+        "step that does not settle within simulation.duration misses it.",
+    )
+    max_peak_force: Positive | None = Field(
+        None,
+        description="Largest accepted peak motor force |u| during the step, N. Default: the "
+        "actuator's max_force, so a design that would saturate the motor fails.",
+    )
+    passive: bool = Field(
+        False,
+        description="Require a passive rendered impedance (the loop as seen from F_ext is "
+        "positive real), so the actuator stays stable against any passive environment.",
+    )
+    min_sample_rate: Positive | None = Field(
+        None,
+        description="Loop rate the controller must still work at, Hz: sampled at this rate "
+        "the closed loop must stay stable. Set it to the rate of the target hardware.",
+    )
+
+
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 MAX_NAME_LENGTH = 100
 
@@ -434,6 +478,9 @@ class Spec(StrictModel):
     weights: Weights = Field(default_factory=Weights)
     synthesis: Synthesis = Field(default_factory=Synthesis)
     simulation: Simulation = Field(default_factory=Simulation)
+    requirements: Requirements = Field(
+        default_factory=Requirements, description="Limits checked on the result."
+    )
     baseline: Baseline = Field(
         default_factory=Baseline, description="The passivity-based controller of compare."
     )
@@ -456,6 +503,10 @@ class Spec(StrictModel):
             # Fill the documented default so that the spec echo shows the value used.
             weights = self.weights.model_copy(update={"control": 1.0 / self.actuator.max_force})
             object.__setattr__(self, "weights", weights)
+        if self.requirements.max_peak_force is None:
+            update = {"max_peak_force": self.actuator.max_force}
+            requirements = self.requirements.model_copy(update=update)
+            object.__setattr__(self, "requirements", requirements)
         return self
 
     def echo(self) -> dict:

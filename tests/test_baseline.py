@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from sea_hinf.analysis.passivity import assess_passivity
 from sea_hinf.baseline import compute_gains
 from sea_hinf.errors import BaselineUnavailableError, SpecError
 from sea_hinf.loading import spec_from_data
@@ -63,20 +64,10 @@ def test_rendered_impedance_is_stable_with_target_stiffness_and_damping(k_des, r
 @pytest.mark.parametrize("k_des", RENDERABLE)
 @pytest.mark.parametrize("ratio", [1.0, 0.1, 0.02])
 def test_rendered_impedance_is_passive(k_des, ratio):
-    """The baseline's guarantee: F_ext -> link velocity is positive real for k_des < k.
-
-    The test's own check, independent of the code under test: stability plus
-    Re Y(jw) >= 0 on a dense grid spanning every pole of the loop, and the sign of the
-    high-frequency asymptote Y ~ 1/(m_L s), whose real part tends to 0 from above.
-    """
+    """The baseline's guarantee: F_ext -> link velocity is positive real for k_des < k."""
     spec = spec_with(3000, target={"stiffness": k_des}, baseline={"inertia_ratio": ratio})
-    loop = design_baseline(spec).evaluation.loop
-    admittance = loop.select(outputs=["link_velocity"], inputs=["F_ext"])
-    assert admittance.is_stable()
-    magnitudes = np.abs(admittance.poles())
-    omega = np.logspace(np.log10(magnitudes.min()) - 3, np.log10(magnitudes.max()) + 3, 20000)
-    response = admittance.freqresp(omega)[:, 0, 0]
-    assert np.min(response.real) >= -1e-9 * np.max(np.abs(response))
+    result = assess_passivity(design_baseline(spec).evaluation.loop)
+    assert result.stable and result.passive, result.negative_bands
 
 
 def test_default_ratio_gives_the_closest_soft_rendering():

@@ -15,12 +15,16 @@ if TYPE_CHECKING:
     from sea_hinf.pipeline import Design
 
 
-def write_design_files(design: Design, folder: Path) -> dict:
-    """Write everything about ``design`` into the existing empty ``folder``; return the report."""
-    report = build_report(design)
+def write_design_files(design: Design, folder: Path, plots: bool = True) -> dict:
+    """Write everything about ``design`` into the existing empty ``folder``; return the report.
+
+    ``plots=False`` skips the PNG plots (most of the time of a design; batch sweeps).
+    """
+    report = build_report(design, plots)
     write_controller(design.controller, folder)
     write_report(report, folder)
-    write_design_plots(design, folder)
+    if plots:
+        write_design_plots(design, folder)
     return report
 
 

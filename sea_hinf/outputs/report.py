@@ -43,8 +43,11 @@ def poles_document(poles: np.ndarray) -> list[list[float]]:
     return [[float(p.real), float(p.imag)] for p in poles]
 
 
-def build_report(design: Design) -> dict:
-    """Return everything a user needs to trust the design, as plain data."""
+def build_report(design: Design, plots: bool = True) -> dict:
+    """Return everything a user needs to trust the design, as plain data.
+
+    ``plots=False``: the report lists no plots (they were not written).
+    """
     spec, syn, ev = design.spec, design.synthesis, design.evaluation
     controller_poles = syn.controller.poles()
     closed_poles = syn.closed_loop.poles()
@@ -96,8 +99,27 @@ def build_report(design: Design) -> dict:
         },
         "closed_loop": {"poles": poles_document(physical_poles)},
         "step": metrics_document(ev.metrics),
-        "plots": list(PLOTS),
+        "requirements": {
+            "met": all(check.passed for check in design.checks),
+            "checks": [check.as_dict() for check in design.checks],
+        },
+        "plots": list(PLOTS) if plots else [],
     }
+
+
+def requirements_markdown(requirements: dict) -> list[str]:
+    """Return the lines of the requirements table (measured, limit, verdict per check)."""
+    verdict = "all met" if requirements["met"] else "**MISSED**"
+    lines = ["## Requirements", "", f"Verdict: {verdict}.", ""]
+    lines += ["| requirement | measured | limit | unit | result |", "|---|---|---|---|---|"]
+    for check in requirements["checks"]:
+        measured, limit = (
+            v if isinstance(v, bool) or v is None else f"{v:.4g}"
+            for v in (check["measured"], check["limit"])
+        )
+        result = "pass" if check["passed"] else "**FAIL**"
+        lines.append(f"| {check['name']} | {measured} | {limit} | {check['unit']} | {result} |")
+    return [*lines, ""]
 
 
 def write_report(report: dict, folder: Path) -> None:
@@ -162,6 +184,7 @@ def render_markdown(report: dict) -> str:
         f"| peak motor force | {step['peak_force_N']:.4g} N "
         f"({step['peak_force_share_of_max'] * 100:.3g} % of max) |",
         "",
+        *requirements_markdown(report["requirements"]),
         "## Plots",
         "",
     ]

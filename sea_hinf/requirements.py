@@ -1,0 +1,119 @@
+"""Pass/fail checks of a finished design against its spec's ``requirements:`` section.
+
+``seahinf synth`` reports them and ``seahinf batch`` turns them into CI verdicts: a spec
+whose design exists but misses a limit is *missed*, exit code 1. Each check records the
+measured value, the limit and the verdict, so that a report says by how much it missed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from sea_hinf.analysis.discretization import assess_sampling
+from sea_hinf.analysis.passivity import assess_passivity
+
+if TYPE_CHECKING:  # the pipeline calls this module; it only reads the design it is given
+    from sea_hinf.pipeline import Design
+
+
+@dataclass(frozen=True)
+class Check:
+    """One requirement applied to one design.
+
+    Attributes
+    ----------
+    name
+        The requirement's field in the spec, e.g. ``max_overshoot``.
+    measured
+        What the design achieved; None when it has no value (a step that never settles).
+    limit
+        The bound ``measured`` is held to (``True`` for a required property such as
+        passivity).
+    unit
+        Unit of ``measured`` and ``limit`` (``1`` for ratios, ``bool`` for properties).
+    passed
+        Whether the design meets it.
+    upper
+        True when ``limit`` is an upper bound on ``measured``.
+    detail
+        What was measured, when the name alone does not say it.
+    """
+
+    name: str
+    measured: float | bool | None
+    limit: float | bool
+    unit: str
+    passed: bool
+    upper: bool = True
+    detail: str = ""
+
+    def describe(self) -> str:
+        """Return e.g. ``max_peak_force: 9.83 N > limit 5 N``, for messages and JUnit."""
+        note = f" ({self.detail})" if self.detail else ""
+        if self.unit == "bool":
+            return f"{self.name}: {'yes' if self.measured else 'no'} (required: yes){note}"
+        unit = "" if self.unit == "1" else f" {self.unit}"
+        if self.measured is None:
+            return f"{self.name}: none (limit {self.limit:.4g}{unit}){note}"
+        op = ("<=" if self.upper else ">=") if self.passed else (">" if self.upper else "<")
+        return f"{self.name}: {self.measured:.4g}{unit} {op} limit {self.limit:.4g}{unit}{note}"
+
+    def as_dict(self) -> dict:
+        """Return the check as plain data for report.json and summary.json."""
+        return {
+            "name": self.name,
+            "measured": self.measured,
+            "limit": self.limit,
+            "unit": self.unit,
+            "passed": self.passed,
+            "detail": self.detail,
+        }
+
+
+def check_requirements(design: Design) -> list[Check]:
+    """Return one :class:`Check` per requirement the spec sets, in the spec's field order.
+
+    ``max_peak_force`` is always checked (its default is the actuator's ``max_force``).
+    ``passive`` tests the rendered admittance F_ext -> link velocity of the physical loop
+    (:func:`~sea_hinf.analysis.passivity.assess_passivity`); ``min_sample_rate`` closes
+    the designed controller, Tustin-discretized, around the ZOH-sampled SEA at that rate
+    (:func:`~sea_hinf.analysis.discretization.assess_sampling`) and asks for a stable loop.
+    """
+    req = design.spec.requirements
+    metrics = design.evaluation.metrics
+    checks: list[Check] = []
+    upper_limits = (
+        ("max_gamma", design.synthesis.norm, "1"),
+        ("max_tracking_error", metrics.max_tracking_error, "1"),
+        ("max_overshoot", metrics.overshoot, "1"),
+        ("max_settling_time", metrics.settling_time, "s"),
+        ("max_peak_force", metrics.peak_force, "N"),
+    )
+    for name, measured, unit in upper_limits:
+        limit = getattr(req, name)
+        if limit is not None:
+            passed = measured is not None and measured <= limit
+            checks.append(Check(name, measured, limit, unit, passed))
+    if req.passive:
+        result = assess_passivity(design.evaluation.loop)
+        detail = (
+            f"min Re Y(jw) = {result.min_real:.3g} (m/s)/N at {result.at_frequency:.4g} rad/s"
+            if result.stable
+            else "the admittance F_ext -> link velocity is unstable"
+        )
+        checks.append(Check("passive", result.passive, True, "bool", result.passive, True, detail))
+    if req.min_sample_rate is not None:
+        sampled = assess_sampling(design.spec, design.controller, req.min_sample_rate)
+        detail = (
+            f"spectral radius of the loop sampled at {req.min_sample_rate:g} Hz, "
+            f"{sampled.method}; stable below 1"
+        )
+        radius = sampled.spectral_radius
+        checks.append(Check("min_sample_rate", radius, 1.0, "1", sampled.stable, True, detail))
+    return checks
+
+
+def missed_requirements(checks: list[Check]) -> list[Check]:
+    """Return the checks that failed."""
+    return [check for check in checks if not check.passed]

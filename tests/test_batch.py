@@ -1,0 +1,264 @@
+"""``seahinf batch`` end to end: verdicts, isolation, summaries, determinism, interruption."""
+
+from __future__ import annotations
+
+import faulthandler
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+import sea_hinf.batch as batch_module
+from sea_hinf.batch import BatchOptions, BatchResult, SpecOutcome, prepare_jobs, run_batch
+from sea_hinf.cli import app
+from sea_hinf.outputs.summary import render_progress
+from tests.conftest import ROOT, SPECS
+
+runner = CliRunner()
+PAPER = ("paper-k300", "paper-k3000", "paper-k4500")
+DETERMINISTIC = ("controller.json", "report.json")
+
+
+def write_spec(folder: Path, file: str, name: str, extra: str = "", source: str = "paper-k300"):
+    """Write a paper spec under another name, with YAML appended."""
+    text = (SPECS / f"{source}.yaml").read_text().replace(f"name: {source}", f"name: {name}")
+    path = folder / file
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text + extra)
+    return path
+
+
+@pytest.fixture(scope="module")
+def mixed_batch(tmp_path_factory):
+    """Paper specs, a spec missing a requirement, a broken one and a duplicate name."""
+    specs = tmp_path_factory.mktemp("specs")
+    for name in PAPER:
+        shutil.copy(SPECS / f"{name}.yaml", specs)
+    write_spec(specs, "strict.yml", "strict", "requirements:\n  max_tracking_error: 0.001\n",
+               source="paper-k3000")  # fmt: skip
+    (specs / "broken.yaml").write_text("name: broken\nactuator: [1, 2\n")
+    write_spec(specs, "more/again.yaml", "paper-k300")
+    (specs / "notes.txt").write_text("not a spec")
+    out = tmp_path_factory.mktemp("out")
+    result = runner.invoke(
+        app, ["batch", str(specs), "--out", str(out), "--jobs", "2", "--no-plots"]
+    )
+    return specs, out, result
+
+
+def test_mixed_batch_exit_code_2_and_outputs_for_every_valid_spec(mixed_batch):
+    _, out, result = mixed_batch
+    assert result.exit_code == 2, result.output
+    for folder in ("paper-k300~1", "paper-k300~2", "paper-k3000", "paper-k4500", "strict"):
+        report = json.loads((out / folder / "report.json").read_text())
+        assert report["verification"]["closed_loop_stable"]
+        assert (out / folder / "controller.json").is_file()
+    assert not (out / "broken").exists()
+    assert not list(out.glob(".*.tmp"))
+
+
+def test_junit_names_every_spec_and_why(mixed_batch):
+    _, out, _ = mixed_batch
+    suite = ET.parse(out / "junit.xml").getroot().find("testsuite")
+    cases = {case.get("name"): case for case in suite.iter("testcase")}
+    assert set(cases) == {"broken", "paper-k300~1", "paper-k300~2", "paper-k3000",
+                          "paper-k4500", "strict"}  # fmt: skip
+    assert (suite.get("tests"), suite.get("failures"), suite.get("errors")) == ("6", "1", "1")
+    failure = cases["strict"].find("failure")
+    assert failure.get("type") == "missed" and "max_tracking_error" in failure.get("message")
+    error = cases["broken"].find("error")
+    assert error.get("type") == "invalid" and "YAML syntax error" in error.get("message")
+    for name in ("paper-k3000", "paper-k4500", "paper-k300~1"):
+        assert len(cases[name]) == 0  # passed: no failure, error or skipped element
+
+
+def test_summary_files_and_terminal_output(mixed_batch):
+    specs, out, result = mixed_batch
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["exit_code"] == 2 and not summary["interrupted"]
+    assert summary["counts"] == {"passed": 4, "failed": 0, "missed": 1, "invalid": 1,
+                                 "crashed": 0, "timeout": 0, "not_run": 0}  # fmt: skip
+    by_label = {s["label"]: s for s in summary["specs"]}
+    assert by_label["strict"]["status"] == "missed"
+    assert [c["name"] for c in by_label["strict"]["checks"] if not c["passed"]] == [
+        "max_tracking_error"
+    ]
+    shared = by_label["paper-k300~1"]  # sorted by resolved path: more/ before paper-k300
+    assert shared["source"] == str(specs / "more" / "again.yaml")
+    assert "shared by" in shared["note"]
+    markdown = (out / "summary.md").read_text()
+    assert "[strict](strict/report.md) | missed" in markdown
+    # not a terminal: one plain line per finished spec, then the table
+    assert result.output.count("[") >= 6 and "] missed strict (" in result.output
+    assert "6 specs: 4 passed, 1 missed, 1 invalid; exit code 2" in result.output
+
+
+def test_same_spec_same_bytes_whatever_the_job_count(mixed_batch, tmp_path):
+    specs, parallel, _ = mixed_batch
+    options = BatchOptions(out=tmp_path, jobs=1, plots=False)
+    result = run_batch([specs / "paper-k4500.yaml", specs / "paper-k3000.yaml"], options)
+    assert result.exit_code() == 0
+    for name in ("paper-k3000", "paper-k4500"):
+        for file in DETERMINISTIC:
+            assert (tmp_path / name / file).read_bytes() == (parallel / name / file).read_bytes()
+
+
+def test_batch_writes_what_synth_writes(tmp_path):
+    runner.invoke(app, ["synth", str(SPECS / "paper-k300.yaml"), "--out", str(tmp_path / "s")])
+    result = runner.invoke(
+        app, ["batch", str(SPECS / "paper-k300.yaml"), "--out", str(tmp_path / "b")]
+    )
+    assert result.exit_code == 0, result.output
+    synth, batch = tmp_path / "s" / "paper-k300", tmp_path / "b" / "paper-k300"
+    assert sorted(p.name for p in batch.iterdir()) == sorted(p.name for p in synth.iterdir())
+    for file in DETERMINISTIC:
+        assert (batch / file).read_bytes() == (synth / file).read_bytes()
+
+
+def misbehave(monkeypatch):
+    """Make the design of specs named hang/segfault/bug misbehave (in the forked workers)."""
+    real = batch_module.design
+
+    def design(spec):
+        if spec.name == "hang":
+            time.sleep(60)
+        if spec.name == "segfault":
+            faulthandler.disable()  # pytest's traceback dump would only clutter the log
+            os.kill(os.getpid(), signal.SIGSEGV)
+        if spec.name == "bug":
+            raise ZeroDivisionError("injected")
+        return real(spec)
+
+    monkeypatch.setattr(batch_module, "design", design)
+
+
+def test_timeout_kills_the_stuck_worker_and_the_rest_runs(monkeypatch, tmp_path):
+    misbehave(monkeypatch)
+    specs = [write_spec(tmp_path, "hang.yaml", "hang"), SPECS / "paper-k300.yaml"]
+    started = time.monotonic()
+    result = run_batch(specs, BatchOptions(out=tmp_path / "out", jobs=2, timeout=1.0, plots=False))
+    assert time.monotonic() - started < 30  # the sleeping worker did not run its 60 s
+    assert [o.status for o in result.outcomes] == ["timeout", "passed"]
+    assert "timeout of 1 s" in result.outcomes[0].message
+    assert result.exit_code() == 1
+    assert not (tmp_path / "out" / "hang").exists()
+
+
+def test_crashes_are_isolated_and_reported(monkeypatch, tmp_path):
+    misbehave(monkeypatch)
+    specs = [write_spec(tmp_path, f"{n}.yaml", n) for n in ("segfault", "bug")]
+    specs.append(SPECS / "paper-k300.yaml")
+    out = tmp_path / "out"
+    result = run_batch(specs, BatchOptions(out=out, jobs=2, plots=False))
+    segfault, bug, fine = result.outcomes
+    assert (segfault.status, bug.status, fine.status) == ("crashed", "crashed", "passed")
+    assert "killed by SIGSEGV" in segfault.message
+    assert "ZeroDivisionError: injected" in bug.message
+    assert (out / "paper-k300" / "report.json").is_file()
+    errors = ET.parse(out / "junit.xml").getroot().iter("error")
+    assert sorted(e.get("type") for e in errors) == ["crashed", "crashed"]
+
+
+def test_sigint_mid_batch_keeps_finished_outputs_and_lists_the_rest(tmp_path):
+    specs = tmp_path / "specs"
+    for i in range(5):
+        write_spec(specs, f"s{i}.yaml", f"s{i}", source="paper-k3000")
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "sea_hinf.cli", "batch", str(specs), "--out", str(out),
+               "--jobs", "1", "--no-plots"]  # fmt: skip
+    process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)  # fmt: skip
+    first = process.stdout.readline()
+    assert first.startswith("[1/5] passed"), first
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] is True
+    statuses = {s["label"]: s["status"] for s in summary["specs"]}
+    not_run = [label for label, status in statuses.items() if status == "not_run"]
+    assert not_run and set(statuses.values()) <= {"passed", "not_run"}
+    for label, status in statuses.items():
+        folder = out / label
+        if status == "passed":
+            assert json.loads((folder / "report.json").read_text())["name"] == label
+            assert json.loads((folder / "controller.json").read_text())["outputs"] == ["u"]
+        else:
+            assert not folder.exists()
+    assert not list(out.glob(".*"))  # no temporary or half-moved folders
+    skipped = list(ET.parse(out / "junit.xml").getroot().iter("skipped"))
+    assert len(skipped) == len(not_run)
+
+
+def test_dask_cluster_gives_the_same_files(mixed_batch, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    specs, local, _ = mixed_batch
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
+    ) as cluster:
+        result = runner.invoke(
+            app,
+            ["batch", str(specs / "paper-k300.yaml"), str(specs / "paper-k4500.yaml"),
+             str(specs / "strict.yml"), "--out", str(tmp_path), "--no-plots",
+             "--scheduler", cluster.scheduler_address],
+        )  # fmt: skip
+    assert result.exit_code == 1, result.output
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert [s["status"] for s in summary["specs"]] == ["passed", "passed", "missed"]
+    for folder, local_folder in (("paper-k300", "paper-k300~1"), ("paper-k4500", "paper-k4500"),
+                                 ("strict", "strict")):  # fmt: skip
+        for file in DETERMINISTIC:
+            ours, theirs = tmp_path / folder / file, local / local_folder / file
+            assert ours.read_bytes() == theirs.read_bytes()
+
+
+def test_scheduler_without_dask_is_a_clear_error(monkeypatch, tmp_path):
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)
+    result = runner.invoke(
+        app, ["batch", str(SPECS), "--out", str(tmp_path), "--scheduler", "tcp://nowhere:1"]
+    )
+    assert result.exit_code == 2
+    assert "--scheduler needs Dask" in result.output and "Traceback" not in result.output
+
+
+def test_foreign_output_folder_makes_that_spec_invalid(tmp_path):
+    (tmp_path / "paper-k300").mkdir()
+    (tmp_path / "paper-k300" / "thesis.tex").write_text("mine")
+    jobs, ended = prepare_jobs([SPECS / "paper-k300.yaml"], BatchOptions(out=tmp_path))
+    assert not jobs and ended[0].status == "invalid"
+    assert "was not written by seahinf; use --force" in ended[0].message
+
+
+def test_no_spec_files_is_bad_input(tmp_path):
+    result = runner.invoke(app, ["batch", str(tmp_path), "--out", str(tmp_path / "out")])
+    assert result.exit_code == 2 and "no *.yaml or *.yml spec files" in result.output
+
+
+@pytest.mark.parametrize(
+    ("statuses", "interrupted", "code"),
+    [
+        (["passed", "passed"], False, 0),
+        (["passed", "missed"], False, 1),
+        (["failed", "passed"], False, 1),
+        (["timeout", "crashed"], False, 1),
+        (["missed", "invalid", "failed"], False, 2),
+        (["passed", "not_run"], True, 130),
+    ],
+)
+def test_exit_codes(statuses, interrupted, code):
+    outcomes = [SpecOutcome(f"{i}.yaml", str(i), s) for i, s in enumerate(statuses)]
+    assert BatchResult(outcomes, interrupted).exit_code() == code
+
+
+def test_progress_line_counts_passed_failed_invalid():
+    line = render_progress(["passed", "passed", "invalid", "timeout"], 8, width=8)
+    assert line == "[####....] 4/8  passed 2  failed 0  invalid 1  timeout 1"

@@ -1,0 +1,143 @@
+"""``seahinf compare``: the paper's findings (Figs. 5 to 8) on computed metrics, and its files."""
+
+from __future__ import annotations
+
+import csv
+import json
+from functools import cache
+
+import pytest
+from typer.testing import CliRunner
+
+from sea_hinf.cli import app
+from sea_hinf.outputs.comparison import render_metrics_table
+from sea_hinf.pipeline import Comparison, design_baseline
+from tests.conftest import PAPER_STIFFNESS, ROOT, SPECS, paper_design, paper_spec
+
+runner = CliRunner()
+
+
+@cache
+def paper_comparison(k_des: int) -> Comparison:
+    """Both controllers of a paper case, reusing the session's cached H-infinity design."""
+    spec = paper_spec(k_des)
+    return Comparison(spec, paper_design(k_des), None, design_baseline(spec), None)
+
+
+def metrics(k_des: int):
+    comparison = paper_comparison(k_des)
+    return comparison.design.evaluation.metrics, comparison.baseline.evaluation.metrics
+
+
+def test_soft_target_both_track_closely_hinf_at_least_as_well():
+    """Fig. 5: both responses very close to the desired model."""
+    hinf, baseline = metrics(300)
+    assert hinf.max_tracking_error < 0.01 and baseline.max_tracking_error < 0.01
+    assert hinf.max_tracking_error <= baseline.max_tracking_error
+
+
+def test_stiff_target_baseline_overshoots_hinf_does_not():
+    """Fig. 6: considerable overshoot of the passivity-based controller."""
+    hinf, baseline = metrics(3000)
+    assert baseline.overshoot > 0.10
+    assert hinf.overshoot < 0.02
+
+
+def test_near_spring_target_baseline_error_dwarfs_hinf_error():
+    """Fig. 7: the H-infinity discrepancy in the rise is dwarfed by the baseline's swings."""
+    hinf, baseline = metrics(4500)
+    assert baseline.max_tracking_error >= 3 * hinf.max_tracking_error
+
+
+@pytest.mark.parametrize("k_des", PAPER_STIFFNESS)
+def test_hinf_needs_more_force_but_stays_within_the_limit(k_des):
+    """Fig. 8: higher peak force than the baseline, well inside the actuator's 22 N."""
+    hinf, baseline = metrics(k_des)
+    assert baseline.peak_force < hinf.peak_force < paper_spec(k_des).actuator.max_force
+
+
+@pytest.mark.parametrize("k_des", PAPER_STIFFNESS)
+def test_both_closed_loops_are_stable_and_reach_the_target_stiffness(k_des):
+    comparison = paper_comparison(k_des)
+    for evaluation in (comparison.design.evaluation, comparison.baseline.evaluation):
+        assert evaluation.loop.is_stable()
+        assert abs(evaluation.metrics.steady_state_error) < 0.01
+
+
+@pytest.fixture(scope="module")
+def compare_out(tmp_path_factory):
+    out = tmp_path_factory.mktemp("compare") / "out"
+    result = runner.invoke(app, ["compare", "--out", str(out)], catch_exceptions=False)
+    return out, result
+
+
+def test_compare_without_specs_runs_the_paper_cases(compare_out):
+    out, result = compare_out
+    assert result.exit_code == 0, result.output
+    names = [f"paper-k{k}" for k in PAPER_STIFFNESS]
+    assert {p.name for p in out.iterdir()} == {
+        "comparison.md", "comparison.csv", "comparison.json", "summary.png",
+        "summary_force.png", *names,
+    }  # fmt: skip
+    for name in names:
+        case = {p.name for p in (out / name).iterdir()}
+        assert {"compare_step.png", "compare_force.png", "controller.json", "report.json"} <= case
+        assert f"{name}: H-infinity max error" in result.output
+
+
+def test_compare_tables_agree_with_each_other(compare_out):
+    out, _ = compare_out
+    document = json.loads((out / "comparison.json").read_text())
+    rows = list(csv.DictReader((out / "comparison.csv").open()))
+    assert [(r["case"], r["controller"]) for r in rows] == [
+        (f"paper-k{k}", side)
+        for k in PAPER_STIFFNESS
+        for side in ("H-infinity", "passivity-based [17]")
+    ]
+    for case, pair in zip(document["cases"], zip(rows[::2], rows[1::2], strict=True), strict=True):
+        for key, row in zip(("hinf", "baseline"), pair, strict=True):
+            step = case[key]["step"]
+            assert case[key]["status"] == row["status"] == "ok"
+            assert float(row["overshoot_pct"]) == pytest.approx(step["overshoot"] * 100, abs=0.01)
+            assert float(row["peak_force_N"]) == pytest.approx(step["peak_force_N"], abs=0.01)
+    markdown = (out / "comparison.md").read_text()
+    assert "![Link position of every case](summary.png)" in markdown
+    assert "| paper-k3000 | 1/(0.2s² + 49s + 3000) | passivity-based [17] |" in markdown
+
+
+def test_unrenderable_target_is_reported_and_hinf_still_runs(tmp_path):
+    stiff = tmp_path / "stiff.yaml"
+    text = (SPECS / "paper-k4500.yaml").read_text()
+    stiff.write_text(text.replace("name: paper-k4500", "name: stiff").replace("4500 #", "8000 #"))
+    out = tmp_path / "out"
+    (out / "old-design").mkdir(parents=True)  # a synth output folder: replaced without --force
+    (out / "old-design" / "report.json").write_text("{}")
+    result = runner.invoke(app, ["compare", str(stiff), "--out", str(out)], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    assert (
+        "stiff: baseline unavailable: the passivity-based baseline cannot render" in result.output
+    )
+    case = json.loads((out / "comparison.json").read_text())["cases"][0]
+    assert case["target_static_stiffness_N_per_m"] == 8000
+    assert case["hinf"]["status"] == "ok" and case["baseline"]["status"] == "unavailable"
+    assert "only reaches stiffnesses below" in case["baseline"]["reason"]
+    assert "unavailable: the passivity-based baseline" in (out / "comparison.md").read_text()
+    assert not (out / "old-design").exists()
+
+
+def test_compare_refuses_a_foreign_folder(tmp_path):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("keep me")
+    spec = str(SPECS / "paper-k300.yaml")
+    result = runner.invoke(app, ["compare", spec, "--out", str(out)], catch_exceptions=False)
+    assert result.exit_code == 2
+    assert "was not written by seahinf; use --force" in result.output
+    assert (out / "notes.txt").read_text() == "keep me"
+
+
+def test_readme_headline_table_is_what_compare_measures(compare_out):
+    """The README's numbers are the command's own (rerun compare and copy if this fails)."""
+    out, _ = compare_out
+    table = render_metrics_table(json.loads((out / "comparison.json").read_text()))
+    assert table in (ROOT / "README.md").read_text(encoding="utf-8")

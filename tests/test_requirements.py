@@ -1,0 +1,127 @@
+"""Requirement checks: each limit compared with what the design measured, pass and fail."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from sea_hinf.analysis.passivity import assess_passivity
+from sea_hinf.analysis.timing import required_loop_rate
+from sea_hinf.errors import SpecError
+from sea_hinf.loading import spec_from_data
+from sea_hinf.outputs.report import build_report, render_markdown
+from sea_hinf.pipeline import Design
+from sea_hinf.requirements import Check, check_requirements, missed_requirements
+from tests.conftest import paper_design, paper_spec, spec_with
+
+MEASURED = {
+    "max_gamma": lambda d: d.synthesis.norm,
+    "max_tracking_error": lambda d: d.evaluation.metrics.max_tracking_error,
+    "max_overshoot": lambda d: d.evaluation.metrics.overshoot,
+    "max_settling_time": lambda d: d.evaluation.metrics.settling_time,
+    "max_peak_force": lambda d: d.evaluation.metrics.peak_force,
+}
+
+
+def with_requirements(design: Design, **requirements) -> Design:
+    """The same design judged against other requirements (no new synthesis)."""
+    return replace(design, spec=spec_with(300, requirements=requirements))
+
+
+@pytest.mark.parametrize("name", list(MEASURED))
+@pytest.mark.parametrize(("factor", "passes"), [(2.0, True), (0.5, False)])
+def test_limit_above_measured_passes_below_fails(name, factor, passes):
+    base = paper_design(300)
+    measured = MEASURED[name](base)
+    assert measured > 0
+    checks = check_requirements(with_requirements(base, **{name: measured * factor}))
+    check = next(c for c in checks if c.name == name)
+    assert check.measured == measured
+    assert check.limit == pytest.approx(measured * factor)
+    assert check.passed is passes
+    assert (check in missed_requirements(checks)) is not passes
+
+
+def test_peak_force_is_checked_against_max_force_by_default():
+    design = paper_design(300)
+    assert [c.name for c in design.checks] == ["max_peak_force"]
+    check = design.checks[0]
+    assert check.limit == design.spec.actuator.max_force
+    assert check.passed and check.measured == design.evaluation.metrics.peak_force
+
+
+def test_a_step_that_never_settles_misses_a_settling_limit():
+    base = with_requirements(paper_design(300), max_settling_time=10.0)
+    metrics = replace(base.evaluation.metrics, settling_time=None)
+    unsettled = replace(base, evaluation=replace(base.evaluation, metrics=metrics))
+    check = next(c for c in check_requirements(unsettled) if c.name == "max_settling_time")
+    assert check.measured is None and not check.passed
+    assert check.describe() == "max_settling_time: none (limit 10 s)"
+
+
+def test_passivity_requirement_follows_the_positive_real_test():
+    design = with_requirements(paper_design(300), passive=True)
+    check = next(c for c in check_requirements(design) if c.name == "passive")
+    result = assess_passivity(design.evaluation.loop)
+    assert check.passed is result.passive is (result.stable and result.min_real >= 0)
+    assert f"min Re Y(jw) = {result.min_real:.3g}" in check.describe()
+
+
+@pytest.mark.parametrize(("share", "passes"), [(10.0, True), (0.003, False)])
+def test_sample_rate_requirement_needs_a_stable_sampled_loop(share, passes):
+    """Ten times the rate the fastest pole asks for works; a few hundredth of it does not."""
+    base = paper_design(300)
+    rate = share * required_loop_rate(base.controller.poles())
+    check = next(
+        c for c in check_requirements(with_requirements(base, min_sample_rate=rate))
+        if c.name == "min_sample_rate"
+    )
+    assert check.passed is passes is (check.measured < 1.0)
+    assert f"sampled at {rate:g} Hz" in check.describe()
+
+
+@pytest.mark.parametrize(
+    ("check", "text"),
+    [
+        (Check("max_peak_force", 9.829, 5.0, "N", False), "max_peak_force: 9.829 N > limit 5 N"),
+        (Check("max_overshoot", 0.01, 0.05, "1", True), "max_overshoot: 0.01 <= limit 0.05"),
+        (Check("min_sample_rate", 1.2, 1.0, "1", False, detail="spectral radius"),
+         "min_sample_rate: 1.2 > limit 1 (spectral radius)"),
+        (Check("rate", 900.0, 1000.0, "Hz", False, upper=False), "rate: 900 Hz < limit 1000 Hz"),
+        (Check("passive", False, True, "bool", False), "passive: no (required: yes)"),
+    ],
+)  # fmt: skip
+def test_describe_says_measured_limit_and_direction(check, text):
+    assert check.describe() == text
+
+
+@pytest.mark.parametrize(
+    ("requirements", "message"),
+    [
+        ({"max_overshoot": -0.1}, "requirements.max_overshoot: must be >= 0, got -0.1"),
+        ({"max_gamma": 0}, "requirements.max_gamma: must be > 0, got 0"),
+        ({"max_peak_force": "lots"}, "requirements.max_peak_force: expected a number, got 'lots'"),
+        ({"max_overshot": 0.1}, "requirements.max_overshot: unknown key; did you mean "
+                                "'max_overshoot'?"),
+        ({"min_sample_rate": float("inf")}, "requirements.min_sample_rate: must be a finite "
+                                            "number"),
+    ],
+)  # fmt: skip
+def test_bad_requirements_are_spec_errors(requirements, message):
+    data = paper_spec(300).model_dump(exclude={"requirements"})
+    with pytest.raises(SpecError) as info:
+        spec_from_data({**data, "requirements": requirements})
+    assert message in str(info.value)
+
+
+def test_report_lists_every_check_and_the_verdict():
+    strict = with_requirements(paper_design(300), max_tracking_error=1e-4, max_overshoot=1.0)
+    report = build_report(strict)
+    assert report["requirements"]["met"] is False
+    names = [(c["name"], c["passed"]) for c in report["requirements"]["checks"]]
+    assert names == [("max_tracking_error", False), ("max_overshoot", True),
+                     ("max_peak_force", True)]  # fmt: skip
+    markdown = render_markdown(report)
+    assert "## Requirements" in markdown and "Verdict: **MISSED**" in markdown
+    assert "| max_tracking_error |" in markdown and "**FAIL**" in markdown
