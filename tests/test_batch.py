@@ -20,7 +20,7 @@ import sea_hinf.batch as batch_module
 from sea_hinf.batch import BatchOptions, BatchResult, SpecOutcome, prepare_jobs, run_batch
 from sea_hinf.cli import app
 from sea_hinf.outputs.summary import render_progress
-from tests.conftest import ROOT, SPECS
+from tests.conftest import ROOT, SPECS, paper_design
 
 runner = CliRunner()
 PAPER = ("paper-k300", "paper-k3000", "paper-k4500")
@@ -124,10 +124,17 @@ def test_batch_writes_what_synth_writes(tmp_path):
 
 
 def misbehave(monkeypatch):
-    """Make the design of specs named hang/segfault/bug misbehave (in the forked workers)."""
+    """Make the design of specs named hang/segfault/bug misbehave (in the forked workers).
+
+    paper-k300 gets its cached design, computed here before the workers fork, so that it
+    finishes well within a short timeout even on a loaded machine.
+    """
     real = batch_module.design
+    cached = paper_design(300)
 
     def design(spec):
+        if spec == cached.spec:
+            return cached
         if spec.name == "hang":
             time.sleep(60)
         if spec.name == "segfault":
@@ -144,10 +151,10 @@ def test_timeout_kills_the_stuck_worker_and_the_rest_runs(monkeypatch, tmp_path)
     misbehave(monkeypatch)
     specs = [write_spec(tmp_path, "hang.yaml", "hang"), SPECS / "paper-k300.yaml"]
     started = time.monotonic()
-    result = run_batch(specs, BatchOptions(out=tmp_path / "out", jobs=2, timeout=1.0, plots=False))
+    result = run_batch(specs, BatchOptions(out=tmp_path / "out", jobs=2, timeout=2.0, plots=False))
     assert time.monotonic() - started < 30  # the sleeping worker did not run its 60 s
     assert [o.status for o in result.outcomes] == ["timeout", "passed"]
-    assert "timeout of 1 s" in result.outcomes[0].message
+    assert "timeout of 2 s" in result.outcomes[0].message
     assert result.exit_code() == 1
     assert not (tmp_path / "out" / "hang").exists()
 
