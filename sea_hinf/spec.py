@@ -233,7 +233,9 @@ class ErrorWeight(StrictModel):
         explicit = self.explicit()
         if explicit is not None:
             return explicit
-        return TransferFunction(
+        # Proper and stable by construction (one pole at -cutoff); not re-validated, since
+        # the derived coefficients may lie outside the bounds of user-given ones.
+        return TransferFunction.model_construct(
             numerator=[self.dc_gain_factor * target_stiffness],
             denominator=[1.0 / self.cutoff, 1.0],
         )

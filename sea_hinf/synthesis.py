@@ -25,17 +25,29 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import slycot
+from scipy import linalg
 
-from sea_hinf.errors import AssumptionError, InfeasibleError
+from sea_hinf.errors import AssumptionError, DesignError, InfeasibleError
 from sea_hinf.lti import Lti, lower_lft
 from sea_hinf.plant import GeneralizedPlant
-from sea_hinf.spec import Synthesis
+from sea_hinf.spec import STATE_NAMES, Synthesis
 
 RCOND_NAMES = ("control_transformation", "measurement_transformation", "x_riccati", "y_riccati")
 """SB10FD's reciprocal condition estimates, in its order."""
 
 STEP = 4.0
 """Factor between gammas while the optimum is not yet bracketed."""
+
+PBH_TOLERANCE = 1e-7
+"""A marginal or unstable mode counts as reachable (observable) when the input (sensor)
+matrix acts on its unit eigenvector with at least this share of its norm. Measured on the
+balanced plant: sensor sets that truly cannot see the position gave 1e-10 or less; the
+paper's actuator, and the same with both masses scaled down to 1e-11 kg, 3e-5 or more."""
+
+_UNITS_HINT = (
+    "check the spec's units (SI: kg, N/m, N/(m/s), rad/s); a mass or stiffness many "
+    "orders of magnitude from the others is usually a unit slip"
+)
 
 _SB10FD_INFO = {
     1: "[A - jwI, B2; C1, D12] loses column rank on the imaginary axis (A3)",
@@ -50,6 +62,33 @@ _SB10FD_INFO = {
 }
 
 
+NUMERICAL_GAMMA = 1e4
+"""SB10FD refusing gammas this large is numerical trouble, not "gamma too small": the
+paper's optimum is 0.1 to 0.7 with its weights, so the hint then names the numerical cause."""
+
+_INFEASIBLE_HINT = (
+    "soften the target (lower stiffness or slower dynamics), lower W_error "
+    "(weights.error.dc_gain_factor or cutoff), lower weights.control, or raise "
+    "synthesis.gamma_max"
+)
+_SB10FD_HINTS = {
+    1: "the motor force loses its effect at some frequency: raise weights.control (W_u), "
+    "or check the spec's units",
+    2: "the sensors lose a mode at some frequency: raise synthesis.sensor_noise (levels far "
+    "below the motion make the problem numerically singular), or check the spec's units",
+    7: "raise weights.control (W_u): a tiny control weight leaves the X-Riccati equation "
+    "ill-conditioned; or check the spec's units",
+    8: "raise synthesis.sensor_noise (the paper's cases solve well from 1e-8 to 1e-4 m; "
+    "smaller levels leave the Y-Riccati equation ill-conditioned), lower it if it is larger "
+    "than the motion itself, or check the spec's units",
+}
+"""What to change when SB10FD refused every gamma for this reason (its INFO code)."""
+_NUMERICAL_HINT = (
+    "the problem is ill-conditioned: raise synthesis.sensor_noise (1e-8 m or more for the "
+    "paper's actuator), or check the spec's units"
+)
+
+
 @dataclass(frozen=True)
 class Attempt:
     """One SB10FD call at a fixed gamma and its independent verification."""
@@ -57,6 +96,7 @@ class Attempt:
     gamma: float
     verdict: str  # "achieved", or why not
     norm: float | None = None
+    code: int | None = None  # SB10FD's INFO when it refused
 
 
 @dataclass(frozen=True)
@@ -117,13 +157,16 @@ def hinf_norm(system: Lti) -> float:
 def check_assumptions(plant: GeneralizedPlant) -> None:
     """Raise :class:`AssumptionError` naming the first violated synthesis assumption.
 
-    Checked: (A, B2) stabilizable (the motor force can act on every unstable or marginal
-    mode), (C2, A) detectable (the sensors see every such mode), D12 full column rank
-    (the control effort is penalized), D21 full row rank (every sensor is noisy).
+    Checked: finite matrices (also once balanced), D12 full column rank (the control
+    effort is penalized), D21 full row rank (every sensor is noisy), (A, B2) stabilizable
+    (the motor force can act on every unstable or marginal mode) and (C2, A) detectable
+    (the sensors see every such mode). The last two are eigenvector (PBH) tests on the
+    state-balanced plant, so that they do not depend on the units: a rank test on the
+    raw matrices called a 10 mg actuator uncontrollable.
     """
     sys = plant.system
     n_w, n_u, n_z = plant.n_exogenous, plant.n_control, plant.n_performance
-    B2, C2 = sys.B[:, n_w:], sys.C[n_z:]
+    _check_finite(sys)
     D12, D21 = sys.D[:n_z, n_w:], sys.D[n_z:, :n_w]
     if np.linalg.matrix_rank(D12) < n_u:
         raise AssumptionError(
@@ -135,17 +178,35 @@ def check_assumptions(plant: GeneralizedPlant) -> None:
             "some measurement carries no noise (D21 has no full row rank)",
             "give every sensor a positive synthesis.sensor_noise",
         )
-    for pole in np.linalg.eigvals(sys.A):
+    with np.errstate(all="ignore"):  # overflow is checked right below
+        scales = balance_states(sys)
+        balanced = sys.similar(np.diag(scales))
+    _check_finite(balanced)
+    poles, left, right = linalg.eig(balanced.A, left=True, right=True)
+    B2, C2 = balanced.B[:, n_w:], balanced.C[n_z:]
+    for i, pole in enumerate(poles):
         if pole.real < -1e-9 * max(1.0, abs(pole)):
             continue
-        mode = _mode_label(sys, pole)
-        pencil = sys.A - pole * np.eye(sys.order)
-        if _rank(np.hstack([pencil, B2])) < sys.order:
+        vector = scales * right[:, i]
+        mode = _mode_label(sys.states, vector)
+        dominant = sys.states[int(np.argmax(np.abs(vector)))]
+        if (
+            dominant not in STATE_NAMES
+            and min(_coupling(left[:, i], B2), _coupling(right[:, i], C2.T)) < PBH_TOLERANCE
+        ):
+            raise AssumptionError(
+                f"the mode at s = {_fmt(pole)} ({mode}) belongs to a weight or the target, "
+                "not to the actuator, and is not stable: control cannot act on it",
+                "give the target and the weights poles clearly in the left half-plane "
+                "(e.g. weights.error.cutoff of at least 1e-3 rad/s)",
+            )
+        if _coupling(left[:, i], B2) < PBH_TOLERANCE:
             raise AssumptionError(
                 f"the motor force cannot stabilize the mode at s = {_fmt(pole)} ({mode})",
-                "the actuator model or target contains a mode the control cannot reach",
+                "a mode the motor force cannot reach must be stable by itself: add damping "
+                "(actuator.link_damping, actuator.motor_damping), or " + _UNITS_HINT,
             )
-        if _rank(np.vstack([pencil, C2])) < sys.order:
+        if _coupling(right[:, i], C2.T) < PBH_TOLERANCE:
             raise AssumptionError(
                 f"the sensors cannot see the mode at s = {_fmt(pole)} ({mode}); "
                 "no controller can stabilize it from these measurements",
@@ -171,6 +232,9 @@ def synthesize(plant: GeneralizedPlant, settings: Synthesis) -> SynthesisResult:
         The problem violates a synthesis assumption (see :func:`check_assumptions`).
     InfeasibleError
         No gamma up to ``settings.gamma_max`` gave a verified controller.
+    DesignError
+        SB10FD refused a gamma above the norm of a verified controller: the bracket of
+        the optimum would be false (seen with sensor noise of 1e-9 m and below).
     """
     check_assumptions(plant)
     search = _Search(plant, settings)
@@ -184,6 +248,13 @@ def synthesize(plant: GeneralizedPlant, settings: Synthesis) -> SynthesisResult:
             search.upper, best = gamma, outcome
     final = search.attempt(search.upper * (1.0 + settings.backoff)) or best
     controller, closed_loop, norm, rcond, gamma_design = final
+    if norm < search.lower * (1.0 - 1e-6):
+        # Every controller's norm is at least the optimum, so the bracket is contradicted.
+        raise DesignError(
+            f"the gamma search is numerically unreliable: SB10FD refused gamma = "
+            f"{search.lower:.4g}, yet a controller with verified norm {norm:.4g} exists",
+            _NUMERICAL_HINT,
+        )
     noise_free = closed_loop.select(outputs=list(closed_loop.outputs), inputs=["w_ext"])
     return SynthesisResult(
         controller=controller,
@@ -247,7 +318,8 @@ class _Search:
             )  # fmt: skip
         except slycot.exceptions.SlycotError as exc:
             info = getattr(exc, "info", None)
-            self.attempts.append(Attempt(gamma, f"SB10FD: {_SB10FD_INFO.get(info, str(exc))}"))
+            verdict = f"SB10FD: {_SB10FD_INFO.get(info, str(exc))}"
+            self.attempts.append(Attempt(gamma, verdict, code=info))
             return None
         states = tuple(f"xk{i}" for i in range(Ak.shape[0]))
         inputs = sys.outputs[plant.n_performance :]
@@ -264,14 +336,13 @@ class _Search:
         return controller, closed_loop, norm, rcond, gamma
 
     def _infeasible(self) -> InfeasibleError:
-        reasons = Counter(a.verdict for a in self.attempts if a.verdict != "achieved")
-        common = reasons.most_common(1)[0][0] if reasons else "no attempt"
+        reasons = Counter((a.verdict, a.code) for a in self.attempts if a.verdict != "achieved")
+        (common, code), _ = reasons.most_common(1)[0] if reasons else (("no attempt", None), 0)
+        numerical = max(a.gamma for a in self.attempts) >= NUMERICAL_GAMMA
         return InfeasibleError(
             f"no controller achieves gamma <= {self.settings.gamma_max:g} "
             f"(most common failure: {common})",
-            "soften the target (lower stiffness or slower dynamics), lower W_error "
-            "(weights.error.dc_gain_factor or cutoff), lower weights.control, or raise "
-            "synthesis.gamma_max",
+            _SB10FD_HINTS.get(code, _NUMERICAL_HINT) if numerical else _INFEASIBLE_HINT,
         )
 
 
@@ -302,17 +373,25 @@ def balance_states(system: Lti, sweeps: int = 50) -> np.ndarray:
     return s
 
 
-def _rank(matrix: np.ndarray) -> int:
-    sv = np.linalg.svd(matrix, compute_uv=False)
-    return int(np.sum(sv > 1e-9 * max(1.0, sv[0])))
+def _coupling(vector: np.ndarray, matrix: np.ndarray) -> float:
+    """Return how strongly ``matrix``'s columns act on a mode, relative to their size."""
+    size = np.linalg.norm(vector) * np.linalg.norm(matrix)
+    return float(np.linalg.norm(vector.conj() @ matrix) / size) if size else 0.0
 
 
-def _mode_label(system: Lti, pole: complex) -> str:
-    _, vectors = np.linalg.eig(system.A)
-    index = int(np.argmin(np.abs(np.linalg.eigvals(system.A) - pole)))
-    weights = np.abs(vectors[:, index])
+def _check_finite(system: Lti) -> None:
+    if not all(np.all(np.isfinite(m)) for m in (system.A, system.B, system.C, system.D)):
+        raise AssumptionError(
+            "the plant's matrices overflow: a parameter is too small or too large for the "
+            "others (a mass near zero?)",
+            _UNITS_HINT,
+        )
+
+
+def _mode_label(states: tuple[str, ...], vector: np.ndarray) -> str:
+    weights = np.abs(vector) / max(float(np.max(np.abs(vector))), 1e-300)
     return "mostly " + ", ".join(
-        system.states[i] for i in np.argsort(weights)[::-1][:2] if weights[i] > 1e-6
+        states[i] for i in np.argsort(weights)[::-1][:2] if weights[i] > 1e-6
     )
 
 

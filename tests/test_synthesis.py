@@ -3,13 +3,19 @@ the optimum the numerics notes measured, and typed failures."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import control
 import numpy as np
 import pytest
+import yaml
+from typer.testing import CliRunner
 
+from sea_hinf import synthesis
+from sea_hinf.cli import app
 from sea_hinf.errors import AssumptionError, InfeasibleError
 from sea_hinf.plant import build_generalized_plant
-from sea_hinf.synthesis import balance_states, synthesize
+from sea_hinf.synthesis import balance_states, check_assumptions, synthesize
 from tests.conftest import paper_spec, spec_with
 
 # Optimal gamma at sensor noise 1e-6 m: ../shared/numerics.md, section 1, measured
@@ -95,3 +101,53 @@ def test_search_records_every_attempt():
 
 def _problem(spec):
     return build_generalized_plant(spec), spec.synthesis
+
+
+# Constructed specs that cannot give a controller: each must name the cause and a change
+# that would help, exit with code 1 through the CLI, and write nothing.
+NUMERICAL_FAILURES = [
+    # (sections changed in the k_des 3000 spec, message fragment, hint fragment)
+    ({"weights": {"sense": ["spring_deflection"]}}, "sensors cannot see the mode", "weights.sense"),
+    ({"actuator": {"link_mass": 1e-11}}, "motor force cannot stabilize the mode", "link_damping"),
+    ({"actuator": {"link_mass": 1e-300}}, "matrices overflow", "check the spec's units"),
+    ({"weights": {"error": {"cutoff": 1e-300}}}, "belongs to a weight or the target", "cutoff"),
+    ({"synthesis": {"sensor_noise": 1e-12}}, "Y-Riccati", "raise synthesis.sensor_noise"),
+    ({"synthesis": {"sensor_noise": 1e-9}}, "numerically unreliable", "ill-conditioned"),
+    ({"weights": {"control": 1e-12}}, "X-Riccati", "raise weights.control"),
+    ({"actuator": {"link_mass": 1e-9, "motor_mass": 1e-9}}, "(A4)", "sensor_noise"),
+    ({"synthesis": {"gamma_max": 1e-3}}, "gamma <= 0.001", "raise synthesis.gamma_max"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("sections", "message", "hint"), NUMERICAL_FAILURES)
+def test_numerical_failures_are_explained_through_the_cli(tmp_path, sections, message, hint):
+    spec = tmp_path / "case.yaml"
+    spec.write_text(yaml.safe_dump({**spec_with(3000, **sections).echo(), "name": "case"}))
+    result = CliRunner().invoke(app, ["synth", str(spec), "--out", str(tmp_path / "out")])
+    assert result.exit_code == 1, result.output
+    assert message in result.output and "hint:" in result.output
+    assert hint in result.output.split("hint:")[1]
+    assert "Traceback" not in result.output
+    assert not (tmp_path / "out" / "case").exists()
+
+
+def test_uncontrollable_plant_is_explained():
+    plant = build_generalized_plant(paper_spec(3000))
+    sys = plant.system
+    B = sys.B.copy()
+    B[:, -1] = 0.0  # a motor that pushes nothing
+    blind = dataclasses.replace(plant, system=dataclasses.replace(sys, B=B))
+    with pytest.raises(AssumptionError, match="motor force cannot stabilize the mode at s = "):
+        check_assumptions(blind)
+
+
+def test_tiny_actuator_in_si_units_still_synthesizes():
+    # A 10 mg actuator: the plain rank test on the raw matrices called it uncontrollable.
+    result = synthesize(*_problem(spec_with(actuator={"link_mass": 1e-5, "motor_mass": 1e-5})))
+    assert result.closed_loop.is_stable() and result.norm <= result.gamma_design
+
+
+def test_nothing_unverified_is_returned(monkeypatch):
+    monkeypatch.setattr(synthesis, "hinf_norm", lambda system: np.inf)
+    with pytest.raises(InfeasibleError, match="exceeds gamma"):
+        synthesize(*_problem(paper_spec(300)))
