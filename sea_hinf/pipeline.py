@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
+from sea_hinf.analysis.passivity import PassivityResult, assess_passivity
 from sea_hinf.baseline import BASELINE_SENSORS, BaselineGains, build_baseline, compute_gains
 from sea_hinf.errors import BaselineUnavailableError, DesignError
 from sea_hinf.lti import Lti, lower_lft
@@ -168,6 +169,9 @@ class Comparison:
         The H-infinity design, or the :class:`DesignError` that stopped it.
     baseline, baseline_error
         The baseline, or the :class:`BaselineUnavailableError` that says why it cannot exist.
+    hinf_passivity, baseline_passivity
+        Positive-real test of each existing loop's admittance F_ext -> link velocity: the
+        coupled-stability guarantee the baseline is built for and H-infinity does not ask for.
     """
 
     spec: Spec
@@ -175,6 +179,8 @@ class Comparison:
     hinf_error: DesignError | None
     baseline: BaselineDesign | None
     baseline_error: BaselineUnavailableError | None
+    hinf_passivity: PassivityResult | None = None
+    baseline_passivity: PassivityResult | None = None
 
 
 def design_baseline(spec: Spec) -> BaselineDesign:
@@ -201,7 +207,15 @@ def compare(spec: Spec) -> Comparison:
         baseline, baseline_error = design_baseline(spec), None
     except BaselineUnavailableError as exc:
         baseline, baseline_error = None, exc
-    return Comparison(spec, hinf, hinf_error, baseline, baseline_error)
+    return Comparison(
+        spec,
+        hinf,
+        hinf_error,
+        baseline,
+        baseline_error,
+        assess_passivity(hinf.evaluation.loop) if hinf else None,
+        assess_passivity(baseline.evaluation.loop) if baseline else None,
+    )
 
 
 def write_comparison(comparisons: Sequence[Comparison], out: Path, force: bool = False) -> Path:

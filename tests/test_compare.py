@@ -100,6 +100,9 @@ def test_compare_tables_agree_with_each_other(compare_out):
             assert case[key]["status"] == row["status"] == "ok"
             assert float(row["overshoot_pct"]) == pytest.approx(step["overshoot"] * 100, abs=0.01)
             assert float(row["peak_force_N"]) == pytest.approx(step["peak_force_N"], abs=0.01)
+            assert row["passive"] == ("yes" if case[key]["passivity"]["passive"] else "no")
+        # [17]'s guarantee: the baseline's rendered impedance is passive in every paper case
+        assert case["baseline"]["passivity"]["passive"] is True
     markdown = (out / "comparison.md").read_text()
     assert "![Link position of every case](summary.png)" in markdown
     assert "| paper-k3000 | 1/(0.2s² + 49s + 3000) | passivity-based [17] |" in markdown

@@ -25,6 +25,7 @@ from sea_hinf.outputs.design_files import write_design_files
 from sea_hinf.outputs.report import metrics_document
 
 if TYPE_CHECKING:  # outputs sit below the pipeline: they read its results, never call it
+    from sea_hinf.analysis.passivity import PassivityResult
     from sea_hinf.errors import DesignError
     from sea_hinf.outputs.plots import Trace
     from sea_hinf.pipeline import Comparison, Evaluation
@@ -42,6 +43,7 @@ CSV_FIELDS = (
     "steady_state_error_pct",
     "peak_force_N",
     "peak_force_share_pct",
+    "passive",
     "note",
 )
 
@@ -72,6 +74,8 @@ def build_comparison_document(comparisons: Sequence[Comparison]) -> dict:
             "value (null: not settled within the simulated time)",
             "steady_state_error": "(q_final - q_des_final) / q_des_final, from DC gains",
             "peak_force_share_of_max": "max |u| / actuator max_force",
+            "passive": "the admittance F_ext -> link velocity is positive real (stable and "
+            "Re Y(jw) >= 0): the loop stays stable against any passive environment",
         },
         "cases": [_case_document(c) for c in comparisons],
     }
@@ -104,6 +108,7 @@ def _hinf_document(comparison: Comparison) -> dict:
         "gamma_design": syn.gamma_design,
         "verified_norm": syn.norm,
         "closed_loop_stable": design.evaluation.loop.is_stable(),
+        "passivity": _passivity_document(comparison.hinf_passivity),
         "step": metrics_document(design.evaluation.metrics),
     }
 
@@ -126,7 +131,19 @@ def _baseline_document(comparison: Comparison) -> dict:
             "damping_rule": gains.damping_rule,
         },
         "closed_loop_stable": baseline.evaluation.loop.is_stable(),
+        "passivity": _passivity_document(comparison.baseline_passivity),
         "step": metrics_document(baseline.evaluation.metrics),
+    }
+
+
+def _passivity_document(result: PassivityResult | None) -> dict | None:
+    if result is None:
+        return None
+    return {
+        "passive": result.passive,
+        "min_real_part_m_per_N_s": result.min_real,
+        "at_frequency_rad_s": result.at_frequency,
+        "method": result.method,
     }
 
 
@@ -160,10 +177,17 @@ def metric_rows(document: dict) -> list[dict]:
                 steady_state_error_pct=_percent(step["steady_state_error"]),
                 peak_force_N=f"{step['peak_force_N']:.2f}",
                 peak_force_share_pct=f"{step['peak_force_share_of_max'] * 100:.1f}",
+                passive=_yes_no(side["passivity"]),
                 note="" if side["closed_loop_stable"] else "closed loop UNSTABLE",
             )
             rows.append(row)
     return rows
+
+
+def _yes_no(passivity: dict | None) -> str:
+    if passivity is None:
+        return ""
+    return "yes" if passivity["passive"] else "no"
 
 
 def _percent(value: float) -> str:
@@ -183,14 +207,14 @@ def render_metrics_table(document: dict) -> str:
     """Return the metrics as a Markdown table (also used for the README's headline)."""
     lines = [
         "| case | target P_des | controller | max error | overshoot | settling time "
-        "| steady-state error | peak force |",
-        "|---|---|---|---|---|---|---|---|",
+        "| steady-state error | peak force | passive |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for row in metric_rows(document):
         if row["status"] != "ok":
             lines.append(
                 f"| {row['case']} | {row['target']} | {row['controller']} "
-                f"| {row['status']}: {row['note']} | | | | |"
+                f"| {row['status']}: {row['note']} | | | | | |"
             )
             continue
         settling = f"{row['settling_time_ms']} ms" if row["settling_time_ms"] else "not settled"
@@ -198,7 +222,8 @@ def render_metrics_table(document: dict) -> str:
             f"| {row['case']} | {row['target']} | {row['controller']} "
             f"| {row['max_tracking_error_pct']} % | {row['overshoot_pct']} % | {settling} "
             f"| {row['steady_state_error_pct']} % "
-            f"| {row['peak_force_N']} N ({row['peak_force_share_pct']} % of max) |"
+            f"| {row['peak_force_N']} N ({row['peak_force_share_pct']} % of max) "
+            f"| {row['passive']} |"
         )
     return "\n".join(lines)
 
