@@ -23,6 +23,7 @@ from sea_hinf.plant import (
     build_generalized_plant,
     build_physical_loop_plant,
 )
+from sea_hinf.reproducible import single_threaded_blas
 from sea_hinf.requirements import Check, check_requirements
 from sea_hinf.simulate import StepMetrics, StepResponse, measure_step, simulate_step
 from sea_hinf.spec import Spec
@@ -137,6 +138,7 @@ def evaluate_controller(
     return Evaluation(loop, desired, response, desired_response, metrics)
 
 
+@single_threaded_blas  # bit-identical results whatever the BLAS thread count
 def design(spec: Spec) -> Design:
     """Synthesize, verify and simulate the H-infinity controller of one spec.
 

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 from sea_hinf.analysis.discretization import assess_sampling
 from sea_hinf.analysis.passivity import assess_passivity
+from sea_hinf.reproducible import single_threaded_blas
 
 if TYPE_CHECKING:  # the pipeline calls this module; it only reads the design it is given
     from sea_hinf.pipeline import Design
@@ -71,6 +72,7 @@ class Check:
         }
 
 
+@single_threaded_blas  # see sea_hinf.reproducible
 def check_requirements(design: Design) -> list[Check]:
     """Return one :class:`Check` per requirement the spec sets, in the spec's field order.
 

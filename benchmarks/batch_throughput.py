@@ -1,0 +1,156 @@
+"""Throughput of ``seahinf batch``: specs per second for 1 and 2 local jobs and a Dask cluster.
+
+Generates a grid of specs over the target's stiffness and damping (the paper's actuator and
+weights) in a temporary folder, runs the same batch with ``--jobs 1``, ``--jobs 2`` and on a
+local Dask cluster of two single-threaded worker processes, all without plots (the sweep
+setting), plus a short run with plots to show what they cost. Checks that every run gives
+byte-identical ``controller.json`` and ``report.json`` files. Not part of ``make test``.
+
+Run: ``.venv/bin/python benchmarks/batch_throughput.py [--count N]``; results go to
+``benchmarks/results/batch_throughput.{md,json}``. ``main()`` returns the results dict.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from sea_hinf.batch import BatchOptions, run_batch
+from sea_hinf.loading import packaged_spec_paths
+
+RESULTS = Path(__file__).resolve().parent / "results"
+STIFFNESS = (300.0, 4500.0)
+"""Target stiffness range, N/m: the paper's softest and stiffest cases."""
+DAMPING = (20.0, 60.0)
+"""Target damping range, N/(m/s), around the paper's 49."""
+PLOTTED = 12
+"""Specs of the extra run with plots."""
+
+
+def write_grid(folder: Path, count: int) -> list[Path]:
+    """Write about ``count`` specs, a stiffness x damping grid, into ``folder``."""
+    base = yaml.safe_load(next(p for p in packaged_spec_paths() if "k3000" in p.name).read_text())
+    n_damping = max(1, round(np.sqrt(count / 2)))
+    n_stiffness = max(1, int(np.ceil(count / n_damping)))
+    paths = []
+    for k in np.linspace(*STIFFNESS, n_stiffness):
+        for b in np.linspace(*DAMPING, n_damping):
+            name = f"grid-k{k:.0f}-b{b:.1f}"
+            spec = {**base, "name": name, "description": "throughput benchmark grid point"}
+            spec["target"] = {"mass": 0.2, "damping": float(b), "stiffness": float(k)}
+            path = folder / f"{name}.yaml"
+            path.write_text(yaml.safe_dump(spec, sort_keys=False))
+            paths.append(path)
+    return paths[:count]
+
+
+def timed_run(specs: list[Path], out: Path, **options) -> dict:
+    """Run one batch; return its wall time, throughput and status counts."""
+    started = time.perf_counter()
+    result = run_batch(specs, BatchOptions(out=out, **options))
+    seconds = time.perf_counter() - started
+    return {
+        "specs": len(specs),
+        "seconds": round(seconds, 2),
+        "specs_per_second": round(len(specs) / seconds, 3),
+        "counts": {k: v for k, v in result.counts().items() if v},
+    }
+
+
+def same_files(first: Path, second: Path) -> bool:
+    """True when both output roots hold byte-identical controller.json and report.json."""
+    names = sorted(p.name for p in first.iterdir() if p.is_dir())
+    return all(
+        (first / n / f).read_bytes() == (second / n / f).read_bytes()
+        for n in names
+        for f in ("controller.json", "report.json")
+    )
+
+
+def main(count: int = 200) -> dict:
+    """Run the benchmark on ``count`` generated specs; write and return the results."""
+    with tempfile.TemporaryDirectory(prefix="seahinf-bench-") as tmp:
+        root = Path(tmp)
+        (root / "specs").mkdir()
+        specs = write_grid(root / "specs", count)
+        runs = {
+            "jobs 1": timed_run(specs, root / "j1", jobs=1, plots=False),
+            "jobs 2": timed_run(specs, root / "j2", jobs=2, plots=False),
+        }
+        from dask.distributed import LocalCluster
+
+        started = time.perf_counter()
+        with LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster:
+            startup = time.perf_counter() - started
+            runs["dask, 2 workers"] = timed_run(
+                specs, root / "dask", scheduler=cluster.scheduler_address, plots=False
+            )
+        runs["dask, 2 workers"]["cluster_startup_seconds"] = round(startup, 2)
+        runs["jobs 2, with plots"] = timed_run(specs[:PLOTTED], root / "plots", jobs=2, plots=True)
+        identical = same_files(root / "j1", root / "j2") and same_files(root / "j1", root / "dask")
+    results = {
+        "benchmark": "seahinf batch throughput",
+        "grid": {"stiffness_N_per_m": STIFFNESS, "damping_Ns_per_m": DAMPING, "specs": count},
+        "machine": {
+            "cores": len(os.sched_getaffinity(0)),
+            "python": platform.python_version(),
+            "platform": platform.platform(),
+        },
+        "runs": runs,
+        "speedup_jobs2_over_jobs1": round(
+            runs["jobs 2"]["specs_per_second"] / runs["jobs 1"]["specs_per_second"], 2
+        ),
+        "identical_files_across_runs": identical,
+    }
+    write_results(results)
+    return results
+
+
+def write_results(results: dict) -> None:
+    """Write batch_throughput.json and batch_throughput.md into benchmarks/results/."""
+    RESULTS.mkdir(exist_ok=True)
+    (RESULTS / "batch_throughput.json").write_text(json.dumps(results, indent=2) + "\n")
+    machine = results["machine"]
+    lines = [
+        "# seahinf batch throughput",
+        "",
+        f"{results['grid']['specs']} generated specs (target stiffness "
+        f"{STIFFNESS[0]:g}-{STIFFNESS[1]:g} N/m x damping {DAMPING[0]:g}-{DAMPING[1]:g} "
+        f"N/(m/s)), no plots unless stated; {machine['cores']} cores, Python "
+        f"{machine['python']}. Rerun: `.venv/bin/python benchmarks/batch_throughput.py`.",
+        "",
+        "| run | specs | wall time (s) | specs/s | outcomes |",
+        "|---|---|---|---|---|",
+    ]
+    for name, run in results["runs"].items():
+        counts = ", ".join(f"{n} {s}" for s, n in run["counts"].items())
+        lines.append(
+            f"| {name} | {run['specs']} | {run['seconds']:.1f} | "
+            f"{run['specs_per_second']:.2f} | {counts} |"
+        )
+    startup = results["runs"]["dask, 2 workers"]["cluster_startup_seconds"]
+    lines += [
+        "",
+        f"Speed-up of 2 jobs over 1: {results['speedup_jobs2_over_jobs1']:.2f}x. "
+        f"Dask cluster start-up (not in its wall time): {startup:.1f} s.",
+        f"controller.json and report.json identical across the three runs: "
+        f"{'yes' if results['identical_files_across_runs'] else 'NO'}.",
+        "",
+    ]
+    (RESULTS / "batch_throughput.md").write_text("\n".join(lines))
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--count", type=int, default=200, help="number of generated specs")
+    print(json.dumps(main(parser.parse_args().count), indent=2))
