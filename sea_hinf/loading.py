@@ -138,7 +138,12 @@ def _read_text(path: Path) -> str:
 
 
 def _parse_yaml(text: str, source: str | None) -> tuple[Any, LineMap]:
-    loader = yaml.SafeLoader(text)
+    try:
+        loader = yaml.SafeLoader(text)
+    except yaml.reader.ReaderError as exc:  # checked on construction, before any parsing
+        line = text[: exc.position].count("\n") + 1
+        message = f"contains a character YAML does not allow (#x{exc.character:04x})"
+        raise SpecError([SpecIssue("", message, line)], source) from None
     try:
         node = loader.get_single_node()
         if node is None:
@@ -218,7 +223,11 @@ def _map_lines(
 def _issues_from(exc: ValidationError, lines: LineMap) -> list[SpecIssue]:
     issues: dict[str, SpecIssue] = {}
     for error in exc.errors(include_url=False):
-        loc = tuple(p for p in error["loc"] if isinstance(p, int) or _IDENT.match(str(p)))
+        raw = error["loc"]
+        if error["type"] == "extra_forbidden":  # keep the user's key, whatever its spelling
+            loc = (*_field_loc(raw[:-1]), raw[-1])
+        else:
+            loc = _field_loc(raw)
         path = _render_path(loc)
         message = _message(error, loc)
         line = _line(lines, loc)
@@ -229,6 +238,11 @@ def _issues_from(exc: ValidationError, lines: LineMap) -> list[SpecIssue]:
         else:
             issues[path] = SpecIssue(path, message, line)
     return list(issues.values())
+
+
+def _field_loc(loc: tuple) -> tuple:
+    """Drop pydantic's union-member and validator tags, keep field names and indices."""
+    return tuple(p for p in loc if isinstance(p, int) or _IDENT.match(str(p)))
 
 
 def _message(error: dict, loc: tuple) -> str:
