@@ -13,14 +13,15 @@ import sys
 import traceback
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from sea_hinf import __version__
 from sea_hinf.errors import DesignError, SeahinfError, SpecError, SpecIssue
-from sea_hinf.loading import load_spec, packaged_spec_paths
-from sea_hinf.spec import Spec
+
+if TYPE_CHECKING:  # loading imports pydantic and numpy: not needed for --version or --help
+    from sea_hinf.spec import Spec
 
 EXIT_OK, EXIT_DESIGN_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -89,6 +90,8 @@ def run_guarded(body: Callable[[], int], debug: bool) -> None:
 
 def load_specs(paths: list[Path] | None) -> list[Spec]:
     """Load every spec before anything runs; all problems of all files in one error."""
+    from sea_hinf.loading import load_spec, packaged_spec_paths
+
     errors: list[SpecError] = []
     specs: list[Spec] = []
     for path in paths or packaged_spec_paths():
