@@ -40,18 +40,29 @@ def write_folder_atomically(target: Path, fill: Callable[[Path], T], force: bool
     try:
         result = fill(tmp)
         if target.exists():
-            old = Path(
-                tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent)
-            )
-            target.rename(old / target.name)
-            tmp.rename(target)
-            shutil.rmtree(old, ignore_errors=True)
+            _swap(tmp, target)
         else:
             tmp.rename(target)
+    except OSError as exc:  # disk full, permissions: bad output location, not a bug
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise OutputError(f"{target}: cannot write output: {exc.strerror or exc}") from None
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return result
+
+
+def _swap(new: Path, target: Path) -> None:
+    """Replace ``target`` by ``new``; if that fails midway, put the old ``target`` back."""
+    old = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent))
+    target.rename(old / target.name)
+    try:
+        new.rename(target)
+    except BaseException:
+        (old / target.name).rename(target)
+        old.rmdir()
+        raise
+    shutil.rmtree(old, ignore_errors=True)
 
 
 def check_replaceable(target: Path, force: bool = False) -> None:
