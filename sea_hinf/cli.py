@@ -127,6 +127,7 @@ def synth(
     Example: seahinf synth specs/paper-k3000.yaml --out out
     """
     from sea_hinf.pipeline import design, write_design
+    from sea_hinf.requirements import missed_requirements
 
     def body() -> int:
         failed = 0
@@ -139,6 +140,10 @@ def synth(
                 continue
             folder = write_design(result, out, force)
             typer.echo(summary_line(result) + f" -> {folder}")
+            missed = missed_requirements(result.checks)
+            for check in missed:
+                typer.echo(f"{spec.name}: requirement missed: {check.describe()}", err=True)
+            failed += bool(missed)
         return EXIT_DESIGN_FAILED if failed else EXIT_OK
 
     run_guarded(body, debug)
@@ -343,6 +348,93 @@ def summary_line(result) -> str:
         f"max tracking error {m.max_tracking_error * 100:.2f} %, "
         f"peak force {m.peak_force:.3g} N"
     )
+
+
+RangeOption = Annotated[
+    str | None,
+    typer.Option(help="Sweep this target field over START:STOP:N (N values, ends included)."),
+]
+
+
+@app.command()
+def sweep(
+    spec: Annotated[
+        Path, typer.Argument(help="Spec file (YAML) with a mass-spring-damper target.")
+    ],
+    stiffness: RangeOption = None,
+    damping: RangeOption = None,
+    mass: RangeOption = None,
+    max_error: Annotated[
+        float | None,
+        typer.Option(
+            help="Largest max tracking error (relative) for a target to count as rendered. "
+            "Default: the spec's requirements.max_tracking_error, else 0.15."
+        ),
+    ] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Output folder. Default: out/<name>-sweep.")
+    ] = None,
+    force: ForceOption = False,
+    debug: DebugOption = False,
+) -> None:
+    """Design H-infinity and the passivity-based baseline over a range of targets.
+
+    Gamma, tracking error and peak force against the swept target field, and the largest
+    value each controller renders under the spec's weights and requirements. Writes
+    sweep.json, sweep.md and sweep.png into OUT.
+
+    Example: seahinf sweep specs/paper-k3000.yaml --stiffness 1000:9000:9
+    """
+    from sea_hinf.analysis.sweep import DEFAULT_MAX_ERROR, parse_range
+    from sea_hinf.pipeline import sweep as run
+    from sea_hinf.pipeline import write_sweep
+
+    ranges = (("stiffness", stiffness), ("damping", damping), ("mass", mass))
+    given = {name: text for name, text in ranges if text}
+    if len(given) != 1:
+        raise typer.BadParameter("give exactly one of --stiffness, --damping, --mass")
+    ((parameter, text),) = given.items()
+    try:
+        values = parse_range(text)
+    except ValueError as exc:
+        raise typer.BadParameter(str(exc), param_hint=f"--{parameter}") from None
+
+    def body() -> int:
+        (loaded,) = load_specs([spec])
+        bound = max_error or loaded.requirements.max_tracking_error or DEFAULT_MAX_ERROR
+        try:
+            result = run(loaded, parameter, values, bound)
+        except ValueError as exc:
+            raise SpecError([SpecIssue("target", str(exc))], str(spec)) from None
+        for point in result.points:
+            typer.echo(sweep_line(parameter, point))
+        folder = write_sweep(result, out or Path("out") / f"{loaded.name}-sweep", force)
+        typer.echo(
+            f"largest {parameter} rendered: H-infinity {_or_none(result.largest_hinf)}, "
+            f"baseline {_or_none(result.largest_baseline)} {result.unit} -> {folder / 'sweep.md'}"
+        )
+        return EXIT_OK
+
+    run_guarded(body, debug)
+
+
+def sweep_line(parameter: str, point) -> str:
+    """One line per swept value: gamma and tracking of each controller."""
+    parts = [f"{parameter} {point.value:g}:"]
+    for label, side in (("H-infinity", point.hinf), ("baseline", point.baseline)):
+        if not side.available:
+            parts.append(f"{label} unavailable;")
+        else:
+            gamma = f"gamma {side.gamma:.4g}, " if side.gamma is not None else ""
+            parts.append(
+                f"{label} {gamma}max error {side.max_tracking_error * 100:.2f} %, "
+                f"peak force {side.peak_force:.3g} N ({'renders' if side.renders else 'no'});"
+            )
+    return " ".join(parts).rstrip(";")
+
+
+def _or_none(value: float | None) -> str:
+    return "none" if value is None else f"{value:g}"
 
 
 def main() -> None:

@@ -9,7 +9,15 @@ from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
+from sea_hinf.analysis.assessment import Assessment, assess_design
 from sea_hinf.analysis.passivity import PassivityResult, assess_passivity
+from sea_hinf.analysis.sweep import (
+    DEFAULT_MAX_ERROR,
+    ControllerPoint,
+    SweepResult,
+    renders,
+    run_sweep,
+)
 from sea_hinf.baseline import BASELINE_SENSORS, BaselineGains, build_baseline, compute_gains
 from sea_hinf.errors import BaselineUnavailableError, DesignError
 from sea_hinf.lti import Lti, lower_lft
@@ -17,6 +25,7 @@ from sea_hinf.outputs.comparison import write_comparison_files
 from sea_hinf.outputs.design_files import write_design_files
 from sea_hinf.outputs.folder import write_folder_atomically
 from sea_hinf.outputs.report import build_report
+from sea_hinf.outputs.sweep_files import write_sweep_files
 from sea_hinf.plant import (
     GeneralizedPlant,
     build_desired,
@@ -61,6 +70,8 @@ class Design:
     plant: GeneralizedPlant
     synthesis: SynthesisResult
     evaluation: Evaluation
+    analysis: Assessment | None = None
+    """Passivity, saturation and what the spec configures (None: not analyzed)."""
 
     @property
     def controller(self) -> Lti:
@@ -139,8 +150,11 @@ def evaluate_controller(
 
 
 @single_threaded_blas  # bit-identical results whatever the BLAS thread count
-def design(spec: Spec) -> Design:
+def design(spec: Spec, analyze: bool = True) -> Design:
     """Synthesize, verify and simulate the H-infinity controller of one spec.
+
+    ``analyze=False`` skips the analyses beyond the paper (:mod:`sea_hinf.analysis.assessment`),
+    e.g. for sweeps that need only gamma and the step.
 
     Raises
     ------
@@ -149,7 +163,22 @@ def design(spec: Spec) -> Design:
     """
     plant = build_generalized_plant(spec)
     result = synthesize(plant, spec.synthesis)
-    return Design(spec, plant, result, evaluate_controller(spec, result.controller))
+    evaluation = evaluate_controller(spec, result.controller)
+    if not analyze:
+        return Design(spec, plant, result, evaluation)
+    try:
+        baseline_loop = design_baseline(spec).evaluation.loop
+    except BaselineUnavailableError:
+        baseline_loop = None
+    analysis = assess_design(
+        spec,
+        plant,
+        result.controller,
+        evaluation.loop,
+        lambda s, k: evaluate_controller(s, k).metrics,
+        baseline_loop,
+    )
+    return Design(spec, plant, result, evaluation, analysis)
 
 
 @dataclass(frozen=True)
@@ -250,3 +279,66 @@ def write_design(
     folder = Path(out_root) / design.spec.name
     write_folder_atomically(folder, lambda tmp: write_design_files(design, tmp, plots), force)
     return folder
+
+
+def sweep(
+    spec: Spec, parameter: str, values: Sequence[float], max_error: float = DEFAULT_MAX_ERROR
+) -> SweepResult:
+    """Design both controllers for each value of ``target.<parameter>`` (``seahinf sweep``).
+
+    See :mod:`sea_hinf.analysis.sweep` for what "renders" means.
+
+    Raises
+    ------
+    ValueError
+        The parameter cannot be swept on this spec's target.
+    """
+
+    def evaluate(variant: Spec) -> tuple[ControllerPoint, ControllerPoint]:
+        return _hinf_point(variant, max_error), _baseline_point(variant, max_error)
+
+    return run_sweep(spec, parameter, values, evaluate, max_error)
+
+
+def write_sweep(result: SweepResult, out: Path, force: bool = False) -> Path:
+    """Write ``sweep.json``, ``sweep.md`` and ``sweep.png`` into ``out`` atomically."""
+    write_folder_atomically(Path(out), lambda tmp: write_sweep_files(result, tmp), force)
+    return Path(out)
+
+
+def _hinf_point(spec: Spec, max_error: float) -> ControllerPoint:
+    try:
+        result = design(spec, analyze=False)
+    except DesignError as exc:
+        return ControllerPoint(available=False, reason=exc.message)
+    m = result.evaluation.metrics
+    stable = result.evaluation.loop.is_stable()
+    met = all(check.passed for check in result.checks)
+    return ControllerPoint(
+        available=True,
+        stable=stable,
+        gamma=result.synthesis.norm,
+        max_tracking_error=m.max_tracking_error,
+        peak_force=m.peak_force,
+        overshoot=m.overshoot,
+        requirements_met=met,
+        renders=renders(stable, m.max_tracking_error, met, max_error),
+    )
+
+
+def _baseline_point(spec: Spec, max_error: float) -> ControllerPoint:
+    try:
+        baseline = design_baseline(spec)
+    except BaselineUnavailableError as exc:
+        return ControllerPoint(available=False, reason=exc.message)
+    m = baseline.evaluation.metrics
+    stable = baseline.evaluation.loop.is_stable()
+    force_limit = spec.requirements.max_peak_force  # resolved: max_force by default
+    return ControllerPoint(
+        available=True,
+        stable=stable,
+        max_tracking_error=m.max_tracking_error,
+        peak_force=m.peak_force,
+        overshoot=m.overshoot,
+        renders=renders(stable, m.max_tracking_error, m.peak_force <= force_limit, max_error),
+    )

@@ -464,6 +464,91 @@ class Requirements(StrictModel):
     )
 
 
+class Implementation(StrictModel):
+    """How the controller is to run on hardware: order reduction, loop rate, C export.
+
+    By default no reduction and no discretization are analyzed. When a reduction
+    is asked for, the discretization and the C header use the reduced controller.
+    """
+
+    control_rate_hz: Annotated[float, Field(gt=0, le=1e7)] | None = Field(
+        None,
+        description="Control loop rate of the target hardware, Hz. Given: the controller is "
+        "discretized at this rate and checked in a sampled loop (stability, force step), "
+        "with a warning when the rate is too slow for its fastest pole.",
+    )
+    discretization: Literal["tustin", "zoh"] = Field(
+        "tustin",
+        description="Tustin (bilinear: keeps the controller's stability and DC gain) or zoh "
+        "(zero-order hold on the measurements: about half a sample of extra delay).",
+    )
+    reduce_to: Annotated[int, Field(ge=1, le=1000)] | None = Field(
+        None,
+        description="Reduce the controller to this many states by balanced truncation. "
+        "Lower orders are cheaper and slower (lower loop rate) but cost matching.",
+    )
+    reduction_tolerance: Annotated[float, Field(ge=1, le=1e6)] | None = Field(
+        None,
+        description="Or: reduce to the smallest order whose verified closed-loop norm is at "
+        "most this ratio times the full-order norm (1.05 = 5 % worse), 1.",
+    )
+    c_header: bool = Field(
+        False,
+        description="Write the discrete controller as controller.h (needs control_rate_hz).",
+    )
+
+    @model_validator(mode="after")
+    def _check_combination(self) -> Implementation:
+        if self.reduce_to is not None and self.reduction_tolerance is not None:
+            raise ValueError("give either reduce_to or reduction_tolerance, not both")
+        if self.c_header and self.control_rate_hz is None:
+            raise ValueError(
+                "c_header needs control_rate_hz: the header holds a discrete controller"
+            )
+        return self
+
+    @property
+    def reduces(self) -> bool:
+        """True when an order reduction is asked for."""
+        return self.reduce_to is not None or self.reduction_tolerance is not None
+
+
+UNCERTAIN_PARAMETERS = (
+    "spring_stiffness",
+    "link_mass",
+    "motor_mass",
+    "link_damping",
+    "motor_damping",
+)
+"""Actuator parameters that may carry a tolerance in ``uncertainty``."""
+Tolerance = Annotated[float, Field(ge=0, lt=1)]
+
+
+class Uncertainty(StrictModel):
+    """Relative tolerances of the actuator's parameters, for a robustness check.
+
+    The fixed controller is evaluated on every corner of the box ``nominal * (1 +- tol)``
+    and on ``samples`` uniform draws inside it (seeded, so reports are reproducible).
+    A tolerance on a parameter whose nominal value is 0 (Table I's link damping) changes
+    nothing: tolerances are relative.
+    """
+
+    spring_stiffness: Tolerance = Field(0.0, description="Relative tolerance of k, 1.")
+    link_mass: Tolerance = Field(0.0, description="Relative tolerance of m_L, 1.")
+    motor_mass: Tolerance = Field(0.0, description="Relative tolerance of m_m, 1.")
+    link_damping: Tolerance = Field(0.0, description="Relative tolerance of b_L, 1.")
+    motor_damping: Tolerance = Field(0.0, description="Relative tolerance of b_m, 1.")
+    samples: int = Field(
+        50, ge=0, le=10_000, description="Random actuators drawn besides the box's corners."
+    )
+    seed: int = Field(0, ge=0, description="Seed of the random draws.")
+
+    def tolerances(self) -> dict[str, float]:
+        """Return the nonzero tolerances by parameter name."""
+        values = {name: getattr(self, name) for name in UNCERTAIN_PARAMETERS}
+        return {name: value for name, value in values.items() if value > 0}
+
+
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 MAX_NAME_LENGTH = 100
 
@@ -480,6 +565,13 @@ class Spec(StrictModel):
     weights: Weights = Field(default_factory=Weights)
     synthesis: Synthesis = Field(default_factory=Synthesis)
     simulation: Simulation = Field(default_factory=Simulation)
+    implementation: Implementation = Field(
+        default_factory=Implementation,
+        description="Reduction, discretization and C export; by default none of them.",
+    )
+    uncertainty: Uncertainty | None = Field(
+        None, description="Actuator parameter tolerances; absent: no robustness check."
+    )
     requirements: Requirements = Field(
         default_factory=Requirements, description="Limits checked on the result."
     )

@@ -32,6 +32,7 @@ def test_synth_writes_every_file(synth_out):
     assert names == {
         "controller.json", "controller.npz", "controller.mat", "report.json", "report.md",
         "step.png", "force.png", "impedance.png", "sigma.png",
+        "passivity.png", "saturation.png",  # analyses beyond the paper, always run
     }  # fmt: skip
     assert "paper-k3000: gamma" in result.output
 

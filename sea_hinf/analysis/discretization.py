@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy import signal
+from scipy import linalg
 
 from sea_hinf.analysis.timing import SAMPLES_PER_MODE, required_loop_rate
 from sea_hinf.lti import Lti, lower_lft
@@ -25,7 +25,6 @@ from sea_hinf.simulate import StepMetrics, StepResponse, measure_step
 from sea_hinf.spec import Spec
 
 Method = Literal["tustin", "zoh"]
-SCIPY_METHOD = {"tustin": "bilinear", "zoh": "zoh"}
 MAX_STEPS = 200_000
 """Most samples simulated; a longer run is cut (and says so) to keep reports fast."""
 
@@ -102,20 +101,42 @@ class SamplingResult:
 def discretize_controller(
     controller: Lti, rate_hz: float, method: Method = "tustin"
 ) -> DiscreteController:
-    """Return the controller discretized at ``rate_hz`` (Tustin keeps its DC gain exactly)."""
+    """Return the controller discretized at ``rate_hz`` (Tustin keeps its DC gain exactly).
+
+    Tustin: ``s = (2/T) (z - 1)/(z + 1)``, i.e. with ``M = (I - A T/2)^-1``:
+    ``A_d = M (I + A T/2)``, ``B_d = M B T``, ``C_d = C M``, ``D_d = D + C M B T/2``
+    (the same matrices as ``scipy.signal.cont2discrete``'s bilinear method, without the
+    0.4 s import of ``scipy.signal`` in every synth). ZOH: :func:`zoh_matrices`.
+    """
     dt = 1.0 / rate_hz
-    A, B, C, D, _ = signal.cont2discrete(
-        (controller.A, controller.B, controller.C, controller.D), dt, method=SCIPY_METHOD[method]
-    )
-    return DiscreteController(A, B, C, D, controller.inputs, dt, method)
+    A, B, C, D = controller.A, controller.B, controller.C, controller.D
+    if method == "zoh":
+        Ad, Bd = zoh_matrices(A, B, dt)
+        return DiscreteController(Ad, Bd, C.copy(), D.copy(), controller.inputs, dt, method)
+    eye = np.eye(controller.order)
+    lu = linalg.lu_factor(eye - A * dt / 2)
+    Bd = linalg.lu_solve(lu, B * dt)
+    Ad = linalg.lu_solve(lu, eye + A * dt / 2)
+    Cd = linalg.lu_solve(lu, C.T, trans=1).T
+    return DiscreteController(Ad, Bd, Cd, D + C @ Bd / 2, controller.inputs, dt, method)
+
+
+def zoh_matrices(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``(Phi, Gamma)`` of the zero-order-hold discretization with step ``h``.
+
+    Exact for inputs held constant over each step: ``expm([[A, B], [0, 0]] h)``.
+    """
+    n, m = A.shape[0], B.shape[1]
+    block = np.zeros((n + m, n + m))
+    block[:n, :n], block[:n, n:] = A * h, B * h
+    exp = linalg.expm(block)
+    return exp[:n, :n], exp[:n, n:]
 
 
 def sample_system(system: Lti, sample_time: float) -> Lti:
     """Return the zero-order-hold sampled system (exact for inputs held between samples)."""
-    A, B, C, D, _ = signal.cont2discrete(
-        (system.A, system.B, system.C, system.D), sample_time, method="zoh"
-    )
-    return Lti(A, B, C, D, system.inputs, system.outputs, system.states)
+    A, B = zoh_matrices(system.A, system.B, sample_time)
+    return Lti(A, B, system.C, system.D, system.inputs, system.outputs, system.states)
 
 
 def assess_sampling(

@@ -19,10 +19,11 @@ in each interval. A frequency grid is then used only to locate the minimum of
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import linalg, optimize
+from scipy import linalg
 
 from sea_hinf.analysis.frequency import frequency_grid
 from sea_hinf.lti import Lti
@@ -166,11 +167,33 @@ def _minimum(
     best = int(np.argmin(values))
     minimum, at = float(values[best]), float(points[best])
     for low, high in bands:
-        found = optimize.minimize_scalar(
-            lambda logw: _real_part(admittance, np.array([np.exp(logw)]))[0],
-            bounds=(np.log(max(low, omega[0])), np.log(high)),
-            method="bounded",
+        w, value = _golden_minimum(
+            lambda w: _real_part(admittance, np.array([w]))[0], max(low, omega[0]), high
         )
-        if found.fun < minimum:
-            minimum, at = float(found.fun), float(np.exp(found.x))
+        if value < minimum:
+            minimum, at = value, w
     return minimum, at
+
+
+def _golden_minimum(
+    function: Callable[[float], float], low: float, high: float, iterations: int = 60
+) -> tuple[float, float]:
+    """Return (w, f(w)) at the minimum of a unimodal ``f`` on [low, high], in log w.
+
+    Golden-section search (avoids importing scipy.optimize for one scalar minimum); 60
+    steps shrink the bracket by 0.618^60, far below the frequency resolution that matters.
+    """
+    ratio = (np.sqrt(5.0) - 1) / 2
+    a, b = np.log(low), np.log(high)
+    c, d = b - ratio * (b - a), a + ratio * (b - a)
+    fc, fd = function(np.exp(c)), function(np.exp(d))
+    for _ in range(iterations):
+        if fc < fd:
+            b, d, fd = d, c, fc
+            c = b - ratio * (b - a)
+            fc = function(np.exp(c))
+        else:
+            a, c, fc = c, d, fd
+            d = a + ratio * (b - a)
+            fd = function(np.exp(d))
+    return (float(np.exp(c)), float(fc)) if fc < fd else (float(np.exp(d)), float(fd))

@@ -17,8 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import linalg
 
+from sea_hinf.analysis.discretization import zoh_matrices
 from sea_hinf.lti import Lti, lower_lft
 from sea_hinf.plant import build_desired, build_physical_loop_plant
 from sea_hinf.simulate import StepMetrics, StepResponse, measure_step, simulate_step
@@ -110,8 +110,8 @@ def _simulate_clipped(
         [[plant.A, np.zeros((n_p, controller.order))], [controller.B @ Cy, controller.A]]
     )
     B_open = np.vstack([plant.B, np.zeros((controller.order, 2))])
-    phi_lin, gam_lin = _zoh(loop.A, loop.B[:, :1] * settings.step, h)
-    phi_sat, gam_sat = _zoh(A_open, B_open * [settings.step, limit], h)
+    phi_lin, gam_lin = zoh_matrices(loop.A, loop.B[:, :1] * settings.step, h)
+    phi_sat, gam_sat = zoh_matrices(A_open, B_open * [settings.step, limit], h)
     command = loop.C[loop.outputs.index("u")]
     n = loop.order
     z = np.zeros(n)
@@ -135,14 +135,6 @@ def _simulate_clipped(
     outputs = states @ loop.C.T + loop.D[:, 0] * settings.step
     outputs[:, loop.outputs.index("u")] = forces
     return StepResponse(time, outputs, loop.outputs, settings.step), flags, peak
-
-
-def _zoh(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-    n, m = A.shape[0], B.shape[1]
-    block = np.zeros((n + m, n + m))
-    block[:n, :n], block[:n, n:] = A * h, B * h
-    exp = linalg.expm(block)
-    return exp[:n, :n], exp[:n, n:]
 
 
 def _intervals(flags: np.ndarray, h: float) -> list[tuple[float, float]]:

@@ -151,16 +151,17 @@ def plot_panels(
     fig, axes = plt.subplots(len(panels), 1, figsize=(6.4, 2.4 * len(panels)), sharex=True)
     for ax, (ylabel, traces, log_y) in zip(np.atleast_1d(axes), panels, strict=True):
         for trace in traces:
-            ax.plot(trace.x, trace.y, marker=".", label=trace.label, **STYLES[trace.role])
+            marker = "" if trace.role == "limit" else "."
+            ax.plot(trace.x, trace.y, marker=marker, label=trace.label, **STYLES[trace.role])
         for value, label in vlines:
-            ax.axvline(value, label=label, **STYLES["limit"])
+            ax.axvline(value, label=label, color="grey", linestyle="--", linewidth=1.0)
         if log_y:
             ax.set_yscale("log")
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
     top = np.atleast_1d(axes)
     top[0].set_title(title, fontsize=10)
-    top[0].legend(fontsize=8)
     top[-1].set_xlabel(xlabel)
     return _save(fig, path)
 

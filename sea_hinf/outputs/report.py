@@ -103,6 +103,7 @@ def build_report(design: Design, plots: bool = True) -> dict:
             "met": all(check.passed for check in design.checks),
             "checks": [check.as_dict() for check in design.checks],
         },
+        "analysis": _analysis_document(design, plots),
         "plots": list(PLOTS) if plots else [],
     }
 
@@ -120,6 +121,19 @@ def requirements_markdown(requirements: dict) -> list[str]:
         result = "pass" if check["passed"] else "**FAIL**"
         lines.append(f"| {check['name']} | {measured} | {limit} | {check['unit']} | {result} |")
     return [*lines, ""]
+
+
+def _analysis_document(design: Design, plots: bool) -> dict | None:
+    # Imported here: analysis_report uses this module's metrics_document.
+    from sea_hinf.outputs.analysis_report import analysis_document
+
+    return analysis_document(design.analysis, plots) if design.analysis is not None else None
+
+
+def _analysis_markdown(analysis: dict | None) -> list[str]:
+    from sea_hinf.outputs.analysis_report import analysis_markdown
+
+    return analysis_markdown(analysis) if analysis is not None else []
 
 
 def write_report(report: dict, folder: Path) -> None:
@@ -185,6 +199,7 @@ def render_markdown(report: dict) -> str:
         f"({step['peak_force_share_of_max'] * 100:.3g} % of max) |",
         "",
         *requirements_markdown(report["requirements"]),
+        *_analysis_markdown(report.get("analysis")),
         "## Plots",
         "",
     ]

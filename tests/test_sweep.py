@@ -1,0 +1,84 @@
+"""seahinf sweep: both controllers over a range of targets, and the largest rendered stiffness."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from sea_hinf.analysis.sweep import parse_range, swept_spec
+from sea_hinf.cli import app
+from sea_hinf.pipeline import sweep
+from tests.conftest import SPECS, paper_spec
+
+BAD_RANGES = [
+    ("1000:2000", "expected START:STOP:N"),
+    ("a:2000:3", "expected numbers"),
+    ("1000:2000:0", "N must be between 1 and 1000"),
+    ("-5:2000:3", "must be positive"),
+]
+
+
+@pytest.mark.parametrize(("text", "message"), BAD_RANGES)
+def test_bad_ranges(text, message):
+    with pytest.raises(ValueError, match=message):
+        parse_range(text)
+
+
+def test_range_includes_both_ends():
+    assert list(parse_range("1000:3000:3")) == [1000.0, 2000.0, 3000.0]
+
+
+def test_general_target_cannot_be_swept():
+    spec = paper_spec(3000).model_copy(
+        update={"target": paper_spec(3000).target.model_copy(update={"stiffness": None})}
+    )
+    with pytest.raises(ValueError, match="general transfer function"):
+        swept_spec(spec, "stiffness", 100.0)
+
+
+def test_hinf_renders_beyond_the_spring_where_the_baseline_cannot():
+    spec = paper_spec(300)
+    k = spec.actuator.spring_stiffness
+    result = sweep(spec, "stiffness", [1000.0, 5000.0, 6000.0, 8000.0])
+    for point in result.points:
+        assert point.hinf.available and point.hinf.stable
+        assert point.baseline.available == (point.value < k)
+        if not point.baseline.available:
+            assert "spring" in point.baseline.reason or "stiff" in point.baseline.reason
+    gammas = [p.hinf.gamma for p in result.points]
+    assert gammas == sorted(gammas)  # stiffer targets are harder to match
+    assert result.largest_hinf is not None and result.largest_hinf > k  # the paper's claim
+    assert result.largest_baseline is None or result.largest_baseline < k
+
+
+def test_cli_writes_the_sweep_folder(tmp_path):
+    out = tmp_path / "sweep"
+    result = CliRunner().invoke(
+        app, ["sweep", str(SPECS / "paper-k3000.yaml"), "--stiffness", "2000:7000:2",
+              "--out", str(out)],
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert {p.name for p in out.iterdir()} == {"sweep.json", "sweep.md", "sweep.png"}
+    doc = json.loads((out / "sweep.json").read_text())
+    assert [p["value"] for p in doc["points"]] == [2000.0, 7000.0]
+    assert doc["points"][1]["baseline"]["available"] is False
+    assert "Largest stiffness rendered by H-infinity" in (out / "sweep.md").read_text()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        ([], "exactly one of --stiffness, --damping, --mass"),
+        (["--stiffness", "1:2:2", "--mass", "1:2:2"], "exactly one of"),
+        (["--damping", "1:2"], "expected START:STOP:N"),
+    ],
+)
+def test_cli_bad_arguments_exit_2(tmp_path, args, message):
+    result = CliRunner().invoke(
+        app, ["sweep", str(SPECS / "paper-k3000.yaml"), *args, "--out", str(tmp_path / "o")]
+    )
+    assert result.exit_code == 2
+    assert message in result.output
+    assert not (tmp_path / "o").exists()
