@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -100,3 +101,9 @@ def test_own_output_is_replaced_without_force(out):
     (out / "paper-k300" / "stale.txt").write_text("from an older run")
     assert synth(out).exit_code == 0
     assert not (out / "paper-k300" / "stale.txt").exists()
+
+
+def test_output_folder_has_ordinary_permissions(out):
+    mask = os.umask(0)
+    os.umask(mask)
+    assert (out / "paper-k300").stat().st_mode & 0o777 == 0o777 & ~mask

@@ -10,7 +10,8 @@ import numpy as np
 from sea_hinf.analysis.frequency import compliance, frequency_grid, max_singular_value
 from sea_hinf.outputs.analysis_files import write_analysis_files
 from sea_hinf.outputs.controller_files import write_controller
-from sea_hinf.outputs.report import build_report, write_report
+from sea_hinf.outputs.html import write_html_report
+from sea_hinf.outputs.report import build_report, render_markdown, write_report
 
 if TYPE_CHECKING:
     from sea_hinf.pipeline import Design
@@ -27,6 +28,7 @@ def write_design_files(design: Design, folder: Path, plots: bool = True) -> dict
     write_report(report, folder)
     if plots:
         write_design_plots(design, folder)
+    write_html_report(render_markdown(report), folder)  # last: it embeds the plots
     return report
 
 

@@ -9,6 +9,7 @@ anything else needs ``force``.
 
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 from collections.abc import Callable
@@ -35,6 +36,7 @@ def write_folder_atomically(target: Path, fill: Callable[[Path], T], force: bool
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+        tmp.chmod(0o777 & ~_umask())  # mkdtemp makes it private; outputs are for sharing
     except OSError as exc:
         raise OutputError(f"{target.parent}: cannot write output: {exc.strerror or exc}") from None
     try:
@@ -50,6 +52,12 @@ def write_folder_atomically(target: Path, fill: Callable[[Path], T], force: bool
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return result
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _swap(new: Path, target: Path) -> None:

@@ -1,0 +1,58 @@
+"""report.html: the markdown report as one self-contained page with the plots embedded."""
+
+from __future__ import annotations
+
+import base64
+import re
+
+from sea_hinf.outputs.design_files import write_design_files
+from sea_hinf.outputs.html import render_html
+from tests.conftest import paper_design
+
+MARKDOWN = """# Design `demo`
+
+Some **bold** and `code` & <escaped> text
+on two lines.
+
+## Table
+
+| check | value |
+|---|---|
+| norm <= gamma | yes |
+
+- first item
+- second **item**
+
+![Step response](step.png)
+
+![Missing plot](missing.png)
+
+```json
+{"a": "<b>"}
+```
+"""
+
+
+def test_markdown_constructs_become_html(tmp_path):
+    png = b"\x89PNG\r\n\x1a\nnot really a picture"
+    (tmp_path / "step.png").write_bytes(png)
+    page = render_html(MARKDOWN, tmp_path)
+    assert "<title>Design demo</title>" in page
+    assert "<h1>Design <code>demo</code></h1>" in page
+    assert "<strong>bold</strong> and <code>code</code> &amp; &lt;escaped&gt; text on" in page
+    assert "<tr><td>norm &lt;= gamma</td><td>yes</td></tr>" in page
+    assert "---" not in page  # the separator row is not a table row
+    assert "<ul><li>first item</li><li>second <strong>item</strong></li></ul>" in page
+    assert "Missing plot (missing.png not written)" in page
+    assert "{&quot;a&quot;: &quot;&lt;b&gt;&quot;}" in page
+    (data,) = re.findall(r'src="data:image/png;base64,([^"]+)"', page)
+    assert base64.b64decode(data) == png
+
+
+def test_design_folder_gets_a_self_contained_page(tmp_path):
+    report = write_design_files(paper_design(300), tmp_path, plots=False)
+    page = (tmp_path / "report.html").read_text()
+    assert page.count("<table>") == (tmp_path / "report.md").read_text().count("\n|---")
+    assert "<strong>verified</strong>" in page
+    assert not re.search(r'(src|href)="(?!data:)', page)  # nothing outside the file
+    assert report["name"] in page
