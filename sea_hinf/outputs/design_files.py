@@ -79,8 +79,8 @@ def write_design_plots(design: Design, folder: Path) -> None:
             Trace(omega, max_singular_value(syn.closed_loop, omega), "all inputs w -> z", "hinf"),
             Trace(omega, max_singular_value(noise_free, omega), "F_ext -> z only", "extra"),
         ],
-        "largest singular value",
-        f"Weighted closed loop, {spec.name}",
+        "largest singular value (weighted, dimensionless)",
+        f"Weighted closed loop, {title}",
         folder / "sigma.png",
         hlines=[(syn.gamma_design, f"design gamma = {syn.gamma_design:.4g}")],
     )
