@@ -15,6 +15,7 @@ import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+from matplotlib import ticker
 
 STYLES = {
     "desired": {"color": "black", "linestyle": "--", "linewidth": 1.6},
@@ -24,6 +25,9 @@ STYLES = {
     "extra": {"color": "tab:green", "linestyle": "-.", "linewidth": 1.4},
 }
 DPI = 120
+WIDE_LOG_RANGE = 100.0
+"""A log axis spanning at least this ratio gets plain decade labels and no minor ticks."""
+_SUPERSCRIPTS = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
 @dataclass(frozen=True)
@@ -167,7 +171,32 @@ def plot_panels(
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:
+    for ax in fig.axes:
+        _plain_log_axis(ax.xaxis, ax.get_xlim())
+        _plain_log_axis(ax.yaxis, ax.get_ylim())
     fig.tight_layout()
     fig.savefig(path, dpi=DPI, metadata={"Software": None})
     plt.close(fig)
     return path
+
+
+def _plain_log_axis(axis: matplotlib.axis.Axis, limits: tuple[float, float]) -> None:
+    """Label a wide log axis's decades as 10³ (Unicode) and drop its minor ticks.
+
+    Why: matplotlib's default log labels are mathtext, whose parser costs about half a
+    second per process, and the unlabelled minor ticks (8 per decade) were most of the
+    plotting time of ``seahinf synth`` (benchmarks/). Narrow log axes keep the defaults,
+    which label minor ticks when there are too few decades.
+    """
+    low, high = sorted(abs(v) for v in limits)
+    if axis.get_scale() != "log" or low <= 0 or high / low < WIDE_LOG_RANGE:
+        return
+    axis.set_major_formatter(ticker.FuncFormatter(_decade_label))
+    axis.set_minor_locator(ticker.NullLocator())
+
+
+def _decade_label(value: float, _position: int | None = None) -> str:
+    exponent = np.log10(abs(value)) if value else 0.5
+    if value and abs(exponent - round(exponent)) < 1e-9:
+        return ("−" if value < 0 else "") + "10" + str(round(exponent)).translate(_SUPERSCRIPTS)
+    return f"{value:g}"
