@@ -31,7 +31,7 @@ def test_synth_writes_every_file(synth_out):
     names = {p.name for p in folder.iterdir()}
     assert names == {
         "controller.json", "controller.npz", "controller.mat", "report.json", "report.md",
-        "step.png", "force.png", "impedance.png", "sigma.png",
+        "report.html", "step.png", "force.png", "impedance.png", "sigma.png",
         "passivity.png", "saturation.png",  # analyses beyond the paper, always run
     }  # fmt: skip
     assert "paper-k3000: gamma" in result.output
