@@ -82,3 +82,15 @@ def test_cli_bad_arguments_exit_2(tmp_path, args, message):
     assert result.exit_code == 2
     assert message in result.output
     assert not (tmp_path / "o").exists()
+
+
+def test_damping_sweep_varies_only_the_damping():
+    spec = paper_spec(3000)
+    result = sweep(spec, "damping", [30.0, 90.0])
+    assert result.unit == "N/(m/s)"
+    assert [p.value for p in result.points] == [30.0, 90.0]
+    assert all(p.hinf.available and p.baseline.available for p in result.points)
+    variant = swept_spec(spec, "damping", 90.0)
+    assert variant.target.damping == 90.0
+    assert variant.target.stiffness == spec.target.stiffness
+    assert variant.name == "paper-k3000-damping90"

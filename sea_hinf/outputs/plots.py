@@ -133,6 +133,10 @@ def plot_signed_frequency(
         ax.plot([x], [y], "v", color="tab:red", markersize=7, label=label)
     if threshold > 0:
         ax.set_yscale("symlog", linthresh=threshold)
+        # Decade labels inside the linear band would overprint the 0 label.
+        limits = ax.get_ylim()
+        ax.set_yticks([t for t in ax.get_yticks() if t == 0 or abs(t) >= 10 * threshold])
+        ax.set_ylim(limits)
     ax.set_xlabel("frequency (rad/s)")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
