@@ -38,6 +38,10 @@ RCOND_NAMES = ("control_transformation", "measurement_transformation", "x_riccat
 STEP = 4.0
 """Factor between gammas while the optimum is not yet bracketed."""
 
+MAX_RESTARTS = 3
+"""How often a bracket contradicted by a verified norm is searched again."""
+"""Factor between gammas while the optimum is not yet bracketed."""
+
 PBH_TOLERANCE = 1e-7
 """A marginal or unstable mode counts as reachable (observable) when the input (sensor)
 matrix acts on its unit eigenvector with at least this share of its norm. Measured on the
@@ -239,22 +243,22 @@ def synthesize(plant: GeneralizedPlant, settings: Synthesis) -> SynthesisResult:
     check_assumptions(plant)
     search = _Search(plant, settings)
     best = search.bracket()
-    while search.upper - search.lower > settings.gamma_tolerance * search.upper:
-        gamma = float(np.sqrt(search.lower * search.upper)) if search.lower else search.upper / 2
-        outcome = search.attempt(gamma)
-        if outcome is None:
-            search.lower = gamma
-        else:
-            search.upper, best = gamma, outcome
-    final = search.attempt(search.upper * (1.0 + settings.backoff)) or best
-    controller, closed_loop, norm, rcond, gamma_design = final
-    if norm < search.lower * (1.0 - 1e-6):
-        # Every controller's norm is at least the optimum, so the bracket is contradicted.
+    for _ in range(MAX_RESTARTS + 1):
+        best = search.bisect(best)
+        final = search.attempt(search.upper * (1.0 + settings.backoff)) or best
+        if final[2] >= search.lower * (1.0 - 1e-6):
+            break
+        # Every controller's norm is at least the optimum, so a verified norm below
+        # `lower` shows that SB10FD's refusals there were numerical (seen at sensor noise
+        # of 1e-9 m and below): search again below that controller's gamma.
+        best = search.restart(final)
+    else:
         raise DesignError(
             f"the gamma search is numerically unreliable: SB10FD refused gamma = "
-            f"{search.lower:.4g}, yet a controller with verified norm {norm:.4g} exists",
+            f"{search.lower:.4g}, yet a controller with verified norm {final[2]:.4g} exists",
             _NUMERICAL_HINT,
         )
+    controller, closed_loop, norm, rcond, gamma_design = final
     noise_free = closed_loop.select(outputs=list(closed_loop.outputs), inputs=["w_ext"])
     return SynthesisResult(
         controller=controller,
@@ -294,10 +298,14 @@ class _Search:
                 raise self._infeasible()
             gamma = min(gamma * STEP, hi)
             outcome = self.attempt(gamma)
-        self.upper, best = gamma, outcome
+        self.upper = gamma
+        return self.contract(outcome)
+
+    def contract(self, best: _Design) -> _Design:
+        """Step down from ``upper`` until a gamma fails (or gamma_min), return the best design."""
         while not self.lower:
             gamma = self.upper / STEP
-            if gamma < lo:
+            if gamma < self.settings.gamma_min:
                 break
             outcome = self.attempt(gamma)
             if outcome is None:
@@ -305,6 +313,22 @@ class _Search:
             else:
                 self.upper, best = gamma, outcome
         return best
+
+    def bisect(self, best: _Design) -> _Design:
+        """Halve the bracket (geometrically) down to the relative tolerance."""
+        while self.upper - self.lower > self.settings.gamma_tolerance * self.upper:
+            gamma = float(np.sqrt(self.lower * self.upper)) if self.lower else self.upper / 2
+            outcome = self.attempt(gamma)
+            if outcome is None:
+                self.lower = gamma
+            else:
+                self.upper, best = gamma, outcome
+        return best
+
+    def restart(self, achieved: _Design) -> _Design:
+        """Forget a lower bound contradicted by ``achieved`` and bracket again below it."""
+        self.lower, self.upper = 0.0, achieved[4]
+        return self.contract(achieved)
 
     def attempt(self, gamma: float) -> _Design | None:
         """Design at ``gamma`` and verify; return the design or None (recorded either way)."""
