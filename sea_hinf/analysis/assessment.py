@@ -39,7 +39,8 @@ class Assessment:
     sampling
         The implemented controller in a sampled loop (None without a control rate).
     uncertainty
-        The controller over the actuator's tolerance box (None without tolerances).
+        The design's (full-order, continuous) controller over the actuator's tolerance box
+        (None without tolerances): robustness of the design itself, not of its reduction.
     implemented
         The controller meant for hardware: the reduced one if reduced, else the design's.
     """
