@@ -16,6 +16,8 @@ import argparse
 import json
 import os
 import platform
+import resource
+import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -53,16 +55,35 @@ def write_grid(folder: Path, count: int) -> list[Path]:
 
 
 def timed_run(specs: list[Path], out: Path, **options) -> dict:
-    """Run one batch; return its wall time, throughput and status counts."""
+    """Run one batch; return its wall time, throughput, CPU time and status counts.
+
+    CPU time is that of the forked local workers (reaped children); Dask's workers are
+    not our children, so it is None there.
+    """
+    shutil.rmtree(out, ignore_errors=True)
+    cpu_before = _children_cpu()
     started = time.perf_counter()
     result = run_batch(specs, BatchOptions(out=out, **options))
     seconds = time.perf_counter() - started
+    cpu = _children_cpu() - cpu_before
     return {
         "specs": len(specs),
         "seconds": round(seconds, 2),
         "specs_per_second": round(len(specs) / seconds, 3),
+        "cpu_seconds_per_spec": None if options.get("scheduler") else round(cpu / len(specs), 3),
+        "load_average_1min_after": round(os.getloadavg()[0], 2),
         "counts": {k: v for k, v in result.counts().items() if v},
     }
+
+
+def best(runs: list[dict]) -> dict:
+    """Return the fastest of repeated runs (the least disturbed by other load)."""
+    return {**max(runs, key=lambda r: r["specs_per_second"]), "rounds": len(runs)}
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def same_files(first: Path, second: Path) -> bool:
@@ -75,29 +96,39 @@ def same_files(first: Path, second: Path) -> bool:
     )
 
 
-def main(count: int = 200) -> dict:
-    """Run the benchmark on ``count`` generated specs; write and return the results."""
+def main(count: int = 200, rounds: int = 2) -> dict:
+    """Run the benchmark on ``count`` generated specs; write and return the results.
+
+    The three set-ups run ``rounds`` times, interleaved, and the fastest round of each is
+    reported: on a shared machine the other load varies from one minute to the next.
+    """
+    from dask.distributed import LocalCluster
+
     with tempfile.TemporaryDirectory(prefix="seahinf-bench-") as tmp:
         root = Path(tmp)
         (root / "specs").mkdir()
         specs = write_grid(root / "specs", count)
-        runs = {
-            "jobs 1": timed_run(specs, root / "j1", jobs=1, plots=False),
-            "jobs 2": timed_run(specs, root / "j2", jobs=2, plots=False),
-        }
-        from dask.distributed import LocalCluster
-
         started = time.perf_counter()
         with LocalCluster(
             n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
         ) as cluster:
             startup = time.perf_counter() - started
-            runs["dask, 2 workers"] = timed_run(
-                specs, root / "dask", scheduler=cluster.scheduler_address, plots=False
+            setups = {
+                "jobs 1": {"jobs": 1},
+                "jobs 2": {"jobs": 2},
+                "dask, 2 workers": {"scheduler": cluster.scheduler_address},
+            }
+            measured: dict[str, list[dict]] = {name: [] for name in setups}
+            for _ in range(rounds):
+                for name, options in setups.items():
+                    out = root / name.replace(" ", "_").replace(",", "")
+                    measured[name].append(timed_run(specs, out, plots=False, **options))
+            identical = all(
+                same_files(root / "jobs_1", root / other) for other in ("jobs_2", "dask_2_workers")
             )
+        runs = {name: best(values) for name, values in measured.items()}
         runs["dask, 2 workers"]["cluster_startup_seconds"] = round(startup, 2)
         runs["jobs 2, with plots"] = timed_run(specs[:PLOTTED], root / "plots", jobs=2, plots=True)
-        identical = same_files(root / "j1", root / "j2") and same_files(root / "j1", root / "dask")
     results = {
         "benchmark": "seahinf batch throughput",
         "grid": {"stiffness_N_per_m": STIFFNESS, "damping_Ns_per_m": DAMPING, "specs": count},
@@ -106,6 +137,7 @@ def main(count: int = 200) -> dict:
             "python": platform.python_version(),
             "platform": platform.platform(),
         },
+        "rounds": rounds,
         "runs": runs,
         "speedup_jobs2_over_jobs1": round(
             runs["jobs 2"]["specs_per_second"] / runs["jobs 1"]["specs_per_second"], 2
@@ -127,16 +159,20 @@ def write_results(results: dict) -> None:
         f"{results['grid']['specs']} generated specs (target stiffness "
         f"{STIFFNESS[0]:g}-{STIFFNESS[1]:g} N/m x damping {DAMPING[0]:g}-{DAMPING[1]:g} "
         f"N/(m/s)), no plots unless stated; {machine['cores']} cores, Python "
-        f"{machine['python']}. Rerun: `.venv/bin/python benchmarks/batch_throughput.py`.",
+        f"{machine['python']}. Each set-up ran {results['rounds']} times, interleaved; the "
+        "fastest round is shown (the machine is shared; 'load after' is its 1-minute load "
+        "average). Rerun: `.venv/bin/python benchmarks/batch_throughput.py`.",
         "",
-        "| run | specs | wall time (s) | specs/s | outcomes |",
-        "|---|---|---|---|---|",
+        "| run | specs | wall time (s) | specs/s | CPU s per spec | load after | outcomes |",
+        "|---|---|---|---|---|---|---|",
     ]
     for name, run in results["runs"].items():
         counts = ", ".join(f"{n} {s}" for s, n in run["counts"].items())
+        cpu = "" if run["cpu_seconds_per_spec"] is None else f"{run['cpu_seconds_per_spec']:.2f}"
         lines.append(
             f"| {name} | {run['specs']} | {run['seconds']:.1f} | "
-            f"{run['specs_per_second']:.2f} | {counts} |"
+            f"{run['specs_per_second']:.2f} | {cpu} | {run['load_average_1min_after']:.1f} | "
+            f"{counts} |"
         )
     startup = results["runs"]["dask, 2 workers"]["cluster_startup_seconds"]
     lines += [
@@ -153,4 +189,6 @@ def write_results(results: dict) -> None:
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=200, help="number of generated specs")
-    print(json.dumps(main(parser.parse_args().count), indent=2))
+    parser.add_argument("--rounds", type=int, default=2, help="repetitions of each set-up")
+    arguments = parser.parse_args()
+    print(json.dumps(main(arguments.count, arguments.rounds), indent=2))

@@ -97,6 +97,13 @@ class SpecOutcome:
         }
 
 
+def usable_cores() -> int:
+    """Return the cores this process may run on (its CPU affinity where the OS has one)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
 @dataclass(frozen=True)
 class BatchOptions:
     """How a batch runs; the CLI's options.
@@ -118,7 +125,7 @@ class BatchOptions:
     """
 
     out: Path
-    jobs: int = field(default_factory=lambda: len(os.sched_getaffinity(0)))
+    jobs: int = field(default_factory=usable_cores)
     timeout: float | None = 600.0
     force: bool = False
     plots: bool = True
