@@ -238,15 +238,11 @@ def compare(spec: Spec) -> Comparison:
         baseline, baseline_error = design_baseline(spec), None
     except BaselineUnavailableError as exc:
         baseline, baseline_error = None, exc
-    return Comparison(
-        spec,
-        hinf,
-        hinf_error,
-        baseline,
-        baseline_error,
-        assess_passivity(hinf.evaluation.loop) if hinf else None,
-        assess_passivity(baseline.evaluation.loop) if baseline else None,
-    )
+    if hinf is not None and hinf.analysis is not None:  # design() already tested both loops
+        passivity = (hinf.analysis.passivity, hinf.analysis.baseline_passivity)
+    else:
+        passivity = (None, assess_passivity(baseline.evaluation.loop) if baseline else None)
+    return Comparison(spec, hinf, hinf_error, baseline, baseline_error, *passivity)
 
 
 def write_comparison(comparisons: Sequence[Comparison], out: Path, force: bool = False) -> Path:

@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from sea_hinf.outputs.analysis_report import passivity_document
 from sea_hinf.outputs.design_files import write_design_files
 from sea_hinf.outputs.report import metrics_document
 
@@ -137,14 +138,7 @@ def _baseline_document(comparison: Comparison) -> dict:
 
 
 def _passivity_document(result: PassivityResult | None) -> dict | None:
-    if result is None:
-        return None
-    return {
-        "passive": result.passive,
-        "min_real_part_m_per_N_s": result.min_real,
-        "at_frequency_rad_s": result.at_frequency,
-        "method": result.method,
-    }
+    return passivity_document(result) if result is not None else None
 
 
 def _failure_document(status: str, error: DesignError | None) -> dict:
