@@ -293,7 +293,7 @@ def batch(
         typer.Option(
             "--scheduler",
             help="Run on this Dask scheduler (e.g. tcp://host:8786) instead of local "
-            "processes; needs seahinf[distributed].",
+            "processes; needs Dask (the 'distributed' extra).",
             show_default=False,
         ),
     ] = None,
