@@ -117,8 +117,9 @@ def render(results: dict, batch_md: str) -> str:
         "closed with `lower_lft`. Lower bound: seahinf's `gamma_lower` (largest gamma not "
         "achieved); best known: smallest verified norm of any stable loop seen, any solver.",
         "",
-        "| case | sensor noise (m) | time (ms) | SB10FD calls | optimum bracket | verified norm "
-        "| norm / lower bound | norm / best known | fastest controller pole (rad/s) |",
+        "| case | sensor noise (m) | time, median (min) (ms) | SB10FD calls | optimum bracket "
+        "| verified norm | norm / lower bound | norm / best known "
+        "| fastest controller pole (rad/s) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for case in syn["cases"]:
@@ -130,7 +131,8 @@ def render(results: dict, batch_md: str) -> str:
             )
             continue
         lines.append(
-            f"| {case['case']} | {case['sensor_noise']:.0e} | {s['seconds_median'] * 1e3:.1f} | "
+            f"| {case['case']} | {case['sensor_noise']:.0e} | {s['seconds_median'] * 1e3:.1f} "
+            f"({s['seconds_min'] * 1e3:.1f}) | "
             f"{s['sb10fd_calls']} | [{s['gamma_lower']:.5g}, {s['gamma_upper']:.5g}] | "
             f"{_norm(s)} | {_ratio(s['norm_over_lower_bound'])} | "
             f"{_ratio(s['norm_over_best_known'])} | {s['fastest_controller_pole']:.3g} |"
@@ -230,6 +232,19 @@ def _loads(values) -> str:
     return "/".join(f"{v:.1f}" for v in values)
 
 
+def rerender() -> None:
+    """Rewrite bench.md (goals re-checked) from the measurements in bench.json."""
+    results = json.loads((RESULTS / "bench.json").read_text())
+    results["synthesis"]["goals"] = synthesis_bench.goals(results["synthesis"]["cases"])
+    table = RESULTS / "batch_throughput.md"
+    batch_md = "Skipped (--no-batch).\n"
+    if results["batch"] is not None and table.exists():
+        lines = table.read_text().splitlines()
+        batch_md = "\n".join(line for line in lines if not line.startswith("# ")).strip() + "\n"
+    (RESULTS / "bench.json").write_text(json.dumps(results, indent=2) + "\n")
+    (RESULTS / "bench.md").write_text(render(results, batch_md))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=9, help="seahinf runs per case")
@@ -238,7 +253,13 @@ def main() -> None:
     parser.add_argument("--no-octave", action="store_true", help="skip Octave")
     parser.add_argument("--no-batch", action="store_true", help="skip batch throughput")
     parser.add_argument("--batch-count", type=int, help="specs in the batch benchmark")
+    parser.add_argument(
+        "--render-only", action="store_true", help="rewrite bench.md from bench.json, no runs"
+    )
     args = parser.parse_args()
+    if args.render_only:
+        rerender()
+        return
     info = machine()
     octave = not args.no_octave and not info["octave"].startswith("not installed")
     print("synthesis: seahinf and peers per case and noise level ...", file=sys.stderr)

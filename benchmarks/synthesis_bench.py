@@ -175,8 +175,16 @@ def goals(cases: list[dict]) -> dict:
         for p in c["peers"]
         if p.get("stable") and p["norm"] < c["seahinf"]["norm"] * (1 - AGREEMENT)
     ]
+    best_not_worse = [
+        c["case"] + f" eps {c['sensor_noise']:g}"
+        for c in cases
+        for p in c["peers"]
+        if p.get("stable") and p["norm"] < c["seahinf"]["best_bisection_norm"] * (1 - AGREEMENT)
+    ]
     worst_ratio = max(m["norm_over_best_known"] for m in mine)
+    worst_best = max(c["seahinf"]["best_bisection_norm"] / c["best_known_norm"] for c in cases)
     slowest = max(m["seconds_median"] for m in mine)
+    slowest_min = max(m["seconds_min"] for m in mine)
     return {
         "seahinf_designs_every_case": {
             "met": not failed,
@@ -186,14 +194,24 @@ def goals(cases: list[dict]) -> dict:
             "met": not not_worse,
             "detail": "a peer did better on: " + ", ".join(not_worse) if not_worse else "",
         },
+        "best_bisection_controller_no_worse_than_python_control": {
+            "met": not best_not_worse,
+            "detail": "the controller at seahinf's gamma_upper, before the back-off"
+            + ("; a peer did better on: " + ", ".join(best_not_worse) if best_not_worse else ""),
+        },
         "within_1_percent_of_best_known": {
             "met": worst_ratio <= 1.01,
-            "detail": f"worst norm / best known = {worst_ratio:.5f}",
+            "detail": f"worst final norm / best known = {worst_ratio:.5f}; "
+            f"worst gamma_upper controller's norm / best known = {worst_best:.5f}",
         },
-        "each_synthesis_under_1_s": {"met": slowest < 1.0, "detail": f"slowest {slowest:.3f} s"},
+        "each_synthesis_under_1_s": {
+            "met": slowest < 1.0,
+            "detail": f"slowest median {slowest:.3f} s",
+        },
         "each_synthesis_under_50_ms": {
             "met": slowest < 0.05,
-            "detail": f"slowest median {slowest * 1e3:.1f} ms",
+            "detail": f"slowest median {slowest * 1e3:.1f} ms, slowest minimum "
+            f"{slowest_min * 1e3:.1f} ms",
         },
     }
 
