@@ -407,10 +407,10 @@ class Baseline(StrictModel):
         description="B_theta / m_m, 1: apparent motor inertia that the torque feedback "
         "leaves, as a fraction of the motor mass. Smaller values make the motor lighter "
         "(closer to a second-order impedance) but need a larger torque-feedback gain "
-        "m_m/B_theta and faster loops. Default 0.1, a tenfold reduction: on the paper's "
-        "softest target it renders the closest match (larger ratios leave the motor's "
-        "inertia visible as overshoot, smaller ones add no accuracy), so the comparison "
-        "gives the baseline its best setting.",
+        "m_m/B_theta and faster loops. Default 0.1, a round tenfold reduction close to the "
+        "best for the paper's softest target (about 0.12 there; larger ratios leave the "
+        "motor's inertia visible as overshoot, smaller ones lose accuracy again), the only "
+        "paper case where it matters: on stiffer targets the motor-side PD dominates.",
     )
     damping_gain: NonNegative | None = Field(
         None,
