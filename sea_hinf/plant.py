@@ -20,7 +20,7 @@ more rows than columns and H-infinity synthesis by Riccati equations is impossib
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import linalg
@@ -52,6 +52,13 @@ class GeneralizedPlant:
     n_measurements: int
     noise: np.ndarray
     sensors: tuple[str, ...]
+
+    def with_noise(self, noise: np.ndarray) -> GeneralizedPlant:
+        """Return the same plant with other sensor-noise amplitudes (D21's noise block)."""
+        D = self.system.D.copy()
+        p = self.n_measurements
+        D[self.n_performance :, 1 : 1 + p] = np.diag(noise)
+        return replace(self, system=replace(self.system, D=D), noise=np.asarray(noise))
 
     def noise_free(self) -> Lti:
         """Return the channel from the external force alone to z, the paper's own problem."""

@@ -12,8 +12,9 @@ What this module does instead (numerics.md, section 3):
 3. bisect gamma on SB10FD (one fixed gamma per call); a gamma counts as achieved only
    if SB10FD succeeds, the closed loop is stable and its H-infinity norm, computed
    independently by SLICOT's AB13DD on the *unscaled* plant, is at most gamma;
-4. design the final controller ``backoff`` above the best verified gamma and verify it
-   the same way.
+4. keep as upper bound the least verified norm found: a refusal above a verified norm is
+   numerical and never taken as a lower bound;
+5. design the final controller ``backoff`` above that norm and verify it the same way.
 
 This is the only module that calls slycot.
 """
@@ -27,7 +28,7 @@ import numpy as np
 import slycot
 from scipy import linalg
 
-from sea_hinf.errors import AssumptionError, DesignError, InfeasibleError
+from sea_hinf.errors import AssumptionError, InfeasibleError
 from sea_hinf.lti import Lti, lower_lft
 from sea_hinf.plant import GeneralizedPlant
 from sea_hinf.spec import STATE_NAMES, Synthesis
@@ -38,8 +39,9 @@ RCOND_NAMES = ("control_transformation", "measurement_transformation", "x_riccat
 STEP = 4.0
 """Factor between gammas while the optimum is not yet bracketed."""
 
-MAX_RESTARTS = 3
-"""How often a bracket contradicted by a verified norm is searched again."""
+CROSS_CHECK_NOISE = 10.0
+"""Noise factor of the problem whose controller tests the lower bound (:class:`CrossCheck`)."""
+
 """Factor between gammas while the optimum is not yet bracketed."""
 
 PBH_TOLERANCE = 1e-7
@@ -102,6 +104,31 @@ class Attempt:
     norm: float | None = None
     code: int | None = None  # SB10FD's INFO when it refused
 
+    @property
+    def achieved(self) -> bool:
+        """True when the gamma was achieved by a verified controller."""
+        return self.verdict.startswith("achieved")
+
+
+@dataclass(frozen=True)
+class CrossCheck:
+    """Evidence for the lower bound, independent of SB10FD's refusals.
+
+    Attributes
+    ----------
+    noise_factor
+        The controller tested was designed for sensors this many times noisier.
+    norm
+        Its verified closed-loop norm on this plant (None if it did not stabilize it).
+    consistent
+        ``norm >= gamma_lower`` as first found; False means SB10FD's refusals were
+        numerical and the bracket was searched again below this controller.
+    """
+
+    noise_factor: float
+    norm: float | None
+    consistent: bool
+
 
 @dataclass(frozen=True)
 class SynthesisResult:
@@ -114,8 +141,9 @@ class SynthesisResult:
     closed_loop
         The full generalized closed loop ``w -> z`` (external force and sensor noise).
     gamma_lower, gamma_upper
-        Bracket of the optimal gamma: ``upper`` was achieved and verified, ``lower`` was
-        not achievable (0 when even ``gamma_min`` was achieved).
+        Bracket of the optimal gamma: ``upper`` is the least verified closed-loop norm
+        found (a controller achieving it exists); ``lower`` is the largest gamma below it
+        that SB10FD refused (0 when even ``gamma_min`` was achieved).
     gamma_design
         Gamma at which the returned controller was designed.
     norm
@@ -126,6 +154,9 @@ class SynthesisResult:
         SB10FD's reciprocal condition estimates of the final design.
     attempts
         Every gamma tried, in order, with its verdict.
+    cross_check
+        The lower bound's test by a noisier problem's controller (None if that problem
+        had no solution in the searched range).
     """
 
     controller: Lti
@@ -137,6 +168,7 @@ class SynthesisResult:
     noise_free_norm: float
     rcond: dict[str, float]
     attempts: list[Attempt] = field(default_factory=list)
+    cross_check: CrossCheck | None = None
 
 
 def hinf_norm(system: Lti) -> float:
@@ -236,28 +268,13 @@ def synthesize(plant: GeneralizedPlant, settings: Synthesis) -> SynthesisResult:
         The problem violates a synthesis assumption (see :func:`check_assumptions`).
     InfeasibleError
         No gamma up to ``settings.gamma_max`` gave a verified controller.
-    DesignError
-        SB10FD refused a gamma above the norm of a verified controller: the bracket of
-        the optimum would be false (seen with sensor noise of 1e-9 m and below).
     """
     check_assumptions(plant)
     search = _Search(plant, settings)
-    best = search.bracket()
-    for _ in range(MAX_RESTARTS + 1):
-        best = search.bisect(best)
-        final = search.attempt(search.upper * (1.0 + settings.backoff)) or best
-        if final[2] >= search.lower * (1.0 - 1e-6):
-            break
-        # Every controller's norm is at least the optimum, so a verified norm below
-        # `lower` shows that SB10FD's refusals there were numerical (seen at sensor noise
-        # of 1e-9 m and below): search again below that controller's gamma.
-        best = search.restart(final)
-    else:
-        raise DesignError(
-            f"the gamma search is numerically unreliable: SB10FD refused gamma = "
-            f"{search.lower:.4g}, yet a controller with verified norm {final[2]:.4g} exists",
-            _NUMERICAL_HINT,
-        )
+    search.bracket()
+    search.bisect()
+    check = search.cross_check()
+    final = search.attempt(search.upper * (1.0 + settings.backoff)) or search.best
     controller, closed_loop, norm, rcond, gamma_design = final
     noise_free = closed_loop.select(outputs=list(closed_loop.outputs), inputs=["w_ext"])
     return SynthesisResult(
@@ -270,6 +287,7 @@ def synthesize(plant: GeneralizedPlant, settings: Synthesis) -> SynthesisResult:
         noise_free_norm=hinf_norm(noise_free),
         rcond=dict(zip(RCOND_NAMES, (float(r) for r in rcond), strict=True)),
         attempts=search.attempts,
+        cross_check=check,
     )
 
 
@@ -277,7 +295,15 @@ _Design = tuple[Lti, Lti, float, np.ndarray, float]
 
 
 class _Search:
-    """State of the gamma search: the bracket and every attempt made."""
+    """State of the gamma search: the bracket, the best design and every attempt made.
+
+    ``upper`` is the least verified closed-loop norm found: a controller achieving it
+    exists, so the optimum is at most ``upper``. ``lower`` is the largest gamma below
+    ``upper`` that SB10FD refused. A refusal above a verified norm is known to be
+    numerical (SB10FD must succeed for every gamma above the optimum) and is never used
+    as a bound: this happens at very small sensor noise, where gammas near the optimum
+    make the Riccati equations nearly singular.
+    """
 
     def __init__(self, plant: GeneralizedPlant, settings: Synthesis) -> None:
         self.plant = plant
@@ -285,50 +311,65 @@ class _Search:
         self.settings = settings
         self.attempts: list[Attempt] = []
         self.lower = 0.0
-        self.upper = np.inf
+        self.best: _Design | None = None  # the achieved design of least verified norm
 
-    def bracket(self) -> _Design:
-        """Find gammas ``lower`` (not achieved) and ``upper`` (achieved), return upper's design."""
+    @property
+    def upper(self) -> float:
+        """The least verified closed-loop norm found (inf before the first success)."""
+        return self.best[2] if self.best is not None else np.inf
+
+    def bracket(self) -> None:
+        """Find a verified design (``upper``), then a refused gamma below it (``lower``)."""
         lo, hi = self.settings.gamma_min, self.settings.gamma_max
         gamma = float(np.clip(1.0, lo, hi))
-        outcome = self.attempt(gamma)
-        while outcome is None:
-            self.lower = gamma
+        while self.attempt(gamma) is None:
             if gamma >= hi:
                 raise self._infeasible()
             gamma = min(gamma * STEP, hi)
-            outcome = self.attempt(gamma)
-        self.upper = gamma
-        return self.contract(outcome)
-
-    def contract(self, best: _Design) -> _Design:
-        """Step down from ``upper`` until a gamma fails (or gamma_min), return the best design."""
+        refused = [a.gamma for a in self.attempts if not a.achieved]
+        self.lower = max((g for g in refused if g < self.upper), default=0.0)
         while not self.lower:
             gamma = self.upper / STEP
-            if gamma < self.settings.gamma_min:
+            if gamma < lo:
                 break
-            outcome = self.attempt(gamma)
-            if outcome is None:
+            if self.attempt(gamma) is None:
                 self.lower = gamma
-            else:
-                self.upper, best = gamma, outcome
-        return best
 
-    def bisect(self, best: _Design) -> _Design:
-        """Halve the bracket (geometrically) down to the relative tolerance."""
+    def bisect(self) -> None:
+        """Shrink ``[lower, upper]`` geometrically down to the relative tolerance."""
         while self.upper - self.lower > self.settings.gamma_tolerance * self.upper:
             gamma = float(np.sqrt(self.lower * self.upper)) if self.lower else self.upper / 2
-            outcome = self.attempt(gamma)
-            if outcome is None:
+            if self.attempt(gamma) is None:
                 self.lower = gamma
-            else:
-                self.upper, best = gamma, outcome
-        return best
 
-    def restart(self, achieved: _Design) -> _Design:
-        """Forget a lower bound contradicted by ``achieved`` and bracket again below it."""
-        self.lower, self.upper = 0.0, achieved[4]
-        return self.contract(achieved)
+    def cross_check(self) -> CrossCheck | None:
+        """Test ``lower`` with a certificate: the controller of a noisier problem.
+
+        SB10FD's refusals are not proofs of infeasibility. The controller designed for
+        sensors :data:`CROSS_CHECK_NOISE` times noisier is a valid controller here too,
+        and its verified norm on this plant is at most its own gamma (less noise can only
+        lower the closed loop's gain). If that norm lies below ``lower``, the refusals
+        were numerical (measured at sensor noise 1e-9 m): the controller becomes the best
+        design and the bracket is searched again below it.
+        """
+        noisier = _Search(
+            self.plant.with_noise(self.plant.noise * CROSS_CHECK_NOISE), self.settings
+        )
+        try:
+            noisier.bracket()
+            noisier.bisect()
+        except InfeasibleError:
+            return None
+        label = f"controller of the {CROSS_CHECK_NOISE:g}x noisier problem"
+        design = self.verify(noisier.best[0], noisier.best[4], noisier.best[3], label)
+        if design is None:
+            return CrossCheck(CROSS_CHECK_NOISE, None, False)
+        consistent = design[2] >= self.lower
+        if not consistent:
+            refused = [a.gamma for a in self.attempts if not a.achieved]
+            self.lower = max((g for g in refused if g < self.upper), default=0.0)
+            self.bisect()
+        return CrossCheck(CROSS_CHECK_NOISE, design[2], consistent)
 
     def attempt(self, gamma: float) -> _Design | None:
         """Design at ``gamma`` and verify; return the design or None (recorded either way)."""
@@ -347,20 +388,31 @@ class _Search:
             return None
         states = tuple(f"xk{i}" for i in range(Ak.shape[0]))
         inputs = sys.outputs[plant.n_performance :]
-        controller = Lti(Ak, Bk, Ck, Dk, inputs, ("u",), states)
-        closed_loop = lower_lft(sys, controller, plant.n_control, plant.n_measurements)
+        return self.verify(Lti(Ak, Bk, Ck, Dk, inputs, ("u",), states), gamma, rcond)
+
+    def verify(
+        self, controller: Lti, gamma: float, rcond: np.ndarray, source: str = ""
+    ) -> _Design | None:
+        """Close the loop on the unscaled plant; keep the design if stable with norm <= gamma."""
+        plant = self.plant
+        closed_loop = lower_lft(plant.system, controller, plant.n_control, plant.n_measurements)
+        suffix = f" ({source})" if source else ""
         if not closed_loop.is_stable():
-            self.attempts.append(Attempt(gamma, "closed loop unstable"))
+            self.attempts.append(Attempt(gamma, "closed loop unstable" + suffix))
             return None
         norm = hinf_norm(closed_loop)
         if not norm <= gamma:
-            self.attempts.append(Attempt(gamma, f"verified norm {norm:.6g} exceeds gamma", norm))
+            verdict = f"verified norm {norm:.6g} exceeds gamma{suffix}"
+            self.attempts.append(Attempt(gamma, verdict, norm))
             return None
-        self.attempts.append(Attempt(gamma, "achieved", norm))
-        return controller, closed_loop, norm, rcond, gamma
+        self.attempts.append(Attempt(gamma, "achieved" + suffix, norm))
+        design = controller, closed_loop, norm, rcond, gamma
+        if norm < self.upper:
+            self.best = design
+        return design
 
     def _infeasible(self) -> InfeasibleError:
-        reasons = Counter((a.verdict, a.code) for a in self.attempts if a.verdict != "achieved")
+        reasons = Counter((a.verdict, a.code) for a in self.attempts if not a.achieved)
         (common, code), _ = reasons.most_common(1)[0] if reasons else (("no attempt", None), 0)
         numerical = max(a.gamma for a in self.attempts) >= NUMERICAL_GAMMA
         return InfeasibleError(

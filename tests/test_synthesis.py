@@ -99,6 +99,23 @@ def test_search_records_every_attempt():
     assert len(syn.attempts) < 40
 
 
+@pytest.mark.parametrize(("k_des", "optimum_at_1e8"), [(300, 0.104), (3000, 0.449)])
+def test_cross_check_repairs_numerical_refusals(k_des, optimum_at_1e8):
+    # At 1e-9 m SB10FD refuses gammas far above the optimum (k300: every gamma up to 7.09).
+    # The controller of the 10x noisier problem is a certificate against such a bound.
+    syn = synthesize(*_problem(spec_with(k_des, synthesis={"sensor_noise": 1e-9})))
+    assert syn.cross_check is not None and not syn.cross_check.consistent
+    assert syn.closed_loop.is_stable() and syn.norm <= syn.gamma_design
+    assert syn.norm <= optimum_at_1e8 * 1.02  # less noise cannot need a larger gamma
+    assert syn.gamma_lower <= syn.gamma_upper <= syn.norm * (1 + 1e-9)
+
+
+def test_cross_check_agrees_at_default_noise(paper_case):
+    check = paper_case.synthesis.cross_check
+    assert check.consistent and check.noise_factor == 10
+    assert check.norm >= paper_case.synthesis.gamma_lower
+
+
 def _problem(spec):
     return build_generalized_plant(spec), spec.synthesis
 
@@ -112,7 +129,6 @@ NUMERICAL_FAILURES = [
     ({"actuator": {"link_mass": 1e-300}}, "matrices overflow", "check the spec's units"),
     ({"weights": {"error": {"cutoff": 1e-300}}}, "belongs to a weight or the target", "cutoff"),
     ({"synthesis": {"sensor_noise": 1e-12}}, "Y-Riccati", "raise synthesis.sensor_noise"),
-    ({"synthesis": {"sensor_noise": 1e-9}}, "numerically unreliable", "ill-conditioned"),
     ({"weights": {"control": 1e-12}}, "X-Riccati", "raise weights.control"),
     ({"actuator": {"link_mass": 1e-9, "motor_mass": 1e-9}}, "(A4)", "sensor_noise"),
     ({"synthesis": {"gamma_max": 1e-3}}, "gamma <= 0.001", "raise synthesis.gamma_max"),

@@ -73,6 +73,17 @@ def build_report(design: Design, plots: bool = True) -> dict:
             "backoff": spec.synthesis.backoff,
             "attempts": len(syn.attempts),
             "rcond": syn.rcond,
+            "cross_check": None
+            if syn.cross_check is None
+            else {
+                "noise_factor": syn.cross_check.noise_factor,
+                "norm": syn.cross_check.norm,
+                "consistent_with_lower": syn.cross_check.consistent,
+                "meaning": "verified norm, on this plant, of the controller designed for "
+                "noise_factor times noisier sensors; it is an upper bound on the optimum, "
+                "so it must not fall below gamma_lower (if it did, SB10FD's refusals were "
+                "numerical and the bracket was searched again below it)",
+            },
             "trace": [
                 {"gamma": a.gamma, "verdict": a.verdict, "norm": a.norm} for a in syn.attempts
             ],
@@ -142,6 +153,17 @@ def write_report(report: dict, folder: Path) -> None:
     (folder / "report.md").write_text(render_markdown(report), encoding="utf-8")
 
 
+def _cross_check_row(check: dict | None) -> list[str]:
+    if check is None:
+        return []
+    if check["norm"] is None:
+        value = "did not stabilize this plant"
+    else:
+        verdict = "consistent" if check["consistent_with_lower"] else "bracket searched again"
+        value = f"{check['norm']:.6g} ({verdict})"
+    return [f"| lower-bound check: {check['noise_factor']:g}x noisier design's norm | {value} |"]
+
+
 def render_markdown(report: dict) -> str:
     """Return the report for people: verification first, then tracking, then the spec."""
     syn, ver, ctl, step = (report[k] for k in ("synthesis", "verification", "controller", "step"))
@@ -176,6 +198,7 @@ def render_markdown(report: dict) -> str:
         f"| SB10FD rcond (X, Y Riccati) | {syn['rcond']['x_riccati']:.3g}, "
         f"{syn['rcond']['y_riccati']:.3g} |",
         f"| gamma attempts | {syn['attempts']} |",
+        *_cross_check_row(syn["cross_check"]),
         "",
         f"Verdict: **{verdict}**. {ver['method']}.",
         "",
