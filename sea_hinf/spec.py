@@ -358,7 +358,9 @@ class Synthesis(StrictModel):
         ge=0,
         le=1,
         description="The final controller is designed at (1 + backoff) * upper; a little "
-        "above the optimum gives a better-conditioned, slower controller.",
+        "above the optimum gives a better-conditioned, slower controller (k_des 3000 N/m: "
+        "0.5 % puts the fastest pole at 5.5e4 rad/s, 1 % at 2.8e4, 2 % at 1.4e4). Lower it "
+        "for a norm closer to the optimum, raise it for a slower control loop.",
     )
     gamma_min: Positive = Field(1e-6, description="Smallest gamma searched.")
     gamma_max: Positive = Field(1e8, description="Largest gamma searched before giving up.")
