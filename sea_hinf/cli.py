@@ -129,24 +129,31 @@ def synth(
     from sea_hinf.pipeline import design, write_design
     from sea_hinf.requirements import missed_requirements
 
-    def body() -> int:
-        failed = 0
-        for spec in load_specs(specs):
-            try:
-                result = design(spec)
-            except DesignError as exc:
-                typer.echo(f"{spec.name}: design failed: {exc}", err=True)
-                failed += 1
-                continue
-            folder = write_design(result, out, force)
-            typer.echo(summary_line(result) + f" -> {folder}")
-            missed = missed_requirements(result.checks)
-            for check in missed:
-                typer.echo(f"{spec.name}: requirement missed: {check.describe()}", err=True)
-            failed += bool(missed)
-        return EXIT_DESIGN_FAILED if failed else EXIT_OK
+    def act(spec: Spec) -> bool:
+        result = design(spec)
+        folder = write_design(result, out, force)
+        typer.echo(summary_line(result) + f" -> {folder}")
+        missed = missed_requirements(result.checks)
+        for check in missed:
+            typer.echo(f"{spec.name}: requirement missed: {check.describe()}", err=True)
+        return not missed
 
-    run_guarded(body, debug)
+    run_guarded(lambda: run_per_spec(specs, act), debug)
+
+
+def run_per_spec(paths: list[Path] | None, act: Callable[[Spec], bool]) -> int:
+    """Load all specs, then ``act`` on each; a failed design is reported, never stops the rest.
+
+    Returns the exit code: 1 when any design failed or ``act`` returned False, else 0.
+    """
+    failed = 0
+    for spec in load_specs(paths):
+        try:
+            failed += not act(spec)
+        except DesignError as exc:
+            typer.echo(f"{spec.name}: design failed: {exc}", err=True)
+            failed += 1
+    return EXIT_DESIGN_FAILED if failed else EXIT_OK
 
 
 @app.command()
@@ -161,19 +168,12 @@ def validate(specs: SpecArgs = None, debug: DebugOption = False) -> None:
     """
     from sea_hinf.pipeline import check_spec
 
-    def body() -> int:
-        failed = 0
-        for spec in load_specs(specs):
-            try:
-                check_spec(spec)
-            except DesignError as exc:
-                typer.echo(f"{spec.name}: design failed: {exc}", err=True)
-                failed += 1
-            else:
-                typer.echo(f"{spec.name}: ok")
-        return EXIT_DESIGN_FAILED if failed else EXIT_OK
+    def act(spec: Spec) -> bool:
+        check_spec(spec)
+        typer.echo(f"{spec.name}: ok")
+        return True
 
-    run_guarded(body, debug)
+    run_guarded(lambda: run_per_spec(specs, act), debug)
 
 
 @app.command()

@@ -90,7 +90,7 @@ class Design:
 
     @property
     def gamma_bracket(self) -> tuple[float, float]:
-        """``(lower, upper)``: the optimal gamma lies in between (upper was verified)."""
+        """``(lower, upper)``: the optimal gamma lies in between (upper is a verified norm)."""
         return self.synthesis.gamma_lower, self.synthesis.gamma_upper
 
     def controller_ss(self):  # -> control.StateSpace (python-control imports slowly)
@@ -265,9 +265,7 @@ def check_spec(spec: Spec) -> None:
     check_assumptions(build_generalized_plant(spec))
 
 
-def write_design(
-    design: Design, out_root: Path, force: bool = False, plots: bool = True
-) -> Path:
+def write_design(design: Design, out_root: Path, force: bool = False, plots: bool = True) -> Path:
     """Write the design's folder ``out_root/<spec name>`` atomically; return its path.
 
     ``plots=False`` leaves out the PNG plots, which take most of the time of a design.

@@ -98,7 +98,11 @@ def check_requirements(design: Design) -> list[Check]:
             passed = measured is not None and measured <= limit
             checks.append(Check(name, measured, limit, unit, passed))
     if req.passive:
-        result = assess_passivity(design.evaluation.loop)
+        result = (  # design() has already tested it unless analyses were skipped
+            design.analysis.passivity
+            if design.analysis is not None
+            else assess_passivity(design.evaluation.loop)
+        )
         detail = (
             f"min Re Y(jw) = {result.min_real:.3g} (m/s)/N at {result.at_frequency:.4g} rad/s"
             if result.stable

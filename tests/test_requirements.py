@@ -74,7 +74,8 @@ def test_sample_rate_requirement_needs_a_stable_sampled_loop(share, passes):
     base = paper_design(300)
     rate = share * required_loop_rate(base.controller.poles())
     check = next(
-        c for c in check_requirements(with_requirements(base, min_sample_rate=rate))
+        c
+        for c in check_requirements(with_requirements(base, min_sample_rate=rate))
         if c.name == "min_sample_rate"
     )
     assert check.passed is passes is (check.measured < 1.0)

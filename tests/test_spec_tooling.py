@@ -90,4 +90,3 @@ def test_every_command_has_help_with_an_example():
         result = invoke(name, "--help")
         assert result.exit_code == 0, name
         assert "Example: seahinf " + name in " ".join(result.output.split()), name
-

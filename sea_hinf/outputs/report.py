@@ -153,6 +153,11 @@ def write_report(report: dict, folder: Path) -> None:
     (folder / "report.md").write_text(render_markdown(report), encoding="utf-8")
 
 
+def _percent(value: float) -> str:
+    """A share as a percentage; below 1e-4 % it is numerical noise and shown as 0."""
+    return "0 %" if abs(value) < 1e-6 else f"{value * 100:.3g} %"
+
+
 def _cross_check_row(check: dict | None) -> list[str]:
     if check is None:
         return []
@@ -216,15 +221,14 @@ def render_markdown(report: dict) -> str:
         f"| desired static deflection | {step['desired_deflection_m'] * 1e3:.4g} mm |",
         f"| steady-state error | {step['steady_state_error'] * 100:.3g} % |",
         f"| max tracking error / desired deflection | {step['max_tracking_error'] * 100:.3g} % |",
-        f"| overshoot | {step['overshoot'] * 100:.3g} % |",
+        f"| overshoot | {_percent(step['overshoot'])} |",
         f"| settling time | {'not settled' if settling is None else f'{settling * 1e3:.4g} ms'} |",
         f"| peak motor force | {step['peak_force_N']:.4g} N "
         f"({step['peak_force_share_of_max'] * 100:.3g} % of max) |",
         "",
         *requirements_markdown(report["requirements"]),
         *_analysis_markdown(report.get("analysis")),
-        "## Plots",
-        "",
+        *(["## Plots", ""] if report["plots"] else []),
     ]
     for name in report["plots"]:
         lines += [f"![{PLOTS.get(name, name)}]({name})", ""]
