@@ -119,9 +119,7 @@ def bench_case(spec: Spec, noise: float, repeats: int, limit: float, octave: boo
         return {**head, "seahinf": {"status": "failed", "message": str(exc)}, "peers": peers}
     mine = verify(plant, result.controller)
     lower_attempt = next((a for a in result.attempts if a.gamma == result.gamma_lower), None)
-    upper_norm = next(
-        a.norm for a in result.attempts if a.gamma == result.gamma_upper and a.norm is not None
-    )
+    upper_norm = result.gamma_upper  # the least verified norm the search found
     stable_attempts = [a.norm for a in result.attempts if a.norm is not None]
     peers = _peers(plant, limit, octave)
     # Every stable loop seen is an achieved norm, also those just above their gamma.

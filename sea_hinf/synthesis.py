@@ -404,6 +404,10 @@ class _Search:
         if not norm <= gamma:
             verdict = f"verified norm {norm:.6g} exceeds gamma{suffix}"
             self.attempts.append(Attempt(gamma, verdict, norm))
+            # gamma is not achieved, but this stabilizing controller proves the optimum is
+            # at most its norm: keep it if it is the best so far (its gamma is its norm).
+            if norm < self.upper:
+                self.best = controller, closed_loop, norm, rcond, norm
             return None
         self.attempts.append(Attempt(gamma, "achieved" + suffix, norm))
         design = controller, closed_loop, norm, rcond, gamma
