@@ -410,8 +410,8 @@ def sweep(
             typer.echo(sweep_line(parameter, point))
         folder = write_sweep(result, out or Path("out") / f"{loaded.name}-sweep", force)
         typer.echo(
-            f"largest {parameter} rendered: H-infinity {_or_none(result.largest_hinf)}, "
-            f"baseline {_or_none(result.largest_baseline)} {result.unit} -> {folder / 'sweep.md'}"
+            f"largest {parameter} rendered: H-infinity {_or_none(result.largest_hinf, result.unit)}"
+            f", baseline {_or_none(result.largest_baseline, result.unit)} -> {folder / 'sweep.md'}"
         )
         return EXIT_OK
 
@@ -433,8 +433,8 @@ def sweep_line(parameter: str, point) -> str:
     return " ".join(parts).rstrip(";")
 
 
-def _or_none(value: float | None) -> str:
-    return "none" if value is None else f"{value:g}"
+def _or_none(value: float | None, unit: str) -> str:
+    return "none" if value is None else f"{value:g} {unit}"
 
 
 def main() -> None:
