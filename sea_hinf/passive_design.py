@@ -29,9 +29,7 @@ planes: J. E. Kelley, "The cutting-plane method for solving convex programs", Jo
 the SIAM 8(4), 703-712, 1960), and the problem is solved again, until the exact test passes.
 The cone programs are solved by Clarabel (P. J. Goulart and Y. Chen, "Clarabel: an
 interior-point solver for conic programs with quadratic objectives", arXiv:2405.12762, 2024)
-through cvxpy (S. Diamond and S. Boyd, "CVXPY: a Python-embedded modeling language for
-convex optimization", Journal of Machine Learning Research 17(83), 1-5, 2016), imported
-only here and only when a design is solved.
+through its own sparse interface, imported only here and only when a design is solved.
 """
 
 from __future__ import annotations
