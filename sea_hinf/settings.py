@@ -8,6 +8,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import (
     Field,
+    field_validator,
     model_validator,
 )
 
@@ -46,8 +47,34 @@ class Synthesis(StrictModel):
         "0.5 % puts the fastest pole at 5.5e4 rad/s, 1 % at 2.8e4, 2 % at 1.4e4). Lower it "
         "for a norm closer to the optimum, raise it for a slower control loop.",
     )
+    passive: bool | Literal["environment"] = Field(
+        False,
+        description="Deliver a controller that is safe to touch instead of the unconstrained "
+        "H-infinity optimum (which is still computed, for the report's price of passivity). "
+        "true: the rendered admittance F_ext -> link velocity is positive real, stable "
+        "against every passive environment (sea_hinf.passive_design). environment: stable "
+        "against the spec's environment class only, checked exactly in stiffness; choose it "
+        "when full passivity costs too much tracking (targets near the spring's stiffness). "
+        "false: the H-infinity optimum of the gamma search.",
+    )
+    passive_objective: Literal["step", "weighted"] = Field(
+        "step",
+        description="What the passive design minimizes. step (default): the force step's "
+        "max |q - q_des|, the figure the passivity-based baseline is judged by and the one "
+        "the weighted norm tracks badly near the spring's stiffness. weighted: the Fig. 4 "
+        "weighted matching norm, the H-infinity objective; choose it to compare with the "
+        "unconstrained design on its own terms, or when the step objective does not "
+        "converge.",
+    )
     gamma_min: Positive = Field(1e-6, description="Smallest gamma searched.")
     gamma_max: Positive = Field(1e8, description="Largest gamma searched before giving up.")
+
+    @field_validator("passive", mode="before")
+    @classmethod
+    def _check_passive(cls, value: object) -> object:
+        if value is True or value is False or value == "environment":
+            return value
+        raise ValueError(f"must be true, false or environment, got {value!r}")
 
     @model_validator(mode="after")
     def _check_range(self) -> Synthesis:

@@ -109,6 +109,12 @@ class Spec(StrictModel):
         if self.target.matches_admittance:
             self._match_velocity()
         self._check_sampled_requirements()
+        if self.synthesis.passive and self.implementation.design == "sampled":
+            raise FieldError(
+                ("synthesis", "passive"),
+                "designs a continuous controller; it cannot be combined with "
+                "implementation.design: sampled",
+            )
         self._encoder_noise(n_sensors)
         max_force = self.sea.max_force
         if self.weights.control is None:

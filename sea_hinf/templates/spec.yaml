@@ -49,6 +49,9 @@ synthesis:
   backoff: 0.01              # final controller 1 % above the optimal gamma
   gamma_min: 1.0e-6          # smallest gamma searched
   gamma_max: 1.0e+8          # largest gamma searched before giving up
+  # passive: true            # deliver a passive controller (stable against every passive
+  #                          # environment); environment: stable for the class below only
+  # passive_objective: step  # or weighted: what the passive design minimizes
 
 simulation:                  # the closed-loop test: a force step in F_ext
   step: 1.0                  # N

@@ -1,0 +1,12 @@
+# expect: {file}:12: synthesis.passive: must be true, false or environment, got 'maybe'
+# schema: rejects
+actuator:
+  spring_stiffness: 5500
+  link_damping: 0
+  motor_damping: 10
+  link_mass: 0.2
+  motor_mass: 0.45
+  max_force: 22
+target: {mass: 0.2, damping: 15, stiffness: 300}
+synthesis:
+  passive: maybe

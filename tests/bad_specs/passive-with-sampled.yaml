@@ -1,0 +1,15 @@
+# expect: {file}:12: synthesis.passive: designs a continuous controller; it cannot be combined with implementation.design: sampled
+# schema: not structural (only the loader's checks catch it)
+actuator:
+  spring_stiffness: 5500
+  link_damping: 0
+  motor_damping: 10
+  link_mass: 0.2
+  motor_mass: 0.45
+  max_force: 22
+target: {mass: 0.2, damping: 15, stiffness: 300}
+synthesis:
+  passive: environment
+implementation:
+  control_rate_hz: 10000
+  design: sampled
