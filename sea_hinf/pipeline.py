@@ -5,6 +5,7 @@ and the Python API share.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -36,14 +37,17 @@ from sea_hinf.errors import (
     BaselineUnavailableError,
     DeploymentError,
     DesignError,
+    InfeasibleError,
 )
 from sea_hinf.loop import Evaluation, evaluate_controller
+from sea_hinf.lti import Lti
 from sea_hinf.outputs.comparison import write_comparison_files
 from sea_hinf.outputs.design_files import write_design_files
 from sea_hinf.outputs.folder import write_folder_atomically
 from sea_hinf.outputs.rate_sweep_files import write_rate_sweep_files
 from sea_hinf.outputs.schedule_files import write_schedule_files
 from sea_hinf.outputs.sweep_files import write_sweep_files
+from sea_hinf.passive_design import PassiveDesign, design_passive
 from sea_hinf.plant import GeneralizedPlant, build_generalized_plant
 from sea_hinf.reproducible import single_threaded_blas
 from sea_hinf.requirements import check_requirements
@@ -74,7 +78,11 @@ def design(spec: Spec, analyze: bool = True) -> Design:
     if spec.implementation.design == "sampled":
         return _design_sampled(spec, plant)
     result = synthesize(plant, spec.synthesis)
-    evaluation = evaluate_controller(spec, result.controller)
+    unconstrained = evaluate_controller(spec, result.controller)
+    passive = design_safe(spec) if spec.synthesis.passive else None
+    controller = passive.controller if passive else result.controller
+    evaluation = passive.evaluation if passive else unconstrained
+    norm = passive.weighted_norm if passive else result.norm
     analysis = None
     if analyze:
         try:
@@ -82,25 +90,56 @@ def design(spec: Spec, analyze: bool = True) -> Design:
             baseline = (base.controller, base.evaluation.loop)
         except BaselineUnavailableError:
             baseline = None
-        analysis = assess_design(spec, plant, result.controller, evaluation, baseline)
+        analysis = assess_design(spec, plant, controller, evaluation, baseline)
         check_deployable(analysis, spec)
-    checks = check_requirements(spec, result, evaluation, analysis)
-    responses = assess_responses(evaluation, result)
+    checks = check_requirements(spec, controller, norm, evaluation, analysis)
+    weighted = replace(result, closed_loop=plant.close(controller)) if passive else result
+    responses = assess_responses(evaluation, weighted)  # (reads only the weighted loop)
     noise = assess_deployed_encoder_noise(spec, result, analysis.sampling if analysis else None)
-    routes = _routes_at_rate(spec, result)
-    return Design(spec, plant, result, evaluation, checks, responses, analysis, noise, routes)
+    routes = _routes_at_rate(spec, controller, norm)
+    return Design(
+        spec, plant, result, evaluation, checks, responses, analysis, noise, routes,
+        passive, unconstrained if passive else None,
+    )  # fmt: skip
+
+
+PASSIVE_MODES = {True: "passive", "environment": "coupled"}
+"""``synthesis.passive`` -> the mode of :func:`sea_hinf.passive_design.design_passive`."""
+
+
+def design_safe(spec: Spec) -> PassiveDesign:
+    """Design the controller ``synthesis.passive`` asks for (passive or class-coupled-stable).
+
+    Raises
+    ------
+    InfeasibleError
+        When the passive design fails; the message says which mode and objective failed.
+    """
+    mode = PASSIVE_MODES[spec.synthesis.passive]
+    objective = spec.synthesis.passive_objective
+    try:
+        return design_passive(spec, mode=mode, objective=objective)
+    except InfeasibleError as exc:
+        other = "weighted" if objective == "step" else "step"
+        raise InfeasibleError(
+            f"no {mode} controller found (synthesis.passive: "
+            f"{'true' if mode == 'passive' else 'environment'}, passive_objective: "
+            f"{objective}): {exc.message}",
+            f"{exc.hint}; or try synthesis.passive_objective: {other}"
+            + ("" if mode == "coupled" else ", or synthesis.passive: environment"),
+        ) from exc
 
 
 def _routes_at_rate(
-    spec: Spec, continuous: SynthesisResult, sampled: RoutePoint | None = None
+    spec: Spec, controller: Lti, norm: float, sampled: RoutePoint | None = None
 ) -> tuple[tuple[str, RoutePoint], ...]:
     """Both routes at the spec's control rate (empty without one), for the report."""
     impl = spec.implementation
     if impl.control_rate_hz is None:
         return ()
     discretized = assess_discretized(
-        spec, continuous.controller, continuous.norm, impl.control_rate_hz,
-        impl.discretization, impl.computation_delay,
+        spec, controller, norm, impl.control_rate_hz, impl.discretization,
+        impl.computation_delay,
     )  # fmt: skip
     return (("discretized", discretized),) + ((("sampled", sampled),) if sampled else ())
 
@@ -121,11 +160,12 @@ def _design_sampled(spec: Spec, plant: GeneralizedPlant) -> Design:
             f"{evaluation.loop.spectral_radius():.6g})",
             "raise implementation.control_rate_hz or synthesis.sensor_noise",
         )
-    checks = check_requirements(spec, result, evaluation, None)
+    checks = check_requirements(spec, result.controller, result.norm, evaluation, None)
     responses = assess_sampled_responses(evaluation, result)
     noise = assess_deployed_encoder_noise(spec, result, None)
+    continuous = synthesize(plant, spec.synthesis)
     routes = _routes_at_rate(
-        spec, synthesize(plant, spec.synthesis), measure_route(evaluation, result.norm)
+        spec, continuous.controller, continuous.norm, measure_route(evaluation, result.norm)
     )
     return Design(spec, sampled, result, evaluation, checks, responses, None, noise, routes)
 

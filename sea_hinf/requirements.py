@@ -16,9 +16,9 @@ from sea_hinf.analysis.discretization import assess_sampling
 from sea_hinf.analysis.passivity import assess_passivity
 from sea_hinf.analysis.safety import environment_class
 from sea_hinf.loop import Evaluation
+from sea_hinf.lti import Lti
 from sea_hinf.reproducible import single_threaded_blas
 from sea_hinf.spec import Spec
-from sea_hinf.synthesis import SynthesisResult
 
 
 class CheckKind(str, Enum):
@@ -94,11 +94,15 @@ class Check:
 @single_threaded_blas  # see sea_hinf.reproducible
 def check_requirements(
     spec: Spec,
-    synthesis: SynthesisResult,
+    controller: Lti,
+    norm: float,
     evaluation: Evaluation,
     analysis: Assessment | None,
 ) -> tuple[Check, ...]:
     """Return one :class:`Check` per requirement the spec sets, in the spec's field order.
+
+    ``controller`` is the delivered one (the passive design's with ``synthesis.passive``),
+    ``norm`` the verified H-infinity norm of its weighted loop, ``evaluation`` its step.
 
     ``max_peak_force`` is always checked (its default is the actuator's ``max_force``).
     ``passive`` tests the rendered admittance F_ext -> link velocity of the physical loop
@@ -110,7 +114,7 @@ def check_requirements(
     metrics = evaluation.metrics
     checks: list[Check] = []
     upper_limits = (
-        ("max_gamma", synthesis.norm, "1"),
+        ("max_gamma", norm, "1"),
         ("max_tracking_error", metrics.max_tracking_error, "1"),
         ("max_overshoot", metrics.overshoot, "1"),
         ("max_settling_time", metrics.settling_time, "s"),
@@ -150,7 +154,7 @@ def check_requirements(
                   CheckKind.PROPERTY)
         )  # fmt: skip
     if req.min_sample_rate is not None:
-        sampled = assess_sampling(spec, synthesis.controller, req.min_sample_rate)
+        sampled = assess_sampling(spec, controller, req.min_sample_rate)
         detail = (
             f"spectral radius of the loop sampled at {req.min_sample_rate:g} Hz, "
             f"{sampled.method}; stable below 1"

@@ -18,6 +18,7 @@ from sea_hinf.baseline import BaselineGains
 from sea_hinf.errors import BaselineUnavailableError, DesignError
 from sea_hinf.loop import Evaluation
 from sea_hinf.lti import Lti
+from sea_hinf.passive_design import PassiveDesign
 from sea_hinf.plant import GeneralizedPlant
 from sea_hinf.requirements import Check
 from sea_hinf.schedule import Schedule
@@ -52,6 +53,11 @@ class Design:
         At ``implementation.control_rate_hz``, with its computation delay: the continuous
         design discretized, and (``design: sampled``) the sampled design, by route name
         (empty without a control rate).
+    passive, unconstrained
+        With ``synthesis.passive``: the delivered passive (or class-coupled-stable) design,
+        and the unconstrained H-infinity optimum's step (``synthesis``), kept for the price
+        of passivity. ``evaluation``, ``checks``, ``analysis`` and ``responses`` then
+        describe the passive controller. None otherwise.
     """
 
     spec: Spec
@@ -63,11 +69,18 @@ class Design:
     analysis: Assessment | None = None
     encoder_noise: EncoderNoise | None = None
     routes: tuple[tuple[str, RoutePoint], ...] = ()
+    passive: PassiveDesign | None = None
+    unconstrained: Evaluation | None = None
 
     @property
     def controller(self) -> Lti:
-        """The verified controller ``u = K y``."""
-        return self.synthesis.controller
+        """The delivered controller ``u = K y``: the passive one when the spec asks for it."""
+        return self.passive.controller if self.passive else self.synthesis.controller
+
+    @property
+    def norm(self) -> float:
+        """Verified H-infinity norm of the weighted loop closed by the delivered controller."""
+        return self.passive.weighted_norm if self.passive else self.synthesis.norm
 
     @property
     def metrics(self) -> StepMetrics:
@@ -99,8 +112,11 @@ class Design:
         noise: use it to simulate or to plot the rendered impedance. ``weighted=True``
         gives the generalized loop ``w -> z`` whose norm was verified against gamma.
         """
-        loop = self.synthesis.closed_loop if weighted else self.evaluation.loop
-        return loop.to_control()
+        if not weighted:
+            return self.evaluation.loop.to_control()
+        if self.passive:
+            return self.plant.close(self.controller).to_control()
+        return self.synthesis.closed_loop.to_control()
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,9 @@ MEASURED = {
 
 def judge(design: Design) -> tuple[Check, ...]:
     """The design's checks against its spec's requirements."""
-    return check_requirements(design.spec, design.synthesis, design.evaluation, design.analysis)
+    return check_requirements(
+        design.spec, design.controller, design.norm, design.evaluation, design.analysis
+    )
 
 
 def with_requirements(design: Design, **requirements) -> Design:

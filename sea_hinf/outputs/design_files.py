@@ -40,18 +40,25 @@ def write_design_plots(design: Design, folder: Path) -> None:
     t = ev.response.time
     q_des = ev.desired_response.outputs[:, 0] * position.scale
     q = ev.response.signal(matched) * position.scale
+    label, role = ("passive", "passive") if design.passive else ("H-infinity", "hinf")
+    shown = [(q, ev.response.signal("u"), label, role)]
+    if design.unconstrained is not None:  # the price of passivity, on the paper's figures
+        response = design.unconstrained.response
+        shown.append((response.signal(matched) * position.scale, response.signal("u"),
+                      "H-infinity (unconstrained)", "hinf"))  # fmt: skip
     plot_time(
-        [Trace(t, q_des, "desired model", "desired"), Trace(t, q, "H-infinity", "hinf")],
+        [Trace(t, q_des, "desired model", "desired")]
+        + [Trace(t, y, name, kind) for y, _, name, kind in shown],
         f"{matched.replace('_', ' ')} ({position.display_unit})",
         f"{force.show(spec.simulation.step, 3)} step in F_ext, {title}",
         folder / "step.png",
         lower=Panel(
             f"error {matched.replace('_', ' ')} - desired ({position.display_unit})",
-            [Trace(t, q - q_des, "H-infinity", "hinf")],
+            [Trace(t, y - q_des, name, kind) for y, _, name, kind in shown],
         ),
     )
     plot_time(
-        [Trace(t, ev.response.signal("u"), "H-infinity", "hinf")],
+        [Trace(t, u, name, kind) for _, u, name, kind in shown],
         f"motor {units.force_word} u ({force.unit})",
         f"Motor {units.force_word}, {title}",
         folder / "force.png",
@@ -61,7 +68,7 @@ def write_design_plots(design: Design, folder: Path) -> None:
     plot_frequency(
         [
             Trace(fr.omega, 1 / np.abs(fr.desired), "desired", "desired"),
-            Trace(fr.omega, 1 / np.abs(fr.rendered), "rendered (H-infinity)", "hinf"),
+            Trace(fr.omega, 1 / np.abs(fr.rendered), f"rendered ({label})", role),
         ],
         f"|F_ext / q| ({units.stiffness.unit})",
         f"Dynamic stiffness, {title}",
@@ -69,7 +76,7 @@ def write_design_plots(design: Design, folder: Path) -> None:
         hlines=[(spec.sea.spring_stiffness, "passive spring k")],
         phase=[
             Trace(fr.omega, -np.degrees(np.unwrap(np.angle(fr.desired))), "desired", "desired"),
-            Trace(fr.omega, -np.degrees(np.unwrap(np.angle(fr.rendered))), "rendered", "hinf"),
+            Trace(fr.omega, -np.degrees(np.unwrap(np.angle(fr.rendered))), "rendered", role),
         ],
     )
     if design.analysis is not None:
@@ -93,12 +100,13 @@ def write_coupled_plot(design: Design, path: Path) -> Path:
     analysis, units = design.analysis, design.spec.units
     hinf = analysis.safety.coupled
     limits = hinf.limits()
+    word, role = ("passive", "passive") if design.passive else ("H-infinity", "hinf")
     traces = [
-        Trace(hinf.masses, limits[:, 0], "H-infinity, undamped contact", "hinf"),
+        Trace(hinf.masses, limits[:, 0], f"{word}, undamped contact", role),
         Trace(
             hinf.masses,
             limits[:, -1],
-            f"H-infinity, {hinf.dampings[-1]:g} {units.damping.unit}",
+            f"{word}, {hinf.dampings[-1]:g} {units.damping.unit}",
             "extra",
         ),
     ]
@@ -114,6 +122,6 @@ def write_coupled_plot(design: Design, path: Path) -> Path:
             f"environment mass ({units.mass.unit})",
             f"stiffest wall survived ({units.stiffness.unit})",
         ),
-        f"{design.spec.name}: H-infinity {verdict} (triangles: no limit found)",
+        f"{design.spec.name}: {word} {verdict} (triangles: no limit found)",
         path,
     )

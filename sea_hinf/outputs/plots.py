@@ -23,6 +23,7 @@ STYLES = {
     "baseline": {"color": "tab:orange", "linestyle": "-", "linewidth": 1.5},
     "limit": {"color": "tab:red", "linestyle": ":", "linewidth": 1.2},
     "extra": {"color": "tab:green", "linestyle": "-.", "linewidth": 1.4},
+    "passive": {"color": "tab:purple", "linestyle": "-", "linewidth": 1.6},
 }
 MARKERS = (".", "o", "s", "^", "v", "D", "x", "+")
 """Markers that tell apart curves of one role (one per setting of a 2-D sweep)."""

@@ -27,6 +27,7 @@ from sea_hinf.outputs.documents import (
     poles_document,
     value,
 )
+from sea_hinf.outputs.passive_report import passive_document, passive_markdown, passive_timing
 from sea_hinf.outputs.sampled_report import (
     discrete_controller,
     discrete_verification,
@@ -52,6 +53,8 @@ PLOTS = {
 STEP_PLOTS = ("step.png", "force.png")
 """The paper's figures, shown right after the step's metrics."""
 FREQUENCY_PLOTS = ("impedance.png", "sigma.png")
+VOLATILE = ("passive_timing",)
+"""Report keys left out of report.json, which equal specs must reproduce byte for byte."""
 
 
 def build_report(design: Design, plots: bool = True) -> dict:
@@ -60,7 +63,7 @@ def build_report(design: Design, plots: bool = True) -> dict:
     ``plots=False``: the report lists no plots (they were not written).
     """
     spec, syn, ev = design.spec, design.synthesis, design.evaluation
-    controller_poles = syn.controller.poles()
+    controller_poles = design.controller.poles()
     closed_poles = syn.closed_loop.poles()
     physical_poles = ev.loop.poles()
     discrete = syn.sample_time is not None  # z-plane poles: _discrete_verification
@@ -122,11 +125,11 @@ def build_report(design: Design, plots: bool = True) -> dict:
         if not discrete
         else discrete_verification(design),
         "controller": {
-            "order": syn.controller.order,
-            "inputs": [n.removeprefix("y_") for n in syn.controller.inputs],
+            "order": design.controller.order,
+            "inputs": [n.removeprefix("y_") for n in design.controller.inputs],
             "outputs": ["u"],
             "poles": poles_document(controller_poles),
-            "stable": syn.controller.is_stable(),
+            "stable": design.controller.is_stable(),
             "fastest_pole": fastest_pole(controller_poles),
             "required_loop_rate": required_loop_rate(controller_poles),
             "loop_rate_rule": f"{SAMPLES_PER_MODE:g} samples per period of the fastest mode",
@@ -135,6 +138,8 @@ def build_report(design: Design, plots: bool = True) -> dict:
         if not discrete
         else discrete_controller(design),
         "closed_loop": {"poles": None if discrete else poles_document(physical_poles)},
+        "passive": passive_document(design),
+        "passive_timing": passive_timing(design),
         "routes_at_rate": routes_document(design),
         "step": {"amplitude": spec.simulation.step, **metrics_document(ev.metrics, spec.units)},
         "requirements": {
@@ -194,8 +199,9 @@ def _check_value(amount: float | bool | None, check: dict) -> str:
 
 
 def write_report(report: dict, folder: Path) -> None:
-    """Write ``report.json`` and ``report.md`` into ``folder``."""
-    (folder / "report.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    """Write ``report.json`` and ``report.md`` into ``folder`` (timings: markdown only)."""
+    document = {key: item for key, item in report.items() if key not in VOLATILE}
+    (folder / "report.json").write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
     (folder / "report.md").write_text(render_markdown(report), encoding="utf-8")
 
 
@@ -242,7 +248,7 @@ def render_markdown(report: dict) -> str:
         f"Desired impedance P_des(s) = {target_text} (F_ext to link {units.position_word}, "
         f"{units.compliance.unit}).",
         "",
-        "## Verification",
+        "## Verification" + (" (unconstrained H-infinity optimum)" if report["passive"] else ""),
         "",
         "| check | value |",
         "|---|---|",
@@ -262,6 +268,7 @@ def render_markdown(report: dict) -> str:
         "",
         f"Verdict: **{verdict}**. {ver['method']}.",
         "",
+        *passive_markdown(report.get("passive"), report.get("passive_timing"), units),
         "## Controller",
         "",
         f"Order {ctl['order']}, inputs {', '.join(ctl['inputs'])}, output u, motor {force}. "

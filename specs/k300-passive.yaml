@@ -1,0 +1,35 @@
+# The paper's Fig. 5 case (k_des 300 N/m) delivered passive: the rendered admittance F_ext ->
+# link velocity is positive real, so the actuator is stable against every passive environment
+# (the unconstrained H-infinity design of paper-k300 is not: stiff light walls). The weighted
+# objective: measured 0.50 % step error against the baseline's 0.52 % and H-infinity's 0.49 %;
+# the step objective did not pass the exact test within 10 cutting-plane rounds here (Dec 2026).
+name: k300-passive
+description: Paper Fig. 5 target (k_des = 300 N/m) with a passive controller (synthesis.passive).
+actuator:                # Table I, SI units
+  spring_stiffness: 5500 # N/m
+  link_damping: 0        # N/(m/s)
+  motor_damping: 10      # N/(m/s)
+  link_mass: 0.2         # kg
+  motor_mass: 0.45       # kg
+  max_force: 22          # N
+target:                  # P_des = 1/(m s^2 + b s + k), F_ext -> link position
+  mass: 0.2              # kg
+  damping: 15            # N/(m/s)
+  stiffness: 300 # N/m
+weights:                 # the paper's Section III-A choices (these are the defaults)
+  # control (W_u, 1/N) omitted: defaults to 1/max_force = 1/22
+  external: 1.0          # W_ext
+  error:                 # W_error = dc_gain_factor * k_des / (s/cutoff + 1)
+    dc_gain_factor: 100
+    cutoff: 10           # rad/s
+  output: link_position  # W_out = [0 0 1 0]
+  sense: [1, 0, 1, 0]    # W_sense: motor and link position
+synthesis:
+  sensor_noise: 1.0e-6   # m, per sensor: regularizes the singular problem
+  gamma_tolerance: 1.0e-4
+  backoff: 0.01          # final design 1 % above the optimum
+  passive: true          # deliver the passive controller (the optimum stays in the report)
+  passive_objective: weighted
+simulation:
+  step: 1.0              # N
+  duration: 0.3          # s
