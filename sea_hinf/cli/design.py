@@ -123,6 +123,11 @@ def summary_line(result) -> str:
         f"{result.spec.name}: gamma {syn.gamma_design:.4g} "
         f"(optimum in [{syn.gamma_lower:.4g}, {syn.gamma_upper:.4g}]), "
         f"verified norm {syn.norm:.4g}, closed loop stable; "
-        f"max tracking error {m.max_tracking_error * 100:.2f} %, "
+        + (
+            f"delivered {result.passive.mode} design, verified norm {result.norm:.4g}; "
+            if result.passive
+            else ""
+        )
+        + f"max tracking error {m.max_tracking_error * 100:.2f} %, "
         f"peak {units.force_word} {units.force.show(m.peak_force, 3)}"
     )
