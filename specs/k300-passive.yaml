@@ -33,3 +33,11 @@ synthesis:
 simulation:
   step: 1.0              # N
   duration: 0.3          # s
+implementation:          # the passive controller's fastest pole is near 2.2e4 rad/s
+  control_rate_hz: 50000 # Hz: discretized and checked in the sampled loop
+  c_header: true         # controller.h, the discrete passive controller
+requirements:            # what the passive design promises, checked on the delivered one
+  max_gamma: 0.12        # verified weighted norm (the unconstrained optimum: 0.105)
+  max_tracking_error: 0.0052  # no worse than the passivity-based baseline (0.52 %)
+  passive: true          # exact positive-real test of F_ext -> link velocity
+  coupled_stable: true   # the environment class (stiffness exact, masses sampled)

@@ -1,0 +1,101 @@
+"""``synthesis.passive`` end to end: ``seahinf synth`` delivers the passive design.
+
+One CLI run on ``specs/k300-passive.yaml`` (a passive design takes a few seconds) is shared
+by the tests; its controller is checked independently of the report, from controller.json.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from sea_hinf import pipeline
+from sea_hinf.analysis.passivity import assess_passivity
+from sea_hinf.cli import app
+from sea_hinf.errors import InfeasibleError
+from sea_hinf.loading import load_spec
+from sea_hinf.loop import evaluate_controller
+from sea_hinf.lti import Lti
+from tests.conftest import SPECS
+
+runner = CliRunner()
+SPEC = SPECS / "k300-passive.yaml"
+
+
+@pytest.fixture(scope="module")
+def passive_out(tmp_path_factory):
+    """The folder ``seahinf synth specs/k300-passive.yaml`` wrote, and its output."""
+    out = tmp_path_factory.mktemp("passive")
+    result = runner.invoke(app, ["synth", str(SPEC), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    return out / "k300-passive", result.output
+
+
+def read_controller(folder) -> Lti:
+    """The controller as controller.json gives it (u = K y)."""
+    data = json.loads((folder / "controller.json").read_text())
+    matrices = {key: np.array(data[key], dtype=float) for key in "ABCD"}
+    inputs = tuple(f"y_{name}" for name in data["inputs"])
+    return Lti(**matrices, inputs=inputs, outputs=tuple(data["outputs"]))
+
+
+def test_synth_writes_the_passive_controller(passive_out):
+    folder, output = passive_out
+    for name in ("controller.json", "controller.h", "report.json", "report.md", "report.html",
+                 "step.png", "force.png"):  # fmt: skip
+        assert (folder / name).is_file(), name
+    assert "delivered passive design" in output
+
+
+def test_controller_json_is_passive_independently_of_the_report(passive_out):
+    """The file's controller closed around the SEA: exact positive-real test, and its step
+    is the one the report gives (so the file holds the delivered controller)."""
+    folder, _ = passive_out
+    spec = load_spec(SPEC)
+    controller = read_controller(folder)
+    evaluation = evaluate_controller(spec, controller)
+    assert evaluation.loop.is_stable()
+    assert assess_passivity(evaluation.loop).passive
+    report = json.loads((folder / "report.json").read_text())
+    assert report["controller"]["order"] == controller.order
+    step = report["step"]["max_tracking_error"]
+    assert evaluation.metrics.max_tracking_error == pytest.approx(step, rel=1e-6)
+
+
+def test_report_prices_passivity(passive_out):
+    folder, _ = passive_out
+    report = json.loads((folder / "report.json").read_text())
+    passive = report["passive"]
+    assert passive["verified"] and passive["positive_real"] and passive["coupled_stable"]
+    assert passive["mode"] == "passive" and passive["rounds"] >= 1
+    price = passive["price"]
+    # The unconstrained optimum is the least weighted norm: passivity can only cost.
+    assert price["unconstrained"]["weighted_norm"] <= price["passive"]["weighted_norm"]
+    checks = {check["name"]: check for check in report["requirements"]["checks"]}
+    assert checks["max_gamma"]["measured"] == price["passive"]["weighted_norm"]  # delivered
+    assert checks["passive"]["passed"] and checks["coupled_stable"]["passed"]
+    assert report["requirements"]["met"]
+    assert price["unconstrained"]["weighted_norm"] == report["verification"]["norm"]
+    assert "passive_timing" not in report  # report.json holds no timings
+    markdown = (folder / "report.md").read_text()
+    assert "## Price of passivity" in markdown and "## Passive design (delivered)" in markdown
+    assert "| time: solver / whole design |" in markdown
+
+
+def test_failed_passive_design_exits_1_with_reason(tmp_path, monkeypatch):
+    """A passive design that finds nothing is a design failure: exit 1, reason and hint."""
+
+    def infeasible(spec, mode, objective):
+        raise InfeasibleError("the convex design problem was not solved", "widen the basis")
+
+    monkeypatch.setattr(pipeline, "design_passive", infeasible)
+    result = runner.invoke(app, ["synth", str(SPEC), "--out", str(tmp_path)])
+    assert result.exit_code == 1, result.output
+    assert "no passive controller found (synthesis.passive: true, passive_objective: weighted)" \
+        in result.output  # fmt: skip
+    assert "try synthesis.passive_objective: step" in result.output
+    assert "Traceback" not in result.output
+    assert not (tmp_path / "k300-passive").exists()
