@@ -230,12 +230,26 @@ def design_baseline(spec: Spec) -> BaselineDesign:
     return BaselineDesign(gains, controller, evaluation)
 
 
-def compare(spec: Spec) -> Comparison:
-    """Design the H-infinity controller and the baseline of one spec; neither stops the other."""
+def compare(spec: Spec, passive: bool = False) -> Comparison:
+    """Design the H-infinity controller and the baseline of one spec; neither stops the other.
+
+    With ``passive`` (or a spec that sets ``synthesis.passive``) the passive design is the
+    third controller (its mode: the spec's ``synthesis.passive``, else ``true``); its failure
+    stops nothing either. The H-infinity side is always the unconstrained design.
+    """
+    mode = spec.synthesis.passive or passive
+    unconstrained = _with_synthesis(spec, passive=False)
     try:
-        hinf, hinf_error = design(spec), None
+        hinf, hinf_error = design(unconstrained), None
     except DesignError as exc:
         hinf, hinf_error = None, exc
+    safe, safe_error, safe_safety = None, None, None
+    if mode:
+        try:
+            safe = design_safe(_with_synthesis(spec, passive=mode))
+            safe_safety = assess_safety(spec, safe.controller, safe.evaluation.loop, safe.sensors)
+        except DesignError as exc:
+            safe_error = exc
     try:
         baseline, baseline_error = design_baseline(spec), None
     except BaselineUnavailableError as exc:
@@ -249,7 +263,17 @@ def compare(spec: Spec) -> Comparison:
             else None
         )
         safety = (None, base)
-    return Comparison(spec, hinf, hinf_error, baseline, baseline_error, *safety)
+    return Comparison(
+        spec, hinf, hinf_error, baseline, baseline_error, *safety, safe, safe_error, safe_safety
+    )
+
+
+def _with_synthesis(spec: Spec, **fields: object) -> Spec:
+    """The same spec with some ``synthesis`` fields replaced (itself when nothing changes)."""
+    if all(getattr(spec.synthesis, name) == item for name, item in fields.items()):
+        return spec
+    synthesis = spec.synthesis.model_copy(update=fields)
+    return spec.model_copy(update={"synthesis": synthesis})
 
 
 def write_comparison(

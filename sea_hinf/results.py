@@ -130,17 +130,21 @@ class BaselineDesign:
 
 @dataclass(frozen=True)
 class Comparison:
-    """Both controllers of one spec, the paper's Figs. 5 to 8; a side may be missing.
+    """The controllers of one spec, the paper's Figs. 5 to 8; a side may be missing.
 
     Attributes
     ----------
     design, hinf_error
-        The H-infinity design, or the :class:`DesignError` that stopped it.
+        The (unconstrained) H-infinity design, or the :class:`DesignError` that stopped it.
     baseline, baseline_error
         The baseline, or the :class:`BaselineUnavailableError` that says why it cannot exist.
-    hinf_safety, baseline_safety
+    hinf_safety, baseline_safety, passive_safety
         Each existing loop's contact safety: passivity (the guarantee the baseline is built
         for and H-infinity does not ask for), the environment class and the margins.
+    passive, passive_error
+        The third controller (``compare --passive``, or a spec with ``synthesis.passive``):
+        the passive design, or the :class:`DesignError` that stopped it; both None when it
+        was not asked for.
     """
 
     spec: Spec
@@ -150,6 +154,14 @@ class Comparison:
     baseline_error: BaselineUnavailableError | None
     hinf_safety: LoopSafety | None = None
     baseline_safety: LoopSafety | None = None
+    passive: PassiveDesign | None = None
+    passive_error: DesignError | None = None
+    passive_safety: LoopSafety | None = None
+
+    @property
+    def passive_asked(self) -> bool:
+        """True when the comparison has a passive side (designed or failed)."""
+        return self.passive is not None or self.passive_error is not None
 
 
 @dataclass(frozen=True)

@@ -34,6 +34,15 @@ def compare(
     out: Annotated[Path, out_option(str(COMPARE_OUT))] = COMPARE_OUT,
     jobs: JobsOption = None,
     no_plots: NoPlotsOption = False,
+    passive: Annotated[
+        bool,
+        typer.Option(
+            "--passive",
+            help="Add the passive design (synthesis.passive: true unless the spec sets it) "
+            "as a third controller; a few seconds per case. Specs that set synthesis.passive "
+            "always get it.",
+        ),
+    ] = False,
     force: ForceOption = False,
     debug: DebugOption = False,
 ) -> None:
@@ -44,7 +53,7 @@ def compare(
     (metrics of both controllers in every case), summary.png and summary_force.png (all
     cases side by side) and OUT/<name>/ (the synth folder plus compare_step.png and
     compare_force.png). A target the baseline cannot render is reported as such; exit
-    code 1 only when an H-infinity design fails.
+    code 1 only when an H-infinity design fails (a failed passive design is shown as such).
 
     Example: seahinf compare   (the paper's three cases, into out/compare/)
     """
@@ -62,10 +71,12 @@ def compare(
                 typer.echo(f"{name}: design failed: {comparison.hinf_error}", err=True)
             if comparison.baseline_error is not None:
                 typer.echo(f"{name}: baseline unavailable: {comparison.baseline_error.message}")
+            if comparison.passive_error is not None:
+                typer.echo(f"{name}: passive design failed: {comparison.passive_error}", err=True)
             elapsed = time.monotonic() - started
             typer.echo(f"[{done}/{len(loaded)}, {elapsed:.0f} s] {comparison_line(comparison)}")
 
-        comparisons = compare_all(loaded, jobs or usable_jobs(), report)
+        comparisons = compare_all(loaded, jobs or usable_jobs(), report, passive)
         what = "files" if no_plots else "files and plots"
         typer.echo(f"writing {what} of {len(loaded)} cases into {out} ...")
         folder = write_comparison(comparisons, out, force, plots=not no_plots)
@@ -82,8 +93,12 @@ def usable_jobs() -> int:
     return usable_cores()
 
 
-def compare_all(loaded: list[Spec], jobs: int, report: Callable[[int, object], None]) -> list:
+def compare_all(
+    loaded: list[Spec], jobs: int, report: Callable[[int, object], None], passive: bool = False
+) -> list:
     """Compare every spec, up to ``jobs`` at once in forked children (as ``batch`` runs them).
+
+    ``passive``: add the passive design to every case (:func:`sea_hinf.pipeline.compare`).
 
     ``report(done, comparison)`` is called as each case ends, in the order they end. A
     child that crashes is an internal error (exit 3), named by its spec.
@@ -101,10 +116,10 @@ def compare_all(loaded: list[Spec], jobs: int, report: Callable[[int, object], N
 
     if jobs <= 1 or len(loaded) <= 1:  # no fork needed: the same work in this process
         for index, spec in enumerate(loaded):
-            finished(index, compare_spec(spec))
+            finished(index, compare_spec(spec, passive))
     else:
         with StopRequest() as stop:
-            tasks = [(i, compare_spec, (spec,)) for i, spec in enumerate(loaded)]
+            tasks = [(i, compare_spec, (spec, passive)) for i, spec in enumerate(loaded)]
             run_children(tasks, jobs, None, stop, finished)
     return [results[i] for i in range(len(loaded))]
 
@@ -112,7 +127,11 @@ def compare_all(loaded: list[Spec], jobs: int, report: Callable[[int, object], N
 def comparison_line(comparison) -> str:
     """One line per compared spec: tracking and peak force of each controller that exists."""
     parts = []
-    sides = (("H-infinity", comparison.design), ("passivity-based", comparison.baseline))
+    sides = (
+        ("H-infinity", comparison.design),
+        ("passivity-based", comparison.baseline),
+        ("passive design", comparison.passive),
+    )
     for label, side in sides:
         if side is not None:
             m, units = side.evaluation.metrics, comparison.spec.units

@@ -26,6 +26,7 @@ from sea_hinf.outputs.analysis_report import passivity_document
 from sea_hinf.outputs.comparison_plots import (
     BASELINE_LABEL,
     HINF_LABEL,
+    PASSIVE_LABEL,
     write_case_plots,
     write_summary_plots,
 )
@@ -123,6 +124,7 @@ def _case_document(comparison: Comparison) -> dict:
         "settling_band": spec.simulation.settling_band,
         "hinf": _hinf_document(comparison),
         "baseline": _baseline_document(comparison),
+        "passive": _passive_document(comparison) if comparison.passive_asked else None,
     }
 
 
@@ -141,6 +143,31 @@ def _hinf_document(comparison: Comparison) -> dict:
         **_safety_documents(comparison.hinf_safety, design.spec),
         "step": metrics_document(design.evaluation.metrics, design.spec.units),
     }
+
+
+def _passive_document(comparison: Comparison) -> dict:
+    passive = comparison.passive
+    if passive is None:
+        return _failure_document("failed", comparison.passive_error)
+    return {
+        "status": "ok",
+        "mode": passive.mode,
+        "objective": passive.objective,
+        "verified": passive.verified,
+        "controller_order": passive.controller.order,
+        "sensors": list(passive.sensors),
+        "verified_norm": passive.weighted_norm,
+        "rounds": passive.rounds,
+        "closed_loop_stable": passive.evaluation.loop.is_stable(),
+        **_safety_documents(comparison.passive_safety, comparison.spec),
+        "step": metrics_document(passive.evaluation.metrics, comparison.spec.units),
+    }
+
+
+def _sides(case: dict) -> list[tuple[dict, str]]:
+    """Return each controller of a case document and its label, the passive one if asked."""
+    keys = (("hinf", HINF_LABEL), ("baseline", BASELINE_LABEL), ("passive", PASSIVE_LABEL))
+    return [(case[key], label) for key, label in keys if case.get(key) is not None]
 
 
 def _baseline_document(comparison: Comparison) -> dict:
@@ -188,8 +215,7 @@ def metric_rows(document: dict) -> list[dict]:
     """Return one table row per case and controller, in display units (%, ms, N)."""
     rows = []
     for case in document["cases"]:
-        for key, label in (("hinf", HINF_LABEL), ("baseline", BASELINE_LABEL)):
-            side = case[key]
+        for side, label in _sides(case):
             row = dict.fromkeys(CSV_FIELDS, "")
             row.update(case=case["name"], target=case["target"], controller=label)
             row["status"] = side["status"]
@@ -255,8 +281,7 @@ def render_metrics_table(document: dict) -> str:
     ]
     for case in document["cases"]:
         units = units_for(case["actuator_kind"])
-        for key, label in (("hinf", HINF_LABEL), ("baseline", BASELINE_LABEL)):
-            side = case[key]
+        for side, label in _sides(case):
             head = f"| {case['name']} | {case['target']} | {label} "
             if side["status"] != "ok":
                 lines.append(f"{head}| {side['status']}: {side['reason']} | | | | | | | |")
@@ -319,6 +344,7 @@ def render_comparison_markdown(document: dict, plots: bool = True) -> str:
             )
         else:
             lines.append(f"- {BASELINE_LABEL}: unavailable: {base['reason']}.")
+        lines += _passive_lines(case.get("passive"))
         lines.append("")
         if plots:
             lines += [
@@ -327,3 +353,18 @@ def render_comparison_markdown(document: dict, plots: bool = True) -> str:
                 "",
             ]
     return "\n".join(lines)
+
+
+def _passive_lines(passive: dict | None) -> list[str]:
+    """Return the passive controller's line of a case (none when it was not asked for)."""
+    if passive is None:
+        return []
+    if passive["status"] != "ok":
+        return [f"- {PASSIVE_LABEL}: failed: {passive['reason']} (hint: {passive['hint']})."]
+    verdict = "verified" if passive["verified"] else "NOT verified"
+    return [
+        f"- {PASSIVE_LABEL}: mode {passive['mode']} ({verdict} by the exact test), objective "
+        f"{passive['objective']}, order {passive['controller_order']}, sensors "
+        f"{', '.join(passive['sensors'])}, verified norm {gain(passive['verified_norm'])}, "
+        f"{passive['rounds']} cone programs."
+    ]

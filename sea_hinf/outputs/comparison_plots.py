@@ -17,6 +17,7 @@ if TYPE_CHECKING:  # type names only: plots import matplotlib, which loads slowl
 
 HINF_LABEL = "H-infinity"
 BASELINE_LABEL = "passivity-based [17]"
+PASSIVE_LABEL = "passive design"
 
 
 def write_case_plots(comparison: Comparison, folder: Path) -> None:
@@ -59,8 +60,9 @@ def write_summary_plots(comparisons: Sequence[Comparison], folder: Path) -> None
     plot_grid(
         [(panel_title(c), position_traces(c)) for c in comparisons],
         _position_label(units),
-        f"Link {units.position_word} under a {step} step in F_ext: desired model, H-infinity "
-        "and passivity-based control (paper Figs. 5-7)",
+        f"Link {units.position_word} under a {step} step in F_ext: desired model, H-infinity"
+        + (", passive design" if any(c.passive_asked for c in comparisons) else "")
+        + " and passivity-based control (paper Figs. 5-7)",
         folder / "summary.png",
     )
     plot_grid(
@@ -92,6 +94,7 @@ def panel_title(comparison: Comparison) -> str:
         for label, error, reason in (
             (HINF_LABEL, comparison.hinf_error, "design failed"),
             (BASELINE_LABEL, comparison.baseline_error, "cannot render this target"),
+            (PASSIVE_LABEL, comparison.passive_error, "design failed"),
         )
         if error is not None
     ]
@@ -99,7 +102,8 @@ def panel_title(comparison: Comparison) -> str:
 
 
 def position_traces(comparison: Comparison) -> list[Trace]:
-    """Return desired, H-infinity and baseline link positions (display units), those that exist."""
+    """Return desired, H-infinity, baseline and passive link positions (display units), those
+    that exist."""
     from sea_hinf.outputs.plots import Trace
 
     matched = comparison.spec.target.matched_signal  # velocity for a zero-stiffness target
@@ -149,4 +153,6 @@ def _sides(comparison: Comparison) -> list[tuple[str, str, Evaluation]]:
         sides.append((HINF_LABEL, "hinf", comparison.design.evaluation))
     if comparison.baseline is not None:
         sides.append((BASELINE_LABEL, "baseline", comparison.baseline.evaluation))
+    if comparison.passive is not None:
+        sides.append((PASSIVE_LABEL, "passive", comparison.passive.evaluation))
     return sides
