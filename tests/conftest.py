@@ -30,6 +30,14 @@ def paper_design(k_des: int) -> Design:
     return design(paper_spec(k_des))
 
 
+@cache
+def k300_passive():
+    """The passive design of ``specs/k300-passive.yaml`` (a few seconds), once per session."""
+    from sea_hinf.pipeline import design_safe
+
+    return design_safe(load_spec(SPECS / "k300-passive.yaml"))
+
+
 def spec_with(k_des: int = 3000, **sections: dict) -> Spec:
     """A paper spec with some sections' fields replaced, e.g. ``weights={"sense": [...]}``."""
     data = paper_spec(k_des).model_dump()

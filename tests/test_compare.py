@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import csv
 import json
+from dataclasses import replace
 from functools import cache
 
 import pytest
 from typer.testing import CliRunner
 
 from sea_hinf.cli import app
-from sea_hinf.outputs.comparison import render_metrics_table
+from sea_hinf.outputs.comparison import build_comparison_document, render_metrics_table
 from sea_hinf.pipeline import design_baseline
 from sea_hinf.results import Comparison
 from tests.conftest import PAPER_STIFFNESS, ROOT, SPECS, paper_design, paper_spec
@@ -147,3 +148,48 @@ def test_readme_headline_table_is_what_compare_measures(compare_out):
     out, _ = compare_out
     table = render_metrics_table(json.loads((out / "comparison.json").read_text()))
     assert table in (ROOT / "README.md").read_text(encoding="utf-8")
+
+
+def passive_comparisons() -> list[Comparison]:
+    """k300 with its passive design and k3000 with a failed one (the third controller)."""
+    from sea_hinf.analysis.safety import assess_safety
+    from sea_hinf.errors import InfeasibleError
+    from tests.conftest import k300_passive
+
+    passive, soft = k300_passive(), paper_comparison(300)
+    safety = assess_safety(soft.spec, passive.controller, passive.evaluation.loop)
+    failure = InfeasibleError("no passive controller found", "try synthesis.passive: environment")
+    return [
+        replace(soft, passive=passive, passive_safety=safety),
+        replace(paper_comparison(3000), passive_error=failure),
+    ]
+
+
+def test_passive_design_is_a_third_controller_in_every_table(tmp_path):
+    """comparison.json/.md/.csv and the plots hold the passive design; a failed one is a row
+    with its reason, and the other controllers of that case are still there."""
+    from sea_hinf.outputs.comparison import write_comparison_files
+    from sea_hinf.outputs.comparison_plots import position_traces
+
+    comparisons = passive_comparisons()
+    document = write_comparison_files(comparisons, tmp_path, plots=False)
+    soft, stiff = document["cases"]
+    assert soft["passive"]["status"] == "ok" and soft["passive"]["passivity"]["passive"]
+    assert stiff["passive"] == {"status": "failed", "reason": "no passive controller found",
+                                "hint": "try synthesis.passive: environment"}  # fmt: skip
+    assert stiff["hinf"]["status"] == "ok" and stiff["baseline"]["status"] == "ok"
+    rows = list(csv.DictReader((tmp_path / "comparison.csv").open()))
+    passive_rows = [row for row in rows if row["controller"] == "passive design"]
+    assert [row["status"] for row in passive_rows] == ["ok", "failed"]
+    assert passive_rows[0]["passive"] == "yes" and passive_rows[1]["note"]
+    table = (tmp_path / "comparison.md").read_text()
+    assert "| passive design | failed: no passive controller found |" in table
+    assert "| paper-k300 | 1/(0.2s² + 15s + 300) | passive design | 0.501 % |" in table
+    labels = [[trace.label for trace in position_traces(c)] for c in comparisons]
+    assert labels[0][-1] == "passive design" and "passive design" not in labels[1]
+
+
+def test_compare_without_passive_has_no_third_controller():
+    document = build_comparison_document([paper_comparison(300)])
+    assert document["cases"][0]["passive"] is None
+    assert "passive design" not in render_metrics_table(document)
