@@ -318,7 +318,10 @@ def write_design(design: Design, out_root: Path, force: bool = False, plots: boo
 def sweep(
     spec: Spec, grid: Mapping[str, Sequence[float]], max_error: float = DEFAULT_MAX_ERROR
 ) -> SweepResult:
-    """Design both controllers at each point of a grid of targets (``seahinf sweep``).
+    """Design the controllers at each point of a grid of targets (``seahinf sweep``).
+
+    H-infinity (unconstrained) and the baseline; with ``synthesis.passive`` in the spec also
+    the passive design, whose curve shows the price of passivity against the swept value.
 
     ``grid`` maps target fields to their values, e.g. ``{"stiffness": [1000, 5000]}``; see
     :mod:`sea_hinf.analysis.sweep` for the grid and what "renders" means.
@@ -329,8 +332,10 @@ def sweep(
         A parameter cannot be swept on this spec's target.
     """
 
-    def evaluate(variant: Spec) -> tuple[ControllerPoint, ControllerPoint]:
-        return _hinf_point(variant, max_error), _baseline_point(variant, max_error)
+    def evaluate(variant: Spec) -> tuple[ControllerPoint, ControllerPoint, ControllerPoint | None]:
+        passive = _passive_point(variant, max_error) if variant.synthesis.passive else None
+        hinf = _hinf_point(_with_synthesis(variant, passive=False), max_error)
+        return hinf, _baseline_point(variant, max_error), passive
 
     return run_sweep(spec, grid, evaluate, max_error)
 
@@ -358,6 +363,25 @@ def _hinf_point(spec: Spec, max_error: float) -> ControllerPoint:
         overshoot=m.overshoot,
         requirements_met=met,
         renders=renders(stable, m.max_tracking_error, met, max_error),
+    )
+
+
+def _passive_point(spec: Spec, max_error: float) -> ControllerPoint:
+    try:
+        passive = design_safe(spec)
+    except DesignError as exc:
+        return ControllerPoint(available=False, reason=exc.message)
+    m = passive.evaluation.metrics
+    stable = passive.evaluation.loop.is_stable()
+    within = passive.verified and m.peak_force <= spec.requirements.max_peak_force
+    return ControllerPoint(
+        available=True,
+        stable=stable,
+        gamma=passive.weighted_norm,
+        max_tracking_error=m.max_tracking_error,
+        peak_force=m.peak_force,
+        overshoot=m.overshoot,
+        renders=renders(stable, m.max_tracking_error, within, max_error),
     )
 
 

@@ -79,7 +79,7 @@ def test_a_log_spaced_first_range_gives_a_log_x_axis():
 
 def test_a_single_point_at_a_million_runs():
     def unavailable(spec):
-        return ControllerPoint(False, reason=spec.name), ControllerPoint(False)
+        return ControllerPoint(False, reason=spec.name), ControllerPoint(False), None
 
     result = run_sweep(paper_spec(3000), {"stiffness": parse_range("1e6:1e6:1")}, unavailable)
     assert [p.value for p in result.points] == [1e6]
@@ -198,3 +198,55 @@ def test_cli_sweeps_spring_damping(tmp_path):
     doc = json.loads((out / "sweep.json").read_text())
     assert doc["parameters"] == ["spring_damping"] and doc["units"]["spring_damping"] == "N s/m"
     assert [p["value"] for p in doc["points"]] == [0.0, 20.0]
+
+
+def test_passive_spec_sweeps_the_passive_design_beside_the_unconstrained(tmp_path, monkeypatch):
+    """With synthesis.passive the sweep holds a third curve and its stiffest rendered target;
+    the H-infinity side stays the unconstrained design. The passive design of k300 is the
+    session's cached one (a failure at the other point is a point, not a failed sweep)."""
+    from sea_hinf import pipeline
+    from sea_hinf.errors import InfeasibleError
+    from sea_hinf.loading import load_spec
+    from sea_hinf.outputs.sweep_files import write_sweep_files
+    from tests.conftest import k300_passive
+
+    designed = k300_passive()
+
+    def cached(spec):
+        if spec.target.stiffness != 300:
+            raise InfeasibleError("no passive controller found", "try the step objective")
+        return designed
+
+    monkeypatch.setattr(pipeline, "design_safe", cached)
+    spec = load_spec(SPECS / "k300-passive.yaml")
+    result = sweep(spec, {"stiffness": [200.0, 300.0]}, max_error=0.01)
+    low, high = result.points
+    assert high.passive.renders and high.passive.gamma > high.hinf.gamma  # the price
+    assert high.hinf.max_tracking_error == pytest.approx(paper_spec_error(), rel=1e-6)
+    assert not low.passive.available and low.passive.reason == "no passive controller found"
+    (limit,) = result.limits
+    assert limit.passive == 300.0
+    doc = write_sweep_files(result, tmp_path)
+    assert doc["largest_rendered"][0]["passive"] == 300.0 and doc["passive"] is True
+    markdown = (tmp_path / "sweep.md").read_text()
+    assert "Largest stiffness rendered by passive design: **300 N/m**" in markdown
+    assert "| passive renders |" in markdown and (tmp_path / "sweep.png").is_file()
+
+
+def paper_spec_error() -> float:
+    """The unconstrained design's step error at k_des 300 (paper-k300: the same problem)."""
+    from tests.conftest import paper_design
+
+    return paper_design(300).metrics.max_tracking_error
+
+
+def test_sweep_without_passive_has_no_passive_curve():
+    def stub(spec):
+        return (
+            ControllerPoint(True, True, 0.1, 0.01, 1.0, 0.0, True, True),
+            ControllerPoint(False),
+            None,
+        )
+
+    result = run_sweep(paper_spec(3000), {"stiffness": [1000.0]}, stub)
+    assert not result.has_passive and result.limits[0].passive is None

@@ -12,7 +12,12 @@ the others:
 - H-infinity renders a target when a verified controller exists, the spec's requirements
   are met, and the step's max tracking error is at most ``max_error``;
 - the baseline renders it when it exists for the target, its loop is stable, the tracking
-  error is at most ``max_error`` and the peak force within the spec's force limit.
+  error is at most ``max_error`` and the peak force within the spec's force limit;
+- with ``synthesis.passive`` in the spec, the passive design is a third controller: it
+  renders a target when it was found and verified by its exact test (positive real, or
+  stable for the environment class), its loop is stable, the tracking error is at most
+  ``max_error`` and the peak force within the limit (the price of passivity against the
+  swept value).
 """
 
 from __future__ import annotations
@@ -54,7 +59,7 @@ class ControllerPoint:
     stable
         Physical closed loop stable.
     gamma
-        Verified closed-loop norm (H-infinity only; None for the baseline).
+        Verified closed-loop norm of the weighted loop (None for the baseline).
     max_tracking_error, peak_force, overshoot
         Step metrics (None when unavailable).
     requirements_met
@@ -78,11 +83,12 @@ class ControllerPoint:
 
 @dataclass(frozen=True)
 class SweepPoint:
-    """Both controllers at one grid point."""
+    """The controllers at one grid point (``passive``: None unless the spec asks for it)."""
 
     setting: Setting
     hinf: ControllerPoint
     baseline: ControllerPoint
+    passive: ControllerPoint | None = None
 
     @property
     def value(self) -> float:
@@ -99,13 +105,14 @@ class SweepPoint:
 class RenderLimit:
     """The largest first-parameter value each controller renders at one setting of the others.
 
-    ``others`` is empty for a 1-D sweep; ``hinf``/``baseline`` are None when no value is
-    rendered.
+    ``others`` is empty for a 1-D sweep; ``hinf``/``baseline``/``passive`` are None when no
+    value is rendered (``passive`` also when the sweep has no passive design).
     """
 
     others: Setting
     hinf: float | None
     baseline: float | None
+    passive: float | None = None
 
 
 @dataclass(frozen=True)
@@ -137,6 +144,11 @@ class SweepResult:
     def parameter(self) -> str:
         """The first swept parameter."""
         return self.parameters[0]
+
+    @property
+    def has_passive(self) -> bool:
+        """True when the points hold the passive design (the spec sets ``synthesis.passive``)."""
+        return any(point.passive is not None for point in self.points)
 
     def unit(self, parameter: str) -> str:
         """Return a swept parameter's unit for this spec's actuator kind."""
@@ -233,15 +245,15 @@ def swept_name(name: str, setting: Setting) -> str:
 def run_sweep(
     spec: Spec,
     grid: Mapping[str, Sequence[float]],
-    evaluate: Callable[[Spec], tuple[ControllerPoint, ControllerPoint]],
+    evaluate: Callable[[Spec], tuple[ControllerPoint, ControllerPoint, ControllerPoint | None]],
     max_error: float = DEFAULT_MAX_ERROR,
 ) -> SweepResult:
     """Evaluate both controllers at every point of ``grid`` and find the largest rendered.
 
     ``grid`` maps each swept parameter to its values (the first is the x axis; the grid
-    is their product). ``evaluate(spec)`` returns the H-infinity and the baseline
-    :class:`ControllerPoint` of one swept spec (the pipeline designs them; passed in to
-    keep the layers apart).
+    is their product). ``evaluate(spec)`` returns the H-infinity, the baseline and the
+    passive design's :class:`ControllerPoint` (None: not asked for) of one swept spec (the
+    pipeline designs them; passed in to keep the layers apart).
 
     Raises
     ------
@@ -256,9 +268,9 @@ def run_sweep(
         row = []
         for value in axes[0]:
             setting = tuple(zip(names, (float(value), *map(float, others)), strict=True))
-            hinf, baseline = evaluate(swept_spec(spec, setting))
-            row.append(SweepPoint(setting, hinf, baseline))
-        limits.append(RenderLimit(row[0].others, _largest(row, "hinf"), _largest(row, "baseline")))
+            row.append(SweepPoint(setting, *evaluate(swept_spec(spec, setting))))
+        sides = (_largest(row, side) for side in ("hinf", "baseline", "passive"))
+        limits.append(RenderLimit(row[0].others, *sides))
         points += row
     return SweepResult(spec, names, max_error, tuple(points), tuple(limits))
 
@@ -269,5 +281,5 @@ def renders(stable: bool, tracking_error: float, within_limits: bool, max_error:
 
 
 def _largest(points: list[SweepPoint], side: str) -> float | None:
-    rendered = [p.value for p in points if getattr(p, side).renders]
+    rendered = [p.value for p in points if getattr(p, side) and getattr(p, side).renders]
     return max(rendered) if rendered else None

@@ -77,8 +77,10 @@ def sweep(
 
     Gamma, tracking error and peak force against the swept target fields, and the largest
     value of the first one each controller renders under the spec's weights and
-    requirements. Two or three ranges sweep their grid: the first is the x axis, one
-    curve per value of the others. Writes sweep.json, sweep.md and sweep.png into OUT.
+    requirements. A spec with synthesis.passive adds the passive design's curve (the price
+    of passivity; a few seconds per point). Two or three ranges sweep their grid: the first
+    is the x axis, one curve per value of the others. Writes sweep.json, sweep.md and
+    sweep.png into OUT.
 
     Example: seahinf sweep specs/paper-k3000.yaml --stiffness 300:4500:8 --damping 15:60:4
     (or --spring-damping 0:40:5: what a damper parallel to the spring buys)
@@ -125,9 +127,10 @@ def sweep(
         for limit in result.limits:
             unit = result.unit(result.parameter)
             where = "".join(f" at {p} {v:g} {result.unit(p)}" for p, v in limit.others)
+            passive = f", passive {_or_none(limit.passive, unit)}" if result.has_passive else ""
             typer.echo(
                 f"largest {result.parameter} rendered{where}: H-infinity "
-                f"{_or_none(limit.hinf, unit)}, baseline {_or_none(limit.baseline, unit)}"
+                f"{_or_none(limit.hinf, unit)}, baseline {_or_none(limit.baseline, unit)}" + passive
             )
         typer.echo(f"sweep -> {folder / 'sweep.md'}")
         return EXIT_OK
@@ -177,7 +180,10 @@ def sweep_line(point, units) -> str:
     """One line per grid point: gamma and tracking of each controller."""
     setting = ", ".join(f"{p} {v:g}" for p, v in point.setting)
     parts = [f"{setting}:"]
-    for label, side in (("H-infinity", point.hinf), ("baseline", point.baseline)):
+    sides = (("H-infinity", point.hinf), ("baseline", point.baseline), ("passive", point.passive))
+    for label, side in sides:
+        if side is None:
+            continue
         if not side.available:
             parts.append(f"{label} unavailable;")
         else:

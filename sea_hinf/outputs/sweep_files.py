@@ -12,6 +12,13 @@ from sea_hinf.analysis.sweep import SweepPoint, SweepResult
 from sea_hinf.outputs.documents import number, percent
 
 SIDES = (("hinf", "H-infinity"), ("baseline", "passivity-based"))
+PASSIVE_SIDE = ("passive", "passive design")
+"""The third controller, in sweeps of a spec that sets ``synthesis.passive``."""
+
+
+def sides(passive: bool) -> tuple[tuple[str, str], ...]:
+    """Return the (key, label) of each controller a sweep holds."""
+    return SIDES + ((PASSIVE_SIDE,) if passive else ())
 
 
 def sweep_document(result: SweepResult) -> dict:
@@ -29,9 +36,21 @@ def sweep_document(result: SweepResult) -> dict:
         "max_tracking_error": result.max_error,
         "renders": "H-infinity: verified design, spec requirements met and max tracking error "
         "<= max_tracking_error; baseline: available, stable, max tracking error <= "
-        "max_tracking_error, peak force within requirements.max_peak_force",
+        "max_tracking_error, peak force within requirements.max_peak_force"
+        + (
+            "; passive design: found, verified by its exact test, stable, max tracking error "
+            "<= max_tracking_error, peak force within requirements.max_peak_force"
+            if result.has_passive
+            else ""
+        ),
+        "passive": result.spec.synthesis.passive if result.has_passive else None,
         "largest_rendered": [
-            {"at": dict(limit.others), "hinf": limit.hinf, "baseline": limit.baseline}
+            {
+                "at": dict(limit.others),
+                "hinf": limit.hinf,
+                "baseline": limit.baseline,
+                **({"passive": limit.passive} if result.has_passive else {}),
+            }
             for limit in result.limits
         ],
         "points": [
@@ -40,6 +59,7 @@ def sweep_document(result: SweepResult) -> dict:
                 "setting": dict(p.setting),
                 "hinf": dataclasses.asdict(p.hinf),
                 "baseline": dataclasses.asdict(p.baseline),
+                **({"passive": dataclasses.asdict(p.passive)} if p.passive else {}),
             }
             for p in result.points
         ],
@@ -63,9 +83,12 @@ def sweep_markdown(doc: dict) -> str:
         f"(max_tracking_error = {percent(doc['max_tracking_error'])}).",
         "",
     ]
+    passive = doc["passive"] is not None
+    described = (("hinf", "H-infinity"), ("baseline", "the passivity-based baseline"))
+    described += (PASSIVE_SIDE,) if passive else ()
     for limit in doc["largest_rendered"]:
         where = "".join(f" at {p} {number(v)} {units[p]}" for p, v in limit["at"].items())
-        for key, label in (("hinf", "H-infinity"), ("baseline", "the passivity-based baseline")):
+        for key, label in described:
             lines.append(
                 f"- Largest {first} rendered by {label}{where}: "
                 f"**{_value(limit[key], units[first])}**"
@@ -74,8 +97,13 @@ def sweep_markdown(doc: dict) -> str:
     lines += [
         "",
         f"| {header} | H-inf gamma | H-inf max error | H-inf peak force | H-inf renders "
-        "| baseline max error | baseline peak force | baseline renders |",
-        "|" + "---|" * (len(names) + 7),
+        "| baseline max error | baseline peak force | baseline renders |"
+        + (
+            " passive norm | passive max error | passive peak force | passive renders |"
+            if passive
+            else ""
+        ),
+        "|" + "---|" * (len(names) + 7 + 4 * passive),
     ]
     reasons: dict[tuple[str, str], list[str]] = {}
     for point in doc["points"]:
@@ -85,9 +113,9 @@ def sweep_markdown(doc: dict) -> str:
             f"| {values} | {_num(h['gamma'])} | {percent(h['max_tracking_error'])} | "
             f"{_force(h['peak_force'], force_unit)} | {_yes(h)} | "
             f"{percent(b['max_tracking_error'])} | {_force(b['peak_force'], force_unit)} | "
-            f"{_yes(b)} |"
+            f"{_yes(b)} |" + (_passive_cells(point["passive"], force_unit) if passive else "")
         )
-        for key, label in SIDES:
+        for key, label in sides(passive):
             if point[key]["reason"]:
                 reason = _generic(point[key]["reason"], point["setting"])
                 where = ", ".join(f"{p} {number(v)}" for p, v in point["setting"].items())
@@ -126,7 +154,7 @@ def plot_sweep(result: SweepResult, path: Path) -> Path:
     for others, points in rows.items():
         tag = ", ".join(f"{p} {v:g}" for p, v in others)
         px = np.array([p.value for p in points])
-        for side, label in SIDES:
+        for side, label in sides(result.has_passive):
             text = f"{label} ({tag})" if tag else label
             error.append(Trace(px, _series(points, side, "max_tracking_error", 100), text, side))
             force.append(Trace(px, _series(points, side, "peak_force"), text, side))
@@ -138,6 +166,9 @@ def plot_sweep(result: SweepResult, path: Path) -> Path:
                 "hinf",
             )
         )
+        if result.has_passive:
+            text = f"{PASSIVE_SIDE[1]} ({tag})" if tag else PASSIVE_SIDE[1]
+            gamma.append(Trace(px, _series(points, "passive", "gamma"), text, "passive"))
     bound = f"render bound {percent(result.max_error)}"
     limit = result.spec.requirements.max_peak_force
     error.append(Trace(x, np.full(len(x), result.max_error * 100), bound, "limit"))
@@ -173,7 +204,7 @@ def _rows(result: SweepResult) -> dict[tuple, list[SweepPoint]]:
 
 
 def _series(points: list[SweepPoint], side: str, field: str, scale: float = 1.0) -> np.ndarray:
-    values = [getattr(getattr(p, side), field) for p in points]
+    values = [getattr(getattr(p, side), field) if getattr(p, side) else None for p in points]
     return np.array([np.nan if v is None else v * scale for v in values])
 
 
@@ -210,3 +241,11 @@ def _yes(point: dict) -> str:
     if not point["available"]:
         return "unavailable"
     return "yes" if point["renders"] else "no"
+
+
+def _passive_cells(point: dict, force_unit: str) -> str:
+    """Return the passive design's cells of one table row (norm, error, force, verdict)."""
+    return (
+        f" {_num(point['gamma'])} | {percent(point['max_tracking_error'])} | "
+        f"{_force(point['peak_force'], force_unit)} | {_yes(point)} |"
+    )
