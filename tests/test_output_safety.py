@@ -39,7 +39,7 @@ def computed(monkeypatch) -> list[str]:
     calls: list[str] = []
     write = design_files.write_design_files
 
-    def compare(spec):
+    def compare(spec, *args, **kwargs):
         calls.append("compare")
         return cached_comparison()
 

@@ -19,6 +19,7 @@ from sea_hinf.cli.common import (
     NoPlotsOption,
     SpecArgs,
     command,
+    flag,
     load_specs,
     out_option,
     run_guarded,
@@ -36,10 +37,10 @@ def compare(
     no_plots: NoPlotsOption = False,
     passive: Annotated[
         bool,
-        typer.Option(
+        flag(
             "--passive",
-            help="Add the passive design (synthesis.passive: true unless the spec sets it) "
-            "as a third controller; a few seconds per case. Specs that set synthesis.passive "
+            "Add the passive design (synthesis.passive: true unless the spec sets it) as a "
+            "third controller; a few seconds per case. Specs that set synthesis.passive "
             "always get it.",
         ),
     ] = False,
