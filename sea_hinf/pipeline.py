@@ -29,7 +29,7 @@ from sea_hinf.analysis.sweep import (
     DEFAULT_MAX_ERROR,
     ControllerPoint,
     SweepResult,
-    renders,
+    measure_point,
     run_sweep,
 )
 from sea_hinf.baseline import BASELINE_SENSORS, build_baseline, compute_gains
@@ -351,19 +351,8 @@ def _hinf_point(spec: Spec, max_error: float) -> ControllerPoint:
         result = design(spec, analyze=False)
     except DesignError as exc:
         return ControllerPoint(available=False, reason=exc.message)
-    m = result.evaluation.metrics
-    stable = result.evaluation.loop.is_stable()
     met = result.requirements_met
-    return ControllerPoint(
-        available=True,
-        stable=stable,
-        gamma=result.synthesis.norm,
-        max_tracking_error=m.max_tracking_error,
-        peak_force=m.peak_force,
-        overshoot=m.overshoot,
-        requirements_met=met,
-        renders=renders(stable, m.max_tracking_error, met, max_error),
-    )
+    return measure_point(result.evaluation, max_error, met, result.synthesis.norm, met)
 
 
 def _passive_point(spec: Spec, max_error: float) -> ControllerPoint:
@@ -371,18 +360,9 @@ def _passive_point(spec: Spec, max_error: float) -> ControllerPoint:
         passive = design_safe(spec)
     except DesignError as exc:
         return ControllerPoint(available=False, reason=exc.message)
-    m = passive.evaluation.metrics
-    stable = passive.evaluation.loop.is_stable()
-    within = passive.verified and m.peak_force <= spec.requirements.max_peak_force
-    return ControllerPoint(
-        available=True,
-        stable=stable,
-        gamma=passive.weighted_norm,
-        max_tracking_error=m.max_tracking_error,
-        peak_force=m.peak_force,
-        overshoot=m.overshoot,
-        renders=renders(stable, m.max_tracking_error, within, max_error),
-    )
+    force_limit = spec.requirements.max_peak_force  # resolved: max_force by default
+    within = passive.verified and passive.evaluation.metrics.peak_force <= force_limit
+    return measure_point(passive.evaluation, max_error, within, passive.weighted_norm)
 
 
 def _baseline_point(spec: Spec, max_error: float) -> ControllerPoint:
@@ -390,17 +370,8 @@ def _baseline_point(spec: Spec, max_error: float) -> ControllerPoint:
         baseline = design_baseline(spec)
     except BaselineUnavailableError as exc:
         return ControllerPoint(available=False, reason=exc.message)
-    m = baseline.evaluation.metrics
-    stable = baseline.evaluation.loop.is_stable()
-    force_limit = spec.requirements.max_peak_force  # resolved: max_force by default
-    return ControllerPoint(
-        available=True,
-        stable=stable,
-        max_tracking_error=m.max_tracking_error,
-        peak_force=m.peak_force,
-        overshoot=m.overshoot,
-        renders=renders(stable, m.max_tracking_error, m.peak_force <= force_limit, max_error),
-    )
+    within = baseline.evaluation.metrics.peak_force <= spec.requirements.max_peak_force
+    return measure_point(baseline.evaluation, max_error, within)
 
 
 DEFAULT_SCHEDULE_RATE_HZ = 10_000.0

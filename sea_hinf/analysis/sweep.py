@@ -30,6 +30,7 @@ import numpy as np
 
 from sea_hinf.errors import SpecError, SpecIssue
 from sea_hinf.loading import spec_from_data
+from sea_hinf.loop import Evaluation
 from sea_hinf.spec import MAX_NAME_LENGTH, Spec
 
 PARAMETERS = {
@@ -275,9 +276,30 @@ def run_sweep(
     return SweepResult(spec, names, max_error, tuple(points), tuple(limits))
 
 
-def renders(stable: bool, tracking_error: float, within_limits: bool, max_error: float) -> bool:
-    """Return the "renders" verdict shared by both controllers."""
-    return bool(stable and within_limits and tracking_error <= max_error)
+def measure_point(
+    evaluation: Evaluation,
+    max_error: float,
+    within_limits: bool,
+    gamma: float | None = None,
+    requirements_met: bool | None = None,
+) -> ControllerPoint:
+    """Return the point of a controller that exists, from its step (see "renders" above).
+
+    ``within_limits``: what the controller must meet besides the tracking bound (the
+    spec's requirements, the force limit, the passive design's exact test).
+    """
+    m = evaluation.metrics
+    stable = evaluation.loop.is_stable()
+    return ControllerPoint(
+        available=True,
+        stable=stable,
+        gamma=gamma,
+        max_tracking_error=m.max_tracking_error,
+        peak_force=m.peak_force,
+        overshoot=m.overshoot,
+        requirements_met=requirements_met,
+        renders=bool(stable and within_limits and m.max_tracking_error <= max_error),
+    )
 
 
 def _largest(points: list[SweepPoint], side: str) -> float | None:
