@@ -263,7 +263,7 @@ def compute_design(spec: Spec, plots: bool = True) -> Computed:
     return Computed(
         status=Status.MISSED if missed else Status.PASSED,
         message="; ".join(check.describe() for check in missed),
-        norm=result.synthesis.norm,
+        norm=result.norm,  # the delivered controller (the passive one with synthesis.passive)
         checks=tuple(check.as_dict() for check in result.checks),
         files=files,
         seconds=time.perf_counter() - started,

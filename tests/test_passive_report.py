@@ -99,3 +99,33 @@ def test_failed_passive_design_exits_1_with_reason(tmp_path, monkeypatch):
     assert "try synthesis.passive_objective: step" in result.output
     assert "Traceback" not in result.output
     assert not (tmp_path / "k300-passive").exists()
+
+
+MODES = [
+    # (synthesis fields, mode and objective asked of design_passive, the message's start)
+    ({"passive": True}, ("passive", "step"),
+     "no passive controller found (synthesis.passive: true, passive_objective: step)"),
+    ({"passive": "environment", "passive_objective": "weighted"}, ("coupled", "weighted"),
+     "no coupled controller found (synthesis.passive: environment, passive_objective: weighted)"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("fields", "asked", "message"), MODES)
+def test_spec_settings_choose_the_mode_and_objective(monkeypatch, fields, asked, message):
+    """synthesis.passive / passive_objective reach design_passive; its failure names them."""
+    calls = []
+
+    def infeasible(spec, mode, objective):
+        calls.append((mode, objective))
+        raise InfeasibleError("not solved", "widen the basis")
+
+    monkeypatch.setattr(pipeline, "design_passive", infeasible)
+    spec = load_spec(SPECS / "paper-k300.yaml")
+    spec = spec.model_copy(update={"synthesis": spec.synthesis.model_copy(update=fields)})
+    with pytest.raises(InfeasibleError) as caught:
+        pipeline.design_safe(spec)
+    assert calls == [asked]
+    assert caught.value.message == f"{message}: not solved"
+    other = "weighted" if asked[1] == "step" else "step"
+    assert f"try synthesis.passive_objective: {other}" in caught.value.hint
+    assert ("synthesis.passive: environment" in caught.value.hint) == (asked[0] == "passive")
