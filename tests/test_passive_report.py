@@ -27,9 +27,10 @@ SPEC = SPECS / "k300-passive.yaml"
 
 @pytest.fixture(scope="module")
 def passive_out(tmp_path_factory):
-    """The folder ``seahinf synth specs/k300-passive.yaml`` wrote, and its output."""
+    """The folder ``seahinf synth specs/k300-passive.yaml --no-plots`` wrote, and its output
+    (the plots take most of the time; compare's tests check the passive traces)."""
     out = tmp_path_factory.mktemp("passive")
-    result = runner.invoke(app, ["synth", str(SPEC), "--out", str(out)])
+    result = runner.invoke(app, ["synth", str(SPEC), "--out", str(out), "--no-plots"])
     assert result.exit_code == 0, result.output
     return out / "k300-passive", result.output
 
@@ -44,8 +45,7 @@ def read_controller(folder) -> Lti:
 
 def test_synth_writes_the_passive_controller(passive_out):
     folder, output = passive_out
-    for name in ("controller.json", "controller.h", "report.json", "report.md", "report.html",
-                 "step.png", "force.png"):  # fmt: skip
+    for name in ("controller.json", "controller.h", "report.json", "report.md", "report.html"):
         assert (folder / name).is_file(), name
     assert "delivered passive design" in output
 
