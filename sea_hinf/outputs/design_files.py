@@ -89,7 +89,13 @@ def write_design_plots(design: Design, folder: Path) -> None:
         "largest singular value (weighted, dimensionless)",
         f"Weighted closed loop, {title}",
         folder / "sigma.png",
-        hlines=[(syn.gamma_design, f"design gamma = {syn.gamma_design:.4g}")],
+        hlines=[
+            (
+                syn.gamma_design,
+                ("unconstrained " if design.passive else "")
+                + f"design gamma = {syn.gamma_design:.4g}",
+            )
+        ],
     )
 
 
