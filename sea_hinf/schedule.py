@@ -188,7 +188,18 @@ def fit_member(
     maps = build_affine_maps(plant.system, observer, basis)
     omega = np.geomspace(grid[0], grid[1], int(grid[2]))
     offset, terms = maps.freqresp(omega, plant.performance, plant.exogenous)
-    n, w = len(basis), len(omega)
+    return solve_matching(offset, terms), time.perf_counter() - start
+
+
+def solve_matching(offset: np.ndarray, terms: np.ndarray) -> np.ndarray:
+    """Return the real ``q`` minimizing ``max_k ||offset_k + sum_i q_i terms_ik||_F``.
+
+    ``offset`` (n_w, p, m) and ``terms`` (n_q, n_w, p, m) are frequency responses (of a
+    continuous or a sampled loop): one second-order cone per frequency, the Frobenius norm
+    bounding the largest singular value; each term is scaled to unit peak first, which is
+    what keeps the cone program well conditioned.
+    """
+    n, w = terms.shape[0], terms.shape[1]
     scale = 1.0 / np.maximum(np.max(np.abs(terms), axis=(1, 2, 3)), 1e-300)
     flat = terms.reshape(n, w, -1) * scale[:, None, None]
     G = np.concatenate([flat.real, flat.imag], axis=2).transpose(1, 2, 0)  # (w, r, n)
@@ -198,7 +209,7 @@ def fit_member(
     rows = np.concatenate([top, -np.concatenate([G, np.zeros((w, G.shape[1], 1))], 2)], 1)
     right = np.concatenate([np.zeros((w, 1)), h], axis=1)
     coefficients, _ = solve_cones([], [(rows.reshape(-1, n + 1), right.ravel(), w, h.shape[1] + 1)])
-    return coefficients * scale, time.perf_counter() - start
+    return coefficients * scale
 
 
 def verify_member(spec: Spec, controller: Lti) -> float:
