@@ -49,9 +49,18 @@ from sea_hinf.reproducible import single_threaded_blas
 from sea_hinf.requirements import check_requirements
 from sea_hinf.results import BaselineDesign, Comparison, Design, ScheduleDesign
 from sea_hinf.sampled_plant import build_sampled_plant
+from sea_hinf.sampled_schedule import design_sampled_schedule
 from sea_hinf.schedule import design_schedule
 from sea_hinf.spec import Spec
-from sea_hinf.switching import discretize_schedule, simulate_sampled
+from sea_hinf.switching import (
+    interpolated_controllers,
+    member_controllers,
+    nearest_members,
+    ramp_trajectory,
+    sample_sea,
+    simulate_sampled,
+    simulate_target,
+)
 from sea_hinf.synthesis import SynthesisResult, check_assumptions, synthesize
 from sea_hinf.synthesis.discrete import synthesize_discrete
 
@@ -322,19 +331,31 @@ DEFAULT_SCHEDULE_RATE_HZ = 10_000.0
 def schedule(spec: Spec, parameter: str, values: Sequence[float]) -> ScheduleDesign:
     """Design the scheduled family over ``target.<parameter>`` (``seahinf schedule``).
 
-    The family (:func:`sea_hinf.schedule.design_schedule`), its discrete cascade at the
-    spec's control rate and each member's step in that sampled loop.
+    The continuous family (:func:`sea_hinf.schedule.design_schedule`), the family designed
+    for the sampled loop at the spec's control rate
+    (:func:`sea_hinf.sampled_schedule.design_sampled_schedule`), each sampled member's step,
+    and the ramp over the grid with the schedule interpolated and with the independent
+    sampled designs switched in.
     """
     family = design_schedule(spec, parameter, values)
     rate = spec.implementation.control_rate_hz or DEFAULT_SCHEDULE_RATE_HZ
-    discrete = discretize_schedule(family, rate)
-    steps = round(spec.simulation.duration / discrete.sample_time)
+    sampled = design_sampled_schedule(spec, parameter, values, rate)
+    sea = sample_sea(spec, sampled.observer.measurements, sampled.sample_time, sampled.delay)
+    steps = round(spec.simulation.duration / sampled.sample_time)
     errors, forces = [], []
     for i, member in enumerate(family.members):
-        run = simulate_sampled(family, discrete, [i] * steps, spec.simulation.step)
+        run = simulate_sampled(sea, member_controllers(sampled, [i] * steps), spec.simulation.step)
         errors.append(float(run.link_position[-1] / member.metrics.desired_deflection - 1.0))
         forces.append(float(np.max(np.abs(run.force))))
-    return ScheduleDesign(family, discrete, tuple(errors), tuple(forces))
+    trajectory = ramp_trajectory(values, np.arange(steps) * sampled.sample_time)
+    ramp = simulate_sampled(
+        sea, interpolated_controllers(sampled, trajectory), spec.simulation.step
+    )
+    nearest = nearest_members(values, trajectory)
+    independent = simulate_sampled(sea, [sampled.optima[i] for i in nearest], spec.simulation.step)
+    target = simulate_target(spec, parameter, trajectory, sampled.sample_time, spec.simulation.step)
+    return ScheduleDesign(family, sampled, tuple(errors), tuple(forces), trajectory, target, ramp,
+                          independent)  # fmt: skip
 
 
 def write_schedule(result: ScheduleDesign, out: Path, force: bool = False) -> Path:

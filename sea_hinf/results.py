@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from sea_hinf.analysis.assessment import Assessment
 from sea_hinf.analysis.rate_sweep import RoutePoint
 from sea_hinf.analysis.responses import FrequencyResponses
@@ -20,10 +22,11 @@ from sea_hinf.loop import Evaluation
 from sea_hinf.lti import Lti
 from sea_hinf.plant import GeneralizedPlant
 from sea_hinf.requirements import Check
+from sea_hinf.sampled_schedule import SampledSchedule
 from sea_hinf.schedule import Schedule
 from sea_hinf.simulate import StepMetrics
 from sea_hinf.spec import Spec
-from sea_hinf.switching import DiscreteSchedule
+from sea_hinf.switching import SwitchedRun
 from sea_hinf.synthesis import SynthesisResult
 
 
@@ -138,20 +141,33 @@ class Comparison:
 
 @dataclass(frozen=True)
 class ScheduleDesign:
-    """A scheduled family (``seahinf schedule``) and its sampled form for ``schedule.h``.
+    """A scheduled family (``seahinf schedule``), its sampled design and the ramp it survives.
 
     Attributes
     ----------
     schedule
-        The members in one common realization, each verified against its own optimum.
-    discrete
-        The discrete cascade ``schedule.h`` holds, at the spec's control rate (or 10 kHz).
+        The continuous members in one common realization (``schedule.json``), each verified
+        against its own optimum.
+    sampled
+        The family designed for the sampled loop (``schedule.h``), at the spec's control
+        rate (or 10 kHz), each member verified against its own sampled optimum.
     sampled_final_errors, sampled_peak_forces
-        Per member, the sampled loop's link position at the end of the step against the
-        target's deflection (relative), and its peak force.
+        Per sampled member, its loop's link position at the end of the force step against
+        the target's deflection (relative), and its peak force.
+    ramp_values, ramp_target
+        The swept field's value at each sample of the ramp (:data:`sea_hinf.switching.RAMP`,
+        model units) and the time-varying target's link position.
+    ramp, ramp_independent
+        The sampled loop through the ramp with a force step acting: the schedule
+        interpolated at each sample, and the independent sampled H-infinity designs switched
+        to the nearest grid value (state carried over).
     """
 
     schedule: Schedule
-    discrete: DiscreteSchedule
+    sampled: SampledSchedule
     sampled_final_errors: tuple[float, ...]
     sampled_peak_forces: tuple[float, ...]
+    ramp_values: np.ndarray
+    ramp_target: np.ndarray
+    ramp: SwitchedRun
+    ramp_independent: SwitchedRun

@@ -130,16 +130,6 @@ class SampledSchedule:
         """The grid values, in order."""
         return np.array([m.value for m in self.members])
 
-    @property
-    def C(self) -> tuple[np.ndarray, ...]:
-        """Every member's ``C``."""
-        return tuple(m.C for m in self.members)
-
-    @property
-    def D(self) -> tuple[np.ndarray, ...]:
-        """Every member's ``D``."""
-        return tuple(m.D for m in self.members)
-
     def controller(self, C: np.ndarray, D: np.ndarray) -> Lti:
         """Return the output map ``(C, D)`` on the shared realization as ``u = K y`` (discrete)."""
         K = close_force_input(self.A, self.B, C, D, self.observer.measurements)
@@ -290,17 +280,49 @@ def design_sampled_schedule(
                            tuple(o.controller for o in optima))  # fmt: skip
 
 
+def interpolation_coordinate(parameter: str, values: np.ndarray) -> np.ndarray:
+    """Return the coordinate the output maps are interpolated in: compliance for stiffness.
+
+    The loop's maps are affine in Q, so mixing two members mixes their compliances; in
+    ``1 / k`` the mix has the target's static compliance exactly. Measured on
+    300/1500/3000/4500 N/m at 10 kHz: interpolating linearly in ``k`` put 900 N/m at 258
+    times its own optimum. Other fields (and grids reaching stiffness 0) are interpolated
+    in their value.
+    """
+    values = np.asarray(values, dtype=float)
+    return 1.0 / values if parameter == "stiffness" and np.all(values > 0) else values
+
+
+def interpolation_weight(coordinates: np.ndarray, value: float) -> tuple[int, float]:
+    """Return ``(i, w)``: the coordinate ``value`` lies ``w`` of the way from ``i`` to ``i + 1``.
+
+    ``coordinates`` is monotone (either way); ``w`` is clipped to [0, 1] outside the range.
+    The same scan as ``schedule.h``'s, so that both pick the same pair.
+    """
+    if len(coordinates) == 1:
+        return 0, 0.0
+    i = 0
+    while i + 2 < len(coordinates) and (value - coordinates[i + 1]) * (
+        coordinates[i + 1] - coordinates[i]
+    ) > 0:
+        i += 1
+    w = (value - coordinates[i]) / (coordinates[i + 1] - coordinates[i])
+    return i, float(min(max(w, 0.0), 1.0))
+
+
 def interpolate_output_map(
     schedule: SampledSchedule, value: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Return ``(C, D)`` linearly interpolated between the two grid members around ``value``.
+    """Return ``(C, D)`` interpolated between the two grid members around ``value``.
 
-    Clipped to the grid's range. Any such map keeps the loop stable for any parameter
-    trajectory within the range: only Q's output map changes, and it stays bounded.
+    Linear in :func:`interpolation_coordinate`, clipped to the grid's range. Any such map
+    keeps the loop stable for any parameter trajectory within the range: only Q's output
+    map changes, and it stays within the members' convex hull.
     """
-    values = schedule.values
-    i = int(np.clip(np.searchsorted(values, value) - 1, 0, len(values) - 2))
-    w = float(np.clip((value - values[i]) / (values[i + 1] - values[i]), 0.0, 1.0))
+    coordinates = interpolation_coordinate(schedule.parameter, schedule.values)
+    (point,) = interpolation_coordinate(schedule.parameter, np.array([value]))
+    i, w = interpolation_weight(coordinates, float(point))
+    if w == 0.0:
+        return schedule.members[i].C, schedule.members[i].D
     a, b = schedule.members[i], schedule.members[i + 1]
     return (1 - w) * a.C + w * b.C, (1 - w) * a.D + w * b.D
-

@@ -1,8 +1,11 @@
 """The SEA loop switched among controllers at every sample: exact between samples.
 
-Each controller closes the noise-free SEA; the controller's state is carried over unchanged
+Continuous controllers (:func:`simulate_switching`) or discrete ones in the sampled loop
+with its computation delay (:func:`simulate_sampled`). Each controller closes the noise-free
+SEA; the controller's state is carried over unchanged
 at a switch (so all controllers need the same order, and their states the same meaning for
-the result to be a fair test: true for a :class:`sea_hinf.schedule.Schedule`, not for a
+the result to be a fair test: true for a :class:`sea_hinf.schedule.Schedule` or a
+:class:`sea_hinf.sampled_schedule.SampledSchedule`, not for a
 table of independently designed controllers). Between two samples the loop is linear and
 time-invariant, so each sample step is the exact zero-order-hold transition
 ``x <- Phi_i x + Gamma_i F_ext`` of the member ``i`` in force, with ``F_ext`` held.
@@ -14,12 +17,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import linalg
 
 from sea_hinf.analysis.discretization import zoh_matrices
 from sea_hinf.lti import Lti
-from sea_hinf.plant import CONTROL, build_physical_loop_plant, build_sea
-from sea_hinf.schedule import Schedule
+from sea_hinf.plant import CONTROL, build_physical_loop_plant
+from sea_hinf.sampled_schedule import SampledSchedule, interpolate_output_map
 from sea_hinf.spec import Spec
 from sea_hinf.spec_fields import STATE_NAMES
 
@@ -103,89 +105,151 @@ def nearest_members(values: Sequence[float], trajectory: np.ndarray) -> np.ndarr
 
 
 @dataclass(frozen=True)
-class DiscreteSchedule:
-    """A schedule for a sampled loop: shared ``A``, ``B``, per-member ``C``, ``D``.
+class SampledSea:
+    """The noise-free SEA under zero-order hold: ``x <- Phi x + Gamma [u; F_ext]``, ``y = Cy x``.
 
-    ``u[k] = C_i x[k] + D_i [y[k]; 0]``, then ``x[k+1] = A x[k] + B [y[k]; u[k]]``: the
-    observer is fed the force just commanded, as in the continuous common realization.
+    Attributes
+    ----------
+    Phi, Gamma
+        The exact transition over one ``sample_time`` (inputs held).
+    Cy
+        The rows of the controller's measurements ``y_<sensor>``.
+    delay
+        Samples from commanding ``u[k]`` to applying it.
     """
 
-    A: np.ndarray
-    B: np.ndarray
-    C: tuple[np.ndarray, ...]
-    D: tuple[np.ndarray, ...]
+    Phi: np.ndarray
+    Gamma: np.ndarray
+    Cy: np.ndarray
     sample_time: float
+    delay: int
 
 
-def discretize_schedule(schedule: Schedule, rate_hz: float) -> DiscreteSchedule:
-    """Return the schedule as a discrete cascade, stable under switching in the sampled loop.
+def sample_sea(
+    spec: Spec, measurements: Sequence[str], sample_time: float, delay: int
+) -> SampledSea:
+    """Return the spec's SEA sampled at ``sample_time`` with ``delay`` samples of delay."""
+    plant = build_physical_loop_plant(spec)
+    Phi, Gamma = zoh_matrices(plant.A, plant.B, sample_time)
+    columns = [plant.inputs.index(CONTROL), plant.inputs.index("F_ext")]
+    Cy = plant.C[[plant.outputs.index(name) for name in measurements]]
+    return SampledSea(Phi, Gamma[:, columns], Cy, sample_time, delay)
 
-    A zero-order hold of the continuous common realization is not the observer of the
-    sampled SEA, so its error would see the plant (measured: spectral radius 1.005 to 1.010
-    for single members at 10 kHz). Instead the observer is the discrete Kalman filter of the
-    zero-order-hold SEA ``(Phi, Gamma)`` with the same disturbance and noise (covariances
-    ``G G^T T`` and ``N^2 / T``), and Q's states are sampled exactly (ZOH); the feedback ``F``
-    and the members' output maps are kept. The sampled loop is then the same cascade in
-    discrete time (error ``Phi - L_d C2``, Q, ``Phi - Gamma F``), stable for any switching
-    sequence when these three are (checked here). The members' matching is the continuous
-    fit's only approximately (see the report's sampled columns).
+
+def sampled_loop_matrices(sea: SampledSea, controller: Lti) -> tuple[np.ndarray, ...]:
+    """Return ``(A, B, C)`` of the sampled loop ``F_ext -> [q, u]`` with a discrete controller.
+
+    State ``[x_SEA, u_1 .. u_delay, x_K]``: the sampled SEA, the commanded forces waiting
+    for their sample (``u[k]`` applied at ``k + delay``) and the controller's state last,
+    the part carried over at a switch. ``u = C_K x_K + D_K y``.
+    """
+    n, d, nk = sea.Phi.shape[0], sea.delay, controller.order
+    force_row = np.hstack([controller.D @ sea.Cy, np.zeros((1, d)), controller.C])
+    A = np.zeros((n + d + nk, n + d + nk))
+    A[:n, :n] = sea.Phi
+    if d:
+        A[:n, n + d - 1] = sea.Gamma[:, 0]
+        A[n + 1 : n + d, n : n + d - 1] = np.eye(d - 1)
+        A[n] = force_row
+    else:
+        A[:n] += sea.Gamma[:, :1] @ force_row
+    A[n + d :, :n] = controller.B @ sea.Cy
+    A[n + d :, n + d :] = controller.A
+    B = np.zeros((A.shape[0], 1))
+    B[:n, 0] = sea.Gamma[:, 1]
+    q = np.zeros((1, A.shape[0]))
+    q[0, STATE_NAMES.index("link_position")] = 1.0
+    return A, B, np.vstack([q, force_row])
+
+
+def simulate_sampled(sea: SampledSea, controllers: Sequence[Lti], force: float) -> SwitchedRun:
+    """Simulate the sampled loop with discrete controller ``controllers[k]`` over sample ``k``.
+
+    ``force`` is held from ``t = 0``; the controllers share one state, carried over.
 
     Raises
     ------
     ValueError
-        ``Phi - Gamma F`` is not stable at this rate (raise the rate).
+        The controllers' orders differ (no state to carry over).
     """
-    observer, spec, h = schedule.observer, schedule.spec, 1.0 / rate_hz
-    Phi, Gamma = zoh_matrices(observer.A, observer.B2, h)
-    if np.max(np.abs(np.linalg.eigvals(Phi - Gamma @ observer.feedback))) >= 1.0:
-        raise ValueError(f"the state feedback is not stable sampled at {rate_hz:g} Hz")
-    disturbance = np.hstack([observer.B2, build_sea(spec.sea).B[:, 1:]]) * spec.sea.max_force
-    noise = np.diag(spec.synthesis.noise_levels(len(observer.measurements)) ** 2) / h
-    C2 = observer.C2
-    P = linalg.solve_discrete_are(Phi.T, C2.T, disturbance @ disturbance.T * h, noise)
-    gain = Phi @ P @ C2.T @ np.linalg.inv(C2 @ P @ C2.T + noise)
-    dynamic = [q for q in schedule.basis if q.order]
-    Aq, Bq = zoh_matrices(linalg.block_diag(*(q.A for q in dynamic)),
-                          np.vstack([q.B for q in dynamic]), h)  # fmt: skip
-    n, nq = Phi.shape[0], Aq.shape[0]
-    A = np.block([[Phi - gain @ C2, np.zeros((n, nq))], [-Bq @ C2, Aq]])
-    B = np.block([[gain, Gamma], [Bq, np.zeros((nq, 1))]])
-    members = schedule.members
-    return DiscreteSchedule(A, B, tuple(m.C for m in members), tuple(m.D for m in members), h)
-
-
-def simulate_sampled(
-    schedule: Schedule, discrete: DiscreteSchedule, indices: Sequence[int], force: float
-) -> SwitchedRun:
-    """Simulate the sampled loop: the SEA under zero-order hold, the header's recursion."""
-    plant = build_physical_loop_plant(schedule.spec)
-    Phi, Gamma = zoh_matrices(plant.A, plant.B, discrete.sample_time)
-    f, u_in = plant.inputs.index("F_ext"), plant.inputs.index(CONTROL)
-    Cy = plant.C[[plant.outputs.index(name) for name in schedule.observer.measurements]]
-    q = STATE_NAMES.index("link_position")
-    xp, x = np.zeros(plant.order), np.zeros(discrete.A.shape[0])
-    outputs, norms = np.empty((len(indices), 2)), np.empty(len(indices))
-    for k, i in enumerate(indices):
-        y = Cy @ xp
-        u = discrete.C[i][0] @ x + discrete.D[i][0, :-1] @ y
-        outputs[k], norms[k] = (xp[q], u), np.hypot(np.linalg.norm(xp), np.linalg.norm(x))
-        x = discrete.A @ x + discrete.B @ np.append(y, u)
-        xp = Phi @ xp + Gamma[:, f] * force + Gamma[:, u_in] * u
-    time = np.arange(len(indices)) * discrete.sample_time
+    if len({k.order for k in controllers}) != 1:
+        raise ValueError("switching needs controllers of one order to carry the state over")
+    loops: dict[int, tuple[np.ndarray, ...]] = {}
+    x = np.zeros(sea.Phi.shape[0] + sea.delay + controllers[0].order)
+    outputs, norms = np.empty((len(controllers), 2)), np.empty(len(controllers))
+    for k, controller in enumerate(controllers):
+        if id(controller) not in loops:  # a member in force for many samples: closed once
+            loops[id(controller)] = sampled_loop_matrices(sea, controller)
+        A, B, C = loops[id(controller)]
+        outputs[k], norms[k] = C @ x, np.linalg.norm(x)
+        x = A @ x + B[:, 0] * force
+    time = np.arange(len(controllers)) * sea.sample_time
     return SwitchedRun(time, outputs[:, 0], outputs[:, 1], norms)
 
 
-def run_schedule(
-    schedule: DiscreteSchedule, indices: Sequence[int], measurements: np.ndarray
-) -> np.ndarray:
-    """Return ``u[k]`` with member ``indices[k]`` and measurements ``y[k]``, from ``x[0] = 0``.
+def member_controllers(schedule: SampledSchedule, indices: Sequence[int]) -> list[Lti]:
+    """Return, per sample, member ``indices[k]`` as ``u = K y`` in the shared coordinates."""
+    members = [schedule.controller(m.C, m.D) for m in schedule.members]
+    return [members[i] for i in indices]
 
-    The reference of the C header's step function: the same order of operations.
+
+def interpolated_controllers(schedule: SampledSchedule, trajectory: Sequence[float]) -> list[Lti]:
+    """Return, per sample, the controller interpolated at the parameter value ``trajectory[k]``.
+
+    :func:`sea_hinf.sampled_schedule.interpolate_output_map` on the shared realization:
+    stable for any trajectory within the grid's range, like switching.
+    """
+    return [schedule.controller(*interpolate_output_map(schedule, v)) for v in trajectory]
+
+
+def run_schedule(
+    schedule: SampledSchedule, values: Sequence[float], measurements: np.ndarray
+) -> np.ndarray:
+    """Return ``u[k]`` at parameter ``values[k]`` and measurements ``y[k]``, from ``x[0] = 0``.
+
+    The reference of the C header's step function: the output map interpolated between the
+    grid members around the value (a grid value gives its member exactly), then
+    ``u = C x + D y``, ``x <- A x + B [y; u]``.
     """
     x = np.zeros(schedule.A.shape[0])
     forces = np.empty(len(measurements))
-    for k, (i, y) in enumerate(zip(indices, measurements, strict=True)):
-        u = schedule.C[i][0] @ x + schedule.D[i][0, :-1] @ y
-        forces[k] = u
-        x = schedule.A @ x + schedule.B @ np.append(y, u)
+    for k, (value, y) in enumerate(zip(values, measurements, strict=True)):
+        C, D = interpolate_output_map(schedule, value)
+        forces[k] = C[0] @ x + D[0, :-1] @ y
+        x = schedule.A @ x + schedule.B @ np.append(y, forces[k])
     return forces
+
+
+RAMP = (0.1, 0.05)
+"""The ramp's start and length, s: the parameter moves from the grid's first to its last
+value from 0.1 s to 0.15 s (the issue's 300 -> 4500 N/m in 50 ms), a force step acting."""
+
+
+def ramp_trajectory(values: Sequence[float], time: np.ndarray) -> np.ndarray:
+    """Return the parameter at each instant of the ramp from ``values[0]`` to ``values[-1]``."""
+    start, length = RAMP
+    return np.interp(time, [start, start + length], [values[0], values[-1]])
+
+
+def simulate_target(
+    spec: Spec, parameter: str, trajectory: np.ndarray, sample_time: float, force: float
+) -> np.ndarray:
+    """Return the time-varying target's link position at the samples (``force`` from t = 0).
+
+    ``m q'' + b q' + k q = F_ext`` with the swept field following ``trajectory`` (held over
+    each sample, exact in between): what the ramp figure's link position is compared with.
+    """
+    fields = {name: float(getattr(spec.target, name)) for name in ("mass", "damping", "stiffness")}
+    x, position = np.zeros(2), np.empty(len(trajectory))
+    steps: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+    for k, value in enumerate(trajectory):
+        if value not in steps:
+            m, b, s = (
+                {**fields, parameter: float(value)}[n] for n in ("mass", "damping", "stiffness")
+            )
+            steps[value] = zoh_matrices(np.array([[0.0, 1.0], [-s / m, -b / m]]),
+                                        np.array([[0.0], [1.0 / m]]), sample_time)  # fmt: skip
+        position[k] = x[0]
+        Phi, Gamma = steps[value]
+        x = Phi @ x + Gamma[:, 0] * force
+    return position

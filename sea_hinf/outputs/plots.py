@@ -348,3 +348,29 @@ def _decade_label(value: float, _position: int | None = None) -> str:
     if value and abs(exponent - round(exponent)) < 1e-9:
         return ("−" if value < 0 else "") + "10" + str(round(exponent)).translate(_SUPERSCRIPTS)
     return f"{value:g}"
+
+
+def plot_columns(columns: Sequence[tuple[str, Sequence[Panel]]], title: str, path: Path) -> Path:
+    """Plot side-by-side columns of time panels (time in ms), each column with its own title.
+
+    The columns share the time axis and the rows their meaning, but not their y scales:
+    e.g. one controller family per column, whose forces may differ by orders of magnitude.
+    """
+    rows = max(len(panels) for _, panels in columns)
+    fig, axes = plt.subplots(
+        rows, len(columns), figsize=(4.4 * len(columns), 2.4 * rows), sharex=True, squeeze=False
+    )
+    for c, (heading, panels) in enumerate(columns):
+        for r, panel in enumerate(panels):
+            ax = axes[r][c]
+            for trace in panel.traces:
+                ax.plot(trace.x * 1e3, trace.y, label=trace.label, **STYLES[trace.role])
+            for i, value in enumerate(panel.limits):
+                ax.axhline(value, label="actuator limit" if i == 0 else None, **STYLES["limit"])
+            ax.set_ylabel(panel.ylabel)
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=7)
+        axes[0][c].set_title(heading, fontsize=9)
+        axes[-1][c].set_xlabel("time (ms)")
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
