@@ -345,7 +345,9 @@ def schedule(spec: Spec, parameter: str, values: Sequence[float]) -> ScheduleDes
     errors, forces = [], []
     for i, member in enumerate(family.members):
         run = simulate_sampled(sea, member_controllers(sampled, [i] * steps), spec.simulation.step)
-        errors.append(float(run.link_position[-1] / member.metrics.desired_deflection - 1.0))
+        target = simulate_target(spec, parameter, np.full(steps, member.value), sampled.sample_time,
+                                 spec.simulation.step)  # fmt: skip
+        errors.append(float(run.link_position[-1] / target[-1] - 1.0))
         forces.append(float(np.max(np.abs(run.force))))
     trajectory = ramp_trajectory(values, np.arange(steps) * sampled.sample_time)
     ramp = simulate_sampled(

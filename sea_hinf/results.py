@@ -153,7 +153,7 @@ class ScheduleDesign:
         rate (or 10 kHz), each member verified against its own sampled optimum.
     sampled_final_errors, sampled_peak_forces
         Per sampled member, its loop's link position at the end of the force step against
-        the target's deflection (relative), and its peak force.
+        the target's own response at that instant (relative), and its peak force.
     ramp_values, ramp_target
         The swept field's value at each sample of the ramp (:data:`sea_hinf.switching.RAMP`,
         model units) and the time-varying target's link position.

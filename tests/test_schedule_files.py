@@ -1,7 +1,8 @@
 """schedule.json / schedule.md / schedule.h, and ``seahinf schedule``.
 
-The compiled header is switched at random among the members every call and must give the
-forces of the Python recursion (:func:`sea_hinf.switching.run_schedule`).
+The compiled header closes the sampled SEA in C (exact ZOH transition, computation delay),
+switched at random among the members every sample or interpolated along a random parameter
+trajectory: bounded, and the forces of the Python simulation.
 """
 
 from __future__ import annotations
@@ -13,10 +14,18 @@ import pytest
 from typer.testing import CliRunner
 
 from sea_hinf.cli import app
-from sea_hinf.outputs.schedule_files import render_schedule_header, schedule_document
-from sea_hinf.switching import discretize_schedule, run_schedule
+from sea_hinf.outputs.c_header import c_array
+from sea_hinf.outputs.schedule_files import FILES, render_schedule_header, schedule_document
+from sea_hinf.switching import (
+    interpolated_controllers,
+    member_controllers,
+    run_schedule,
+    sample_sea,
+    simulate_sampled,
+)
 from tests.conftest import COMPILER, SPECS, compile_and_run
 from tests.test_schedule import FAST, schedule_of
+from tests.test_switching import SAMPLED, sampled_of
 
 
 def test_document_has_every_member_in_one_realization():
@@ -31,35 +40,89 @@ def test_document_has_every_member_in_one_realization():
     assert json.loads(json.dumps(document)) == document
 
 
-@pytest.mark.skipif(COMPILER is None, reason="no C compiler (cc, gcc or clang) on PATH")
-def test_compiled_header_switches_like_python(tmp_path):
-    schedule = schedule_of(FAST)
-    discrete = discretize_schedule(schedule, 10_000.0)
-    (tmp_path / "schedule.h").write_text(render_schedule_header(discrete, schedule))
-    steps = 200
-    rng = np.random.default_rng(1)
-    ys = rng.normal(size=(steps, 2)) * 1e-4
-    indices = rng.integers(0, len(FAST), steps)
-    rows = ",\n".join("{" + ", ".join(f"{v:.17g}" for v in y) + "}" for y in ys)
+def compiled_loop(
+    tmp_path, schedule, table: str, call: str, steps: int, force: float = 1.0
+) -> np.ndarray:
+    """Run the sampled SEA closed by the compiled header in C: ``call`` at sample ``k``.
+
+    ``table`` declares what ``call`` reads (the member indices or parameter values).
+
+    Returns per sample the force u and the controller state's squared norm. The SEA is the exact
+    ZOH transition of :func:`sea_hinf.switching.sample_sea`, with the computation delay.
+    """
+    sea = sample_sea(schedule.spec, schedule.observer.measurements, schedule.sample_time,
+                     schedule.delay)  # fmt: skip
+    (tmp_path / "schedule.h").write_text(render_schedule_header(schedule))
+    n, p, d = sea.Phi.shape[0], sea.Cy.shape[0], schedule.delay
+    applied = "buffer[SEAHINF_SCHEDULE_DELAY - 1]" if d else "u"
+    shift = (
+        "for (int j = SEAHINF_SCHEDULE_DELAY - 1; j > 0; --j) { buffer[j] = buffer[j - 1]; }"
+        " buffer[0] = u;"
+        if d
+        else ""
+    )
     (tmp_path / "main.c").write_text(
         '#include <stdio.h>\n#include "schedule.h"\n'
-        f"static const double ys[{steps}][SEAHINF_SCHEDULE_P] = {{{rows}}};\n"
-        f"static const int members[{steps}] = {{{', '.join(str(i) for i in indices)}}};\n"
-        "int main(void) {\n"
-        "    double x[SEAHINF_SCHEDULE_N] = {0};\n"
-        "    double u;\n"
+        + c_array("Phi", sea.Phi, f"[{n}][{n}]")
+        + c_array("Gamma", sea.Gamma, f"[{n}][2]")
+        + c_array("Cy", sea.Cy, f"[{p}][{n}]")
+        + table
+        + "int main(void) {\n"
+        f"    double x[SEAHINF_SCHEDULE_N] = {{0}}, xp[{n}] = {{0}}, y[{p}], u = 0.0;\n"
+        f"    double buffer[{max(d, 1)}] = {{0}};\n"
         f"    for (int k = 0; k < {steps}; ++k) {{\n"
-        "        seahinf_schedule_step(members[k], x, ys[k], &u);\n"
-        '        printf("%.17g\\n", u);\n'
+        f"        for (int i = 0; i < {p}; ++i) {{ y[i] = 0.0;"
+        f" for (int j = 0; j < {n}; ++j) y[i] += Cy[i][j] * xp[j]; }}\n"
+        f"        {call};\n"
+        f"        double applied = {applied}, next[{n}], norm = 0.0;\n"
+        f"        for (int i = 0; i < {n}; ++i) {{ next[i] = Gamma[i][0] * applied"
+        f" + Gamma[i][1] * {force!r};"
+        f" for (int j = 0; j < {n}; ++j) next[i] += Phi[i][j] * xp[j]; }}\n"
+        f"        for (int i = 0; i < {n}; ++i) xp[i] = next[i];\n"
+        f"        {shift}\n"
+        "        for (int i = 0; i < SEAHINF_SCHEDULE_N; ++i) norm += x[i] * x[i];\n"
+        '        printf("%.17g %.17g\\n", u, norm);\n'
         "    }\n"
         "    return 0;\n"
         "}\n"
     )
     out = compile_and_run(tmp_path / "main.c")
-    forces = np.array([float(line) for line in out.split()])
-    expected = run_schedule(discrete, indices, ys)
-    assert np.all(np.isfinite(expected))
-    assert np.allclose(forces, expected, rtol=1e-9, atol=1e-9 * np.max(np.abs(expected)))
+    return np.array([[float(v) for v in line.split()] for line in out.splitlines()])
+
+
+STEPS = 1000  # 0.1 s at 10 kHz
+
+
+@pytest.mark.skipif(COMPILER is None, reason="no C compiler (cc, gcc or clang) on PATH")
+def test_compiled_header_switched_at_random_every_sample_stays_bounded(tmp_path):
+    schedule = sampled_of(SAMPLED)
+    indices = np.random.default_rng(1).integers(0, len(SAMPLED), STEPS)
+    table = f"static const int members[{STEPS}] = {{{', '.join(str(i) for i in indices)}}};\n"
+    run = compiled_loop(tmp_path, schedule, table, "seahinf_schedule_step(members[k], x, y, &u)",
+                        STEPS)  # fmt: skip
+    sea = sample_sea(schedule.spec, schedule.observer.measurements, schedule.sample_time,
+                     schedule.delay)  # fmt: skip
+    python = simulate_sampled(sea, member_controllers(schedule, indices), 1.0)
+    assert np.allclose(run[:, 0], python.force, rtol=1e-7, atol=1e-9)
+    assert np.max(np.abs(run[:, 0])) <= schedule.spec.sea.max_force
+    assert np.all(np.isfinite(run)) and run[-1, 1] <= np.max(run[:, 1])
+
+
+@pytest.mark.skipif(COMPILER is None, reason="no C compiler (cc, gcc or clang) on PATH")
+def test_compiled_header_interpolates_like_python(tmp_path):
+    schedule = sampled_of(SAMPLED)
+    values = np.random.default_rng(3).uniform(0.5 * SAMPLED[0], 1.2 * SAMPLED[-1], 300)
+    values[:3] = SAMPLED  # grid values give their members exactly
+    table = c_array("values", values, f"[{len(values)}]")
+    call = "seahinf_schedule_step_value(values[k], x, y, &u)"
+    run = compiled_loop(tmp_path, schedule, table, call, len(values))
+    sea = sample_sea(schedule.spec, schedule.observer.measurements, schedule.sample_time,
+                     schedule.delay)  # fmt: skip
+    python = simulate_sampled(sea, interpolated_controllers(schedule, values), 1.0)
+    assert np.allclose(run[:, 0], python.force, rtol=1e-7, atol=1e-9)
+    measurements = np.random.default_rng(4).normal(size=(len(values), 2)) * 1e-4
+    forces = run_schedule(schedule, values, measurements)  # the header's recursion, open loop
+    assert np.all(np.isfinite(forces))
 
 
 @pytest.mark.parametrize(
@@ -85,7 +148,7 @@ def test_cli_writes_the_schedule_folder(tmp_path):
         catch_exceptions=False,
     )  # fmt: skip
     assert result.exit_code == 0, result.output
-    assert {p.name for p in out.iterdir()} >= {"schedule.json", "schedule.md", "schedule.h"}
+    assert {p.name for p in out.iterdir()} >= set(FILES)
     document = json.loads((out / "schedule.json").read_text())
     assert [m["value"] for m in document["members"]] == [300.0, 3000.0]
     assert "ratio" in (out / "schedule.md").read_text()

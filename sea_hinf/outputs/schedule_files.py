@@ -107,7 +107,8 @@ def render_schedule_report(result: ScheduleDesign) -> str:
         "so a ratio slightly below 1 is possible). Sampled: the same for the sampled loop "
         "(AB13DD in discrete time; own optimum: SB10DD at this rate and delay), and the "
         "member's force step in that loop: link position at the end against the target's "
-        "deflection, and peak force. Fit time: one cone program on the shared basis.",
+        "own response at that instant, and peak force. Fit time: one cone program on the "
+        "shared basis.",
         "",
         "## Ramp",
         "",
