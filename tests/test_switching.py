@@ -117,15 +117,25 @@ def test_interpolated_ramp_and_random_trajectory_stay_bounded():
             assert run.link_position[-1] == pytest.approx(1.0 / SAMPLED[-1], rel=0.05)
 
 
+OFF_GRID = 1.0 / (0.5 / SAMPLED[1] + 0.5 / SAMPLED[2])
+"""An off-grid stiffness, midway in compliance between the two stiffest members (3130 N/m)."""
+
+
+@cache
+def own_sampled_optimum(value: float) -> float:
+    """The verified norm of the value's own SB10DD design at the schedule's rate and delay."""
+    schedule = sampled_of(SAMPLED)
+    spec = swept_spec(schedule.spec, (("stiffness", value),))
+    plant = build_sampled_plant(spec, RATE_HZ, schedule.delay)
+    return synthesize_discrete(plant, schedule.sample_time, spec.synthesis, schedule.delay).norm
+
+
 def test_interpolated_value_matches_within_the_stated_cost():
     schedule = sampled_of(SAMPLED)
-    value = 1.0 / (0.5 / SAMPLED[1] + 0.5 / SAMPLED[2])  # midway in compliance
-    spec = swept_spec(schedule.spec, (("stiffness", value),))
-    K = schedule.controller(*interpolate_output_map(schedule, value))
+    spec = swept_spec(schedule.spec, (("stiffness", OFF_GRID),))
+    K = schedule.controller(*interpolate_output_map(schedule, OFF_GRID))
     norm = verify_sampled(spec, K, schedule.sample_time, schedule.delay)
-    plant = build_sampled_plant(spec, RATE_HZ, schedule.delay)
-    optimum = synthesize_discrete(plant, schedule.sample_time, spec.synthesis, schedule.delay)
-    assert norm <= MAX_INTERPOLATED_COST_RATIO * optimum.norm
+    assert norm <= MAX_INTERPOLATED_COST_RATIO * own_sampled_optimum(OFF_GRID)
 
 
 def test_sampled_norm_agrees_with_ab13dd_in_discrete_time():
