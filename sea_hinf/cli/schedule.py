@@ -33,9 +33,13 @@ def schedule(
     """Design controllers over a range of one target field, safe to switch among at run time.
 
     Every member shares one realization (same states, A and B; its own C and D), so the
-    loop stays stable for any switching sequence among them. Writes schedule.json,
-    schedule.md (each member's verified norm against its own optimum) and schedule.h (C99,
-    a step function taking the member index every call) into OUT.
+    loop stays stable for any switching sequence among them, and for any parameter
+    trajectory when the output map is interpolated. Writes schedule.json (continuous),
+    schedule.h (C99, designed for the sampled loop at implementation.control_rate_hz or
+    10 kHz with its computation delay; step functions taking the member index or the
+    parameter's value every call), schedule.md (each member's verified norm against its own
+    optimum, continuous and sampled) and schedule-ramp.png (the ramp over the range during
+    a force step) into OUT.
 
     Example: seahinf schedule specs/paper-k3000.yaml --stiffness 300:4500:8
     """
@@ -65,6 +69,11 @@ def schedule(
             typer.echo(
                 f"{parameter} {m.value:g} {unit}: norm {m.norm:.4g}, own optimum "
                 f"{m.optimum:.4g} (ratio {m.cost_ratio:.4f}), fit {m.design_time * 1e3:.0f} ms"
+            )
+        for m in result.sampled.members:
+            typer.echo(
+                f"sampled {parameter} {m.value:g} {unit}: norm {m.norm:.4g}, own sampled "
+                f"optimum {m.optimum:.4g} (ratio {m.cost_ratio:.4f})"
             )
         write_schedule(result, folder, force)
         typer.echo(f"schedule ({family.A.shape[0]} shared states) -> {folder / 'schedule.md'}")

@@ -1,9 +1,12 @@
-"""Schedule files: ``schedule.json``, ``schedule.md`` and the C99 header ``schedule.h``.
+"""Schedule files: ``schedule.json``, ``schedule.md``, the C99 header ``schedule.h`` and
+the ramp figure ``schedule-ramp.png``.
 
-``schedule.json`` holds every member in the common realization
+``schedule.json`` holds every continuous member in the common realization
 ``x_K' = A x_K + B [y; u]``, ``u = C x_K + D [y; u]`` (A and B the same for all members; the
 last input is the motor force just applied, fed back to the observer; D's last column is 0).
-Sign convention as in ``controller.json``: ``u`` is the force added to the actuator.
+``schedule.h`` holds the family designed for the sampled loop
+(:mod:`sea_hinf.sampled_schedule`) in the same form in discrete time. Sign convention as in
+``controller.json``: ``u`` is the force added to the actuator.
 """
 
 from __future__ import annotations
