@@ -16,9 +16,10 @@ here every piece of the cascade is built for that loop:
   innovation, plus as anchors the Youla parameters of the sampled H-infinity designs at the
   grid values (SLICOT SB10DD, :func:`sea_hinf.synthesis.discrete.synthesize_discrete`);
 - each member's coefficients minimize the sampled weighted channels' peak on a grid of the
-  unit circle up to the Nyquist frequency, and are verified by AB13DD with DICO = 'D'
-  (:func:`sea_hinf.synthesis.norms.hinf_norm` with ``sample_time``) on the sampled
-  generalized plant, against the member's own sampled optimum.
+  unit circle up to the Nyquist frequency, and are verified by the discrete H-infinity norm
+  of the sampled generalized closed loop (AB13DD on its Cayley transform,
+  :func:`sampled_norm`; tested against AB13DD with DICO = 'D'), against the member's own
+  sampled optimum.
 
 The common realization has the form of the continuous one (:mod:`sea_hinf.schedule`), so
 the loop is the same cascade of fixed Schur-stable systems (observer error ``Phi - L C2``,
@@ -313,7 +314,7 @@ def interpolation_coordinate(parameter: str, values: np.ndarray) -> np.ndarray:
     The loop's maps are affine in Q, so mixing two members mixes their compliances; in
     ``1 / k`` the mix has the target's static compliance exactly. Measured on
     300/1500/3000/4500 N/m at 10 kHz: interpolating linearly in ``k`` put 900 N/m at 258
-    times its own optimum. Other fields (and grids reaching stiffness 0) are interpolated
+    times its own optimum, in compliance at 49 times (3750 N/m: 7.9 and 1.27). Other fields (and grids reaching stiffness 0) are interpolated
     in their value.
     """
     values = np.asarray(values, dtype=float)
