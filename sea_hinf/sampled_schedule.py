@@ -314,8 +314,8 @@ def interpolation_coordinate(parameter: str, values: np.ndarray) -> np.ndarray:
     The loop's maps are affine in Q, so mixing two members mixes their compliances; in
     ``1 / k`` the mix has the target's static compliance exactly. Measured on
     300/1500/3000/4500 N/m at 10 kHz: interpolating linearly in ``k`` put 900 N/m at 258
-    times its own optimum, in compliance at 49 times (3750 N/m: 7.9 and 1.27). Other fields (and grids reaching stiffness 0) are interpolated
-    in their value.
+    times its own optimum, in compliance at 49 times (3750 N/m: 7.9 and 1.27). Other
+    fields (and grids reaching stiffness 0) are interpolated in their value.
     """
     values = np.asarray(values, dtype=float)
     return 1.0 / values if parameter == "stiffness" and np.all(values > 0) else values
@@ -330,9 +330,10 @@ def interpolation_weight(coordinates: np.ndarray, value: float) -> tuple[int, fl
     if len(coordinates) == 1:
         return 0, 0.0
     i = 0
-    while i + 2 < len(coordinates) and (value - coordinates[i + 1]) * (
-        coordinates[i + 1] - coordinates[i]
-    ) > 0:
+    while (
+        i + 2 < len(coordinates)
+        and (value - coordinates[i + 1]) * (coordinates[i + 1] - coordinates[i]) > 0
+    ):
         i += 1
     w = (value - coordinates[i]) / (coordinates[i + 1] - coordinates[i])
     return i, float(min(max(w, 0.0), 1.0))
