@@ -14,8 +14,13 @@ import matplotlib
 import numpy as np
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 from matplotlib import ticker
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from PIL import Image
+
+from sea_hinf.outputs.plot_layout import place_axes
 
 STYLES = {
     "desired": {"color": "black", "linestyle": "--", "linewidth": 1.6},
@@ -27,6 +32,10 @@ STYLES = {
 MARKERS = (".", "o", "s", "^", "v", "D", "x", "+")
 """Markers that tell apart curves of one role (one per setting of a 2-D sweep)."""
 DPI = 120
+PNG_COMPRESSION = 1
+"""zlib level of the PNGs: 1 encodes about twice as fast as 6 for files about as large."""
+WIDE_LEGEND = 3.0
+"""Inches added right of :func:`plot_panels`'s axes for a legend of more than 4 curves."""
 FORCE_ZOOM = 0.02
 """Seconds shown in the zoom column of force plots: a force step's peak comes in the first
 2 ms or so, a sliver on the full run's axis."""
@@ -75,7 +84,7 @@ def plot_time(
     """
     rows = [Panel(ylabel, traces, limits)] + ([lower] if lower is not None else [])
     cols = 2 if zoom else 1
-    fig, axes = plt.subplots(
+    fig, axes = _subplots(
         len(rows), cols, figsize=(6.4 + 3.6 * (cols - 1), 3.2 + 2.2 * (len(rows) - 1)),
         sharex="col", squeeze=False,
     )  # fmt: skip
@@ -100,7 +109,7 @@ def plot_time(
     return _save(fig, path)
 
 
-def _zoom_to(ax: plt.Axes, traces: Sequence[Trace], zoom: float, limits: Sequence[float]) -> None:
+def _zoom_to(ax: Axes, traces: Sequence[Trace], zoom: float, limits: Sequence[float]) -> None:
     """Show the first ``zoom`` seconds, the y range fitted to what the curves do there."""
     ax.set_xlim(0.0, zoom * 1e3)
     shown = [t.y[t.x <= zoom] for t in traces]
@@ -123,7 +132,7 @@ def plot_frequency(
 ) -> Path:
     """Plot magnitudes against frequency (log-log); optional phase traces below."""
     rows = 2 if phase else 1
-    fig, axes = plt.subplots(rows, 1, figsize=(6.4, 4.0 + 1.6 * (rows - 1)), sharex=True)
+    fig, axes = _subplots(rows, 1, figsize=(6.4, 4.0 + 1.6 * (rows - 1)), sharex=True)
     axes = np.atleast_1d(axes)
     for trace in traces:
         axes[0].loglog(trace.x, trace.y, label=trace.label, **STYLES[trace.role])
@@ -156,7 +165,7 @@ def plot_grid(
     peak), every panel gets its own. ``limits`` holds each panel's horizontal lines (e.g.
     its case's +-max_force).
     """
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.8), squeeze=False)
+    fig, axes = _subplots(1, len(panels), figsize=(4.2 * len(panels), 3.8), squeeze=False)
     for k, (ax, (panel_title, traces)) in enumerate(zip(axes[0], panels, strict=True)):
         for trace in traces:
             ax.plot(trace.x * 1e3, trace.y, label=trace.label, **STYLES[trace.role])
@@ -195,7 +204,7 @@ def plot_signed_frequency(
     frequencies all of them share, so that no curve seems to end early. ``markers`` are
     ``(x, y, label)`` points, e.g. the minimum.
     """
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    fig, ax = _subplots(figsize=(6.4, 4.0))
     low = max(float(np.min(t.x)) for t in traces)
     high = min(float(np.max(t.x)) for t in traces)
     for trace in traces:
@@ -238,8 +247,8 @@ def plot_panels(
     each decade in plain numbers, so that a bound such as 15 % can be read off it.
     """
     wide = max(len(traces) for _, traces, _ in panels) > 4
-    fig, axes = plt.subplots(
-        len(panels), 1, figsize=(6.4 + 3.0 * wide, 2.4 * len(panels)), sharex=True
+    fig, axes = _subplots(
+        len(panels), 1, figsize=(6.4 + WIDE_LEGEND * wide, 2.4 * len(panels)), sharex=True
     )
     for ax, (ylabel, traces, log_y) in zip(np.atleast_1d(axes), panels, strict=True):
         seen: dict[str, int] = {}
@@ -262,7 +271,7 @@ def plot_panels(
         _log_ticks(top[-1].xaxis, "x")  # sharex: one axis sets them all
     top[0].set_title(title, fontsize=10)
     top[-1].set_xlabel(xlabel)
-    return _save(fig, path)
+    return _save(fig, path, legend_width=WIDE_LEGEND * wide)
 
 
 def _log_ticks(axis, which: str) -> None:
@@ -286,7 +295,7 @@ def plot_boundary(
     drawn as upward triangles at the top of the axis. The x axis is symmetric-log, so that
     ``x = 0`` (no added mass) sits beside a log range.
     """
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    fig, ax = _subplots(figsize=(6.4, 4.0))
     finite = [y for t in traces for y in t.y if np.isfinite(y) and y > 0]
     top = max([box[2] * 10, *finite]) * 3
     ax.fill_between(
@@ -316,13 +325,32 @@ def plot_boundary(
     return _save(fig, path)
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
+def _subplots(*args, **kwargs) -> tuple[Figure, np.ndarray]:
+    """``plt.subplots`` without pyplot (no figure manager to close), at the PNG's resolution.
+
+    Titles sit at the top of their axes (``axes.titley``): no axes here has tick labels on
+    top, and matplotlib's automatic title placement measures every x tick label to find out.
+    """
+    fig = Figure(figsize=kwargs.pop("figsize"), dpi=DPI)
+    with matplotlib.rc_context({"axes.titley": 1.0}):
+        return fig, fig.subplots(*args, **kwargs)
+
+
+def _save(fig: Figure, path: Path, legend_width: float = 0.0) -> Path:
+    """Lay out ``fig`` (:func:`~sea_hinf.outputs.plot_layout.place_axes`), write an RGB PNG.
+
+    ``legend_width`` (inches) is kept free right of the axes for legends placed outside.
+    Why not ``savefig``: it writes RGBA at zlib level 6; the figures are opaque, so RGB at
+    level 1 (``PNG_COMPRESSION``) looks the same and encodes about 3 times faster.
+    """
     for ax in fig.axes:
         _plain_log_axis(ax.xaxis, ax.get_xlim())
         _plain_log_axis(ax.yaxis, ax.get_ylim())
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI, metadata={"Software": None})
-    plt.close(fig)
+    canvas = FigureCanvasAgg(fig)
+    place_axes(fig, canvas.get_renderer(), legend_width)
+    canvas.draw()
+    pixels = np.asarray(canvas.buffer_rgba())[..., :3]
+    Image.fromarray(pixels).save(path, "png", compress_level=PNG_COMPRESSION, dpi=(DPI, DPI))
     return path
 
 
@@ -334,11 +362,14 @@ def _plain_log_axis(axis: matplotlib.axis.Axis, limits: tuple[float, float]) -> 
     plotting time of ``seahinf synth`` (benchmarks/). Narrow log axes keep the defaults,
     which label minor ticks when there are too few decades.
     """
-    low, high = sorted(abs(v) for v in limits)
-    if axis.get_scale() != "log" or low <= 0 or high / low < WIDE_LOG_RANGE:
-        return
     if not isinstance(axis.get_major_formatter(), ticker.LogFormatter):
-        return  # the plot chose its own labels (plot_panels)
+        return  # a linear axis, or the plot chose its own labels (plot_panels)
+    if axis.get_scale() == "symlog":  # labels at signed decades and 0: keep the minor ticks
+        axis.set_major_formatter(ticker.FuncFormatter(_decade_label))
+        return
+    low, high = sorted(abs(v) for v in limits)
+    if low <= 0 or high / low < WIDE_LOG_RANGE:
+        return
     axis.set_major_formatter(ticker.FuncFormatter(_decade_label))
     axis.set_minor_locator(ticker.NullLocator())
 
