@@ -80,16 +80,18 @@ def balance_states(system: Lti, sweeps: int = 50) -> np.ndarray:
     np.fill_diagonal(A2, 0.0)
     b2, c2 = np.sum(system.B**2, axis=1), np.sum(system.C**2, axis=0)
     s = np.ones(system.order)
+    square, inverse = s**2, s**-2.0  # kept up to date entry by entry (powers of two: exact)
     for _ in range(sweeps):
         changed = False
         for i in range(system.order):
-            col = s[i] ** 2 * (A2[:, i] @ s**-2.0 + c2[i])  # squared norms in the new
-            row = (A2[i, :] @ s**2 + b2[i]) / s[i] ** 2  # coordinates
+            col = square[i] * (A2[:, i] @ inverse + c2[i])  # squared norms in the new
+            row = (A2[i, :] @ square + b2[i]) / square[i]  # coordinates
             if col == 0 or row == 0:
                 continue
-            factor = 2.0 ** np.round(0.25 * np.log2(row / col))
-            if factor != 1.0:
-                s[i] *= factor
+            exponent = round(0.25 * np.log2(row / col))  # Python's round: half to even, as np
+            if exponent:
+                s[i] *= 2.0**exponent
+                square[i], inverse[i] = s[i] ** 2, s[i] ** -2.0
                 changed = True
         if not changed:
             break
