@@ -10,7 +10,7 @@ the first run, as it is for a user running the tool twice):
 - phases, from in-process timers that this harness wraps around the product's functions
   (the product carries no instrumentation): imports, spec loading, synthesis, simulation,
   analyses, plots (every ``plot_*`` function, with matplotlib's layout, PNG rendering and
-  mathtext parsing inside them), the other files.
+  mathtext parsing inside them; also in CPU time), the other files.
 
 Run as a script with ``--phases SPEC OUT RESULT``, this module is the child of the phase
 profile.
@@ -40,7 +40,9 @@ PHASE_ORDER = (
     "report, controller and analysis files",
     "other",
 )
-PLOT_PARTS = ("plot layout (tight_layout)", "plot rendering and PNG (savefig)", "mathtext")
+PLOT_PARTS = ("plot drawing (FigureCanvasAgg.draw)", "PNG encoding (PIL)", "mathtext")
+PLOTS_CPU = "plots (CPU time)"
+"""The plots phase in CPU time of the process (the wall time is noisy on a shared machine)."""
 
 
 def wall_times(command: list[str], runs: int) -> list[float]:
@@ -134,6 +136,7 @@ def main(spec: Path, runs: int = 5) -> dict:
 def _child(spec: str, out: str, result: str) -> None:
     """Phase profile of one synth run: wrap the product's functions with timers."""
     totals: dict[str, float] = defaultdict(float)
+    cpu: dict[str, float] = defaultdict(float)
     started = time.perf_counter()
 
     def mark(name: str, since: float) -> float:
@@ -149,8 +152,9 @@ def _child(spec: str, out: str, result: str) -> None:
     import sea_hinf.pipeline as pipeline
 
     t = mark(PHASE_ORDER[1], t)
-    import matplotlib.figure
     import matplotlib.mathtext
+    import PIL.Image
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     import sea_hinf.outputs.plots as plots
 
@@ -162,11 +166,12 @@ def _child(spec: str, out: str, result: str) -> None:
             return
 
         def wrapper(*args, **kwargs):
-            begin = time.perf_counter()
+            begin, begin_cpu = time.perf_counter(), time.process_time()
             try:
                 return original(*args, **kwargs)
             finally:
                 totals[name] += time.perf_counter() - begin
+                cpu[name] += time.process_time() - begin_cpu
 
         setattr(owner, attribute, wrapper)
         for module in list(sys.modules.values()):  # also names bound by from-imports
@@ -183,8 +188,8 @@ def _child(spec: str, out: str, result: str) -> None:
     for name in dir(plots):
         if name.startswith("plot_"):
             timed(plots, name, "plots")
-    timed(matplotlib.figure.Figure, "tight_layout", PLOT_PARTS[0])
-    timed(matplotlib.figure.Figure, "savefig", PLOT_PARTS[1])
+    timed(FigureCanvasAgg, "draw", PLOT_PARTS[0])
+    timed(PIL.Image.Image, "save", PLOT_PARTS[1])
     timed(matplotlib.mathtext.MathTextParser, "parse", PLOT_PARTS[2])
     t = time.perf_counter()
     cli.app(["synth", spec, "--out", out, "--force"], standalone_mode=False)
@@ -193,6 +198,7 @@ def _child(spec: str, out: str, result: str) -> None:
     measured = sum(totals[name] for name in PHASE_ORDER[3:9])
     totals["other"] = run - measured
     totals["total"] = time.perf_counter() - started
+    totals[PLOTS_CPU] = cpu["plots"]
     Path(result).write_text(json.dumps(totals))
 
 

@@ -12,7 +12,9 @@ Writes ``benchmarks/results/bench.md`` (tables for people, quoted in the README)
 3. batch throughput (``batch_throughput``);
 4. the speed goals of issue 12 (``speed_goals``), each with its figure and met / not met,
    also printed on stdout. ``--quick`` measures only those, with fewer repeats, a small
-   batch and no test-suite run, in under a minute (a smoke check: ``make bench-quick``).
+   batch and no test-suite run, in under a minute (a smoke check: ``make bench-quick``);
+5. the benchmarks of :data:`EXTRA_BENCHES` that are present (``benchmarks/<name>.py`` with
+   ``measure() -> dict``), each dict shown as a table.
 
 Not part of ``make test``: timings depend on the machine and on what else runs on it
 (the load average is recorded at the start and at the end).
@@ -21,6 +23,7 @@ Not part of ``make test``: timings depend on the machine and on what else runs o
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import platform
@@ -37,6 +40,9 @@ HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 SPEC = HERE.parent / "specs" / "paper-k3000.yaml"
 LIBRARIES = ("numpy", "scipy", "control", "slycot", "matplotlib", "pydantic", "typer")
+EXTRA_BENCHES = ("passive_bench", "schedule_bench")
+"""Benchmarks of other commands (the passive design, the scheduled family), imported and run
+only when their file exists: each has ``measure() -> dict``."""
 
 
 def machine() -> dict:
@@ -66,6 +72,32 @@ def machine() -> dict:
         "octave": octave_version() or "not installed (Octave rows skipped)",
         "load_average_start": os.getloadavg(),
     }
+
+
+def extra_benches() -> dict:
+    """Run every benchmark of :data:`EXTRA_BENCHES` that is present; name -> its dict.
+
+    One that fails is recorded as ``{"error": ...}`` and the others still run.
+    """
+    results = {}
+    for name in EXTRA_BENCHES:
+        if not (HERE / f"{name}.py").exists():
+            continue
+        print(f"{name} ...", file=sys.stderr)
+        try:
+            results[name] = importlib.import_module(name).measure()
+        except Exception as exc:  # a broken peer bench must not lose the others
+            results[name] = {"error": f"{type(exc).__name__}: {exc}"}
+    return results
+
+
+def extra_markdown(extra: dict) -> list[str]:
+    """A section per extra benchmark: its figures as a two-column table."""
+    lines = []
+    for name, figures in extra.items():
+        lines += ["", f"## {name}", "", "| figure | value |", "|---|---|"]
+        lines += [f"| {key} | {json.dumps(value)} |" for key, value in figures.items()]
+    return lines
 
 
 def batch_markdown() -> str:
@@ -170,6 +202,7 @@ def render(results: dict, batch_md: str) -> str:
                 )
     lines += _process_section(results["process"])
     lines += ["", "## Batch throughput", "", batch_md]
+    lines += extra_markdown(results.get("extra", {}))
     return "\n".join(lines)
 
 
@@ -277,6 +310,7 @@ def main() -> None:
     process = process_bench.main(SPEC, args.runs)
     print("speed goals, batch throughput and the test suite ...", file=sys.stderr)
     speed = speed_goals.measure(quick=False)
+    extra = extra_benches()
     info["load_average_end"] = os.getloadavg()
     results = {
         "machine": info,
@@ -284,11 +318,14 @@ def main() -> None:
         "process": process,
         "batch": speed.pop("batch"),
         "speed": speed,
+        "extra": extra,
     }
     (RESULTS / "bench.json").write_text(json.dumps(results, indent=2) + "\n")
     (RESULTS / "bench.md").write_text(render(results, batch_markdown()))
     print(f"wrote {RESULTS / 'bench.md'} and bench.json", file=sys.stderr)
     print_goals(speed["goals"])
+    for name, figures in extra.items():
+        print(f"{name}: " + ", ".join(f"{key} {value}" for key, value in figures.items()))
 
 
 if __name__ == "__main__":

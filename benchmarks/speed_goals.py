@@ -123,17 +123,21 @@ def process_ratio(runs: int) -> dict:
 
 
 def plots_time(runs: int) -> dict:
-    """Time inside the ``plot_*`` functions of one synth (process_bench's phase profile)."""
+    """CPU time inside the ``plot_*`` functions of one synth (process_bench's phase profile).
+
+    CPU time, because the wall time of the same work doubled when other jobs ran.
+    """
     import process_bench
 
     with tempfile.TemporaryDirectory(prefix="seahinf-goal-") as out:
         phases = process_bench.phase_profile(SPEC, Path(out), runs)
-    plots = phases.get("plots", float("nan"))
+    plots = phases.get(process_bench.PLOTS_CPU, float("nan"))
+    draw, png = (phases.get(name, 0.0) for name in process_bench.PLOT_PARTS[:2])
     return _goal(
         "plots of one synth <= 0.5 s",
         plots <= LIMITS["plots"],
-        f"{plots:.2f} s (tight_layout {phases.get(process_bench.PLOT_PARTS[0], 0):.2f} s, "
-        f"savefig {phases.get(process_bench.PLOT_PARTS[1], 0):.2f} s)",
+        f"{plots:.2f} s CPU ({phases.get('plots', 0.0):.2f} s wall; drawing {draw:.2f} s, "
+        f"PNG encoding {png:.2f} s, wall medians)",
         phases_s=phases,
     )
 
