@@ -47,6 +47,27 @@ def paper_case(request) -> Design:
     return paper_design(request.param)
 
 
+SHARED_WORK = {
+    "test_passive_design": "passive-design",
+    "test_schedule": "schedule",
+    "test_switching": "schedule",
+    "test_schedule_files": "schedule",
+    "test_compare": "compare",
+}
+"""Test modules whose tests share one expensive cached result (a passive design, the
+schedule of ``tests.test_schedule.schedule_of``, the compare run of a module fixture): one
+xdist group each, so that ``make test``'s workers (``--dist loadgroup``) compute it once,
+not once per worker."""
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Put the tests of :data:`SHARED_WORK`'s modules on one worker per group."""
+    for item in items:
+        group = SHARED_WORK.get(item.module.__name__.rsplit(".", 1)[-1])
+        if group is not None:
+            item.add_marker(pytest.mark.xdist_group(group))
+
+
 COMPILER = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
 """The system C compiler the C-header tests use (they are skipped without one)."""
 
