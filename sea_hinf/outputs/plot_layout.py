@@ -59,12 +59,16 @@ def _place_once(fig: Figure, renderer: RendererBase, legend_width: float) -> Non
     bottom = MARGIN + max(_foot(ax) for (r, _), ax in cells.items() if r == rows - 1)
     inner = [_foot(ax) + _head(cells[r + 1, c]) for (r, c), ax in cells.items() if r < rows - 1]
     vgap = MARGIN + max(inner, default=0.0)
-    box_w = (width - left - right - gap * (cols - 1)) / cols
-    # A title wider than its axes is centred on them: keep it inside the figure.
-    if (0, 0) in cells:
-        left = max(left, MARGIN + _title_width(cells[0, 0], renderer) / 2 - box_w / 2)
-    if (0, cols - 1) in cells:
-        right = max(right, MARGIN + _title_width(cells[0, cols - 1], renderer) / 2 - box_w / 2)
+    # A title wider than its axes is centred on them: keep the first and last columns'
+    # titles inside the figure. Widening a margin by d moves the column's centre by
+    # d (1 - 1/(2 cols)); twice, as widening one side can push the other title out.
+    titles = {c: _title_width(cells[0, c], renderer) for c in {0, cols - 1} if (0, c) in cells}
+    shift = 1.0 - 0.5 / cols
+    for _ in range(2):
+        box_w = (width - left - right - gap * (cols - 1)) / cols
+        first, last = left + box_w / 2, width - right - box_w / 2  # the columns' centres
+        left += max(0.0, MARGIN + titles.get(0, 0.0) / 2 - first) / shift
+        right += max(0.0, last + titles.get(cols - 1, 0.0) / 2 + MARGIN - width) / shift
     box_w = (width - left - right - gap * (cols - 1)) / cols
     box_h = (height - top - bottom - vgap * (rows - 1)) / rows
     fig.subplots_adjust(
