@@ -1,6 +1,6 @@
 """Online redesign speed: one new member of a sampled schedule (issue 11).
 
-``redesign_median`` times :func:`sea_hinf.online_redesign.redesign_member` on the paper's
+``measure`` times :func:`sea_hinf.online_redesign.redesign_member` on the paper's
 actuator (schedule over 300 / 2400 / 4500 N/m at 10 kHz with one sample of delay, new
 targets between the members) after one :func:`~sea_hinf.online_redesign.prepare_redesign`,
 with BLAS on one thread (its matrices are small; several threads were 2 to 3 times slower).
@@ -9,8 +9,8 @@ and the member's output map. What is not: verification. Stability needs none (ev
 on the shared basis is in the cascade by construction); the matching is checked once per
 target, outside the timing, by the discrete norm (``verify_sampled``, AB13DD on the Cayley
 transform), and reported as ``worst_ratio`` against the cone program's fit on the same
-basis. Run: ``python benchmarks/schedule_bench.py``. To hook it into ``make bench``, call
-``redesign_median()`` from ``benchmarks/run.py`` beside the other goals (not done here).
+basis. Run: ``python benchmarks/schedule_bench.py``; ``make bench`` calls ``measure()``
+(``benchmarks/run.py``).
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ TARGETS = (700.0, 1800.0, 3130.0, 4000.0)
 RATE_HZ = 10_000.0
 
 
-def redesign_median(repeats: int = 20) -> dict:
+def measure(repeats: int = 20) -> dict:
     """Return the median redesign time (s) and the worst verified norm against the cone fit."""
     (path,) = [p for p in packaged_spec_paths() if p.stem == "paper-k3000"]
     schedule = design_sampled_schedule(load_spec(path), "stiffness", GRID, RATE_HZ)
@@ -61,4 +61,4 @@ def redesign_median(repeats: int = 20) -> dict:
 
 
 if __name__ == "__main__":
-    print(redesign_median())
+    print(measure())
