@@ -389,7 +389,7 @@ def plot_columns(columns: Sequence[tuple[str, Sequence[Panel]]], title: str, pat
     e.g. one controller family per column, whose forces may differ by orders of magnitude.
     """
     rows = max(len(panels) for _, panels in columns)
-    fig, axes = plt.subplots(
+    fig, axes = _subplots(
         rows, len(columns), figsize=(4.4 * len(columns), 2.4 * rows), sharex=True, squeeze=False
     )
     for c, (heading, panels) in enumerate(columns):
