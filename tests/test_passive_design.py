@@ -7,17 +7,35 @@ from functools import cache
 import pytest
 
 from sea_hinf.baseline import BASELINE_SENSORS, build_baseline, compute_gains
+from sea_hinf.loading import load_spec
 from sea_hinf.loop import evaluate_controller
-from sea_hinf.passive_design import PassiveDesign, design_passive
+from sea_hinf.passive_design import DISTURBANCES, PassiveDesign, design_passive
 from sea_hinf.plant import build_generalized_plant
 from sea_hinf.synthesis import hinf_norm
-from tests.conftest import paper_spec, spec_with
+from tests.conftest import SPECS, paper_spec, spec_with
+
+SPEC_FILES = (
+    "paper-k300",
+    "paper-k3000",
+    "paper-k4500",
+    "k3000-link-position",
+    "k3000-deflection-and-motor",
+    "rotary-harmonic-drive",
+    "k3000-third-order",
+)
 
 
 @cache
-def passive_design(k_des: int, objective: str = "weighted") -> PassiveDesign:
-    """One design per case and objective, computed once per test session."""
-    return design_passive(paper_spec(k_des), objective=objective)
+def passive_design(k_des: int, objective: str = "step", mode: str = "passive") -> PassiveDesign:
+    """One design per case, objective and mode, computed once per test session.
+
+    The first observer of the default list only (the one the defaults keep on these cases),
+    and the step objective (3 cutting-plane rounds at k_des 300 against 7 for the weighted
+    one), to keep ``make test`` short; the oracle tests run the full defaults.
+    """
+    spec = paper_spec(k_des)
+    disturbance = DISTURBANCES[0] * spec.sea.max_force
+    return design_passive(spec, mode=mode, objective=objective, disturbance=disturbance)
 
 
 @cache
@@ -30,18 +48,22 @@ def baseline_figures(k_des: int) -> tuple[float, float]:
     return hinf_norm(plant.close(controller)), step
 
 
+def assert_verified(design: PassiveDesign) -> None:
+    """The exact tests of the mode pass, and the loop is stable."""
+    assert design.verified and design.evaluation.loop.is_stable()
+    assert design.coupled.stable
+    if design.mode == "passive":
+        assert design.passivity.passive and design.passivity.stable
+
+
 def test_passive_design_passes_the_exact_positive_real_test():
-    design = passive_design(300)
-    assert design.passivity.passive and design.passivity.stable
-    assert design.evaluation.loop.is_stable()
-    assert design.coupled.stable and design.coupled.grid_unstable == 0
+    assert_verified(passive_design(300))
 
 
-def test_passive_design_is_never_worse_than_the_baseline():
+def test_step_objective_beats_the_baseline_step_error():
+    """The step objective at k_des 300 (it ran out of cutting-plane rounds before)."""
     design = passive_design(300)
-    norm, step = baseline_figures(300)
-    assert design.weighted_norm <= norm
-    assert design.evaluation.metrics.max_tracking_error <= step
+    assert design.evaluation.metrics.max_tracking_error <= baseline_figures(300)[1]
 
 
 def test_controller_has_the_form_of_the_hinf_controller():
@@ -69,11 +91,35 @@ def test_bad_arguments(arguments, message):
 
 
 @pytest.mark.oracle
-@pytest.mark.parametrize("k_des", [3000, 4500])
-def test_passive_design_near_the_spring(k_des):
-    """Exact positive-real test near the spring's stiffness (see the report for its cost)."""
-    spec = paper_spec(k_des)
-    design = design_passive(spec, disturbance=0.005 * spec.sea.max_force)  # slower observer
-    assert design.passivity.passive and design.evaluation.loop.is_stable()
-    if k_des < paper_spec(k_des).sea.spring_stiffness:
-        assert design.weighted_norm <= baseline_figures(k_des)[0]
+@pytest.mark.parametrize("mode", ["passive", "coupled"])
+@pytest.mark.parametrize("objective", ["weighted", "step"])
+@pytest.mark.parametrize("name", SPEC_FILES)
+def test_defaults_verify_every_example(name, objective, mode):
+    """design_passive(spec, mode, objective) with nothing else: verified on every example."""
+    assert_verified(design_passive(load_spec(SPECS / f"{name}.yaml"), mode, objective))
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("k_des", [300, 3000])
+def test_weighted_objective_is_never_worse_than_the_baseline(k_des):
+    design = design_passive(paper_spec(k_des))
+    assert_verified(design)
+    assert design.weighted_norm <= baseline_figures(k_des)[0]
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("k_des", [300, 3000])
+def test_step_objective_reaches_the_baseline_step_error(k_des):
+    design = design_passive(paper_spec(k_des), objective="step")
+    assert_verified(design)
+    assert design.evaluation.metrics.max_tracking_error <= baseline_figures(k_des)[1]
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("k_des", [300, 3000])
+def test_with_the_baselines_sensors_the_weighted_norm_is_never_worse(k_des):
+    """The baseline is in the searched set when its sensors are measured."""
+    spec = spec_with(k_des, weights={"sense": list(BASELINE_SENSORS)})
+    design = design_passive(spec)
+    assert_verified(design)
+    assert design.weighted_norm <= baseline_figures(k_des)[0] * (1 + 1e-6)

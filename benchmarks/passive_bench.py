@@ -1,0 +1,55 @@
+"""Time the passive design (issue 17) on the paper's three cases, as the wiring calls it.
+
+``design_passive(spec, mode, objective)`` with its defaults, per case, mode and objective:
+wall and CPU seconds (the machine is shared, so CPU time is the steadier figure), seconds
+in the cone solver, rounds, and the figures of the kept design. A case the defaults cannot
+design is recorded with its error, not dropped.
+"""
+
+from __future__ import annotations
+
+import time
+
+from sea_hinf.errors import DesignError
+from sea_hinf.loading import load_spec, packaged_spec_paths
+from sea_hinf.passive_design import MODES, OBJECTIVES, design_passive
+
+CASES = ("paper-k300", "paper-k3000", "paper-k4500")
+GOAL_SECONDS = 2.0
+"""The issue's aim per case."""
+
+
+def time_passive(cases: tuple[str, ...] = CASES) -> dict:
+    """Return ``{case: {"mode/objective": figures}}`` for the passive design of each case."""
+    paths = {p.stem: p for p in packaged_spec_paths()}
+    results: dict = {"goal_seconds": GOAL_SECONDS}
+    for case in cases:
+        spec = load_spec(paths[case])
+        rows = {}
+        for mode in MODES:
+            for objective in OBJECTIVES:
+                wall, cpu = time.perf_counter(), time.process_time()
+                try:
+                    design = design_passive(spec, mode=mode, objective=objective)
+                except DesignError as error:
+                    row = {"error": str(error)}
+                else:
+                    metrics = design.evaluation.metrics
+                    row = {
+                        "verified": design.verified,
+                        "weighted_norm": design.weighted_norm,
+                        "step_error": metrics.max_tracking_error,
+                        "rounds": design.rounds,
+                        "solver_seconds": design.solver_time,
+                    }
+                row["wall_seconds"] = time.perf_counter() - wall
+                row["cpu_seconds"] = time.process_time() - cpu
+                rows[f"{mode}/{objective}"] = row
+        results[case] = rows
+    return results
+
+
+if __name__ == "__main__":
+    import json
+
+    print(json.dumps(time_passive(), indent=2))

@@ -1,0 +1,209 @@
+"""The cone program of the passive design: affine maps sampled on grids, solved by Clarabel.
+
+:mod:`sea_hinf.passive_design` runs the cutting planes; this module builds, per grid, the
+second-order cone program in the Youla coefficients (the weighted matching norm as one cone
+per frequency, ``Re Y(j w_k) >= delta(w_k)`` and the step's error and force limit as linear
+rows) and solves it with Clarabel (P. J. Goulart and Y. Chen, "Clarabel: an interior-point
+solver for conic programs with quadratic objectives", arXiv:2405.12762, 2024) through its
+own sparse interface, imported only when a design is solved.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import linalg
+
+from sea_hinf.errors import InfeasibleError
+from sea_hinf.lti import Lti
+from sea_hinf.plant import (
+    build_desired,
+    build_generalized_plant,
+    build_physical_loop_plant,
+    build_sea,
+)
+from sea_hinf.settings import Simulation
+from sea_hinf.simulate import simulate_step
+from sea_hinf.spec import Spec
+from sea_hinf.youla import AffineMaps, Observer, build_affine_maps
+
+TIME_SAMPLES = 1201
+"""Points of the step's time grid (over ``simulation.duration``)."""
+PASSIVITY_TOLERANCE = 1e-10
+"""Rounding allowance of the grid rows, relative to |Y| (a tenth of the exact test's)."""
+WHITENING_CUTOFF = 1e-12
+"""Directions of the coefficients whose constraint rows are this much smaller than the
+largest (relative singular value) are dropped: they change no constraint."""
+STEP_REGULARIZATION = 1e-4
+"""Step objective: weight of the weighted norm added to the step error (see ``solve``)."""
+STEP_REGULARIZATION_STRIDE = 4
+"""Step objective: the weighted norm is bounded on every this-many-th grid frequency."""
+
+
+@dataclass
+class Problem:
+    """The affine maps sampled once, and the cone program built from them per grid."""
+
+    spec: Spec
+    weighted: AffineMaps
+    physical: AffineMaps
+    objective: str
+    margin: float
+    scale: np.ndarray
+    step: tuple[np.ndarray, np.ndarray, float] | None
+    performance: tuple[str, ...]
+    exogenous: tuple[str, ...]
+
+    @classmethod
+    def build(
+        cls, spec: Spec, observer: Observer, basis: Sequence[Lti], objective: str, margin: float
+    ) -> Problem:
+        plant = build_generalized_plant(spec)
+        weighted = build_affine_maps(plant.system, observer, basis)
+        sensors = spec.weights.sense_names()
+        physical = build_affine_maps(build_physical_loop_plant(spec, sensors), observer, basis)
+        probe = np.geomspace(1e-1, 1e5, 60)
+        _, terms = weighted.freqresp(probe, plant.performance, plant.exogenous)
+        scale = 1.0 / np.maximum(np.max(np.abs(terms), axis=(1, 2, 3)), 1e-300)
+        step = None
+        if objective == "step":
+            settings = spec.simulation.model_copy(update={"samples": TIME_SAMPLES})
+            offset, responses = physical.step(settings, ("link_position", "u"), "F_ext")
+            desired = build_desired(spec)
+            time_grid = np.linspace(0.0, settings.duration, TIME_SAMPLES)
+            q_des = _desired_step(desired, time_grid) * settings.step
+            deflection = abs(float(desired.dc_gain()[0, 0]) * settings.step)
+            rows = np.concatenate([offset[:, 0] - q_des, offset[:, 1]])
+            terms_t = np.concatenate([responses[:, :, 0], responses[:, :, 1]], axis=1)
+            step = (rows, terms_t.T * scale, deflection)
+        return cls(
+            spec,
+            weighted,
+            physical,
+            objective,
+            margin,
+            scale,
+            step,
+            plant.performance,
+            plant.exogenous,
+        )
+
+    def solve(self, omega: np.ndarray, passive: np.ndarray) -> tuple[np.ndarray, float]:
+        """Return the coefficients solving the program, and the solver's seconds.
+
+        ``omega``: the objective's frequencies; ``passive``: where ``Re Y >= delta`` is asked.
+        Variables ``x = [q / scale, t_w]`` (weighted) or ``[q / scale, t_w, t_s]`` (step,
+        minimizing ``t_s + STEP_REGULARIZATION t_w``: without the weighted term the step's
+        linear program leaves the response after the step window free, and its vertex
+        solutions reached weighted norms of 1e5 and loops unstable to rounding). Clarabel's
+        form ``A x + s = b``, ``s`` in a product of cones (non-negative orthant for the linear
+        rows, one second-order cone per frequency for the weighted norm).
+        """
+        n = len(self.scale)
+        extra = 1 if self.objective == "weighted" else 2
+        offset, terms = self.physical.freqresp(passive, ["link_velocity"], ["F_ext"])
+        floor = self.margin * _reference_dissipation(self.spec, passive)
+        size = np.abs(offset[:, 0, 0])
+        real = (terms[:, :, 0, 0].real * self.scale[:, None]).T  # (w, n)
+        bound = offset[:, 0, 0].real - floor + PASSIVITY_TOLERANCE * size
+        blocks = [(_pad(-real / size[:, None], extra), bound / size)]  # non-negative cone
+        grid = omega if self.objective == "weighted" else omega[::STEP_REGULARIZATION_STRIDE]
+        z0, zt = self.weighted.freqresp(grid, self.performance, self.exogenous)
+        flat0 = z0.reshape(len(grid), -1)
+        flat = zt.reshape(n, len(grid), -1) * self.scale[:, None, None]
+        G = np.concatenate([flat.real, flat.imag], axis=2).transpose(1, 2, 0)  # (w, r, n)
+        h = np.concatenate([flat0.real, flat0.imag], axis=1)  # (w, r)
+        top = np.zeros((len(grid), 1, n + extra))
+        top[:, 0, n] = -1.0  # ||h + G p|| <= t_w
+        soc = np.concatenate([top, -np.concatenate([G, np.zeros((*G.shape[:2], extra))], 2)], 1)
+        soc_b = np.concatenate([np.zeros((len(grid), 1)), h], axis=1)
+        cones = [(soc.reshape(-1, n + extra), soc_b.ravel(), len(grid), h.shape[1] + 1)]
+        cost = (1.0,)
+        if self.objective == "step":
+            rows, terms_t, deflection = self.step
+            half = len(rows) // 2
+            error = _pad(terms_t[:half] / deflection, extra)
+            error[:, -1] = -1.0
+            flipped = _pad(-terms_t[:half] / deflection, extra)
+            flipped[:, -1] = -1.0
+            force = _pad(terms_t[half:] / self.spec.sea.max_force, extra)
+            limit = rows[half:] / self.spec.sea.max_force
+            blocks += [
+                (error, -rows[:half] / deflection),  # error <= t_s
+                (flipped, rows[:half] / deflection),  # -error <= t_s
+                (force, 1.0 - limit),  # |u| <= max_force
+                (-force, 1.0 + limit),
+            ]
+            cost = (STEP_REGULARIZATION, 1.0)
+        # a stalled iterate is kept: the exact tests, not the solver, decide (near the spring
+        # Clarabel stalled on the step's linear rows at k_des 4500 N/m)
+        coefficients, seconds = solve_cones(blocks, cones, cost, stalled=True)
+        return coefficients * self.scale, seconds
+
+
+def _pad(rows: np.ndarray, extra: int) -> np.ndarray:
+    """``rows`` with ``extra`` zero columns (the epigraph variables)."""
+    return np.hstack([rows, np.zeros((rows.shape[0], extra))])
+
+
+def solve_cones(
+    blocks: Sequence[tuple[np.ndarray, np.ndarray]],
+    cones: Sequence[tuple[np.ndarray, np.ndarray, int, int]],
+    cost: Sequence[float] = (1.0,),
+    stalled: bool = False,
+) -> tuple[np.ndarray, float]:
+    """Minimize ``cost`` over the last variables subject to linear rows and second-order cones.
+
+    ``blocks``: ``(A, b)`` with ``A x <= b``; ``cones``: ``(A, b, count, dimension)``, ``count``
+    cones of ``dimension`` rows each with ``b - A x`` in the cone. The first variables are
+    the coefficients, the last ``len(cost)`` the epigraph variables. Returns the coefficients
+    and the solver's seconds. ``stalled``: also accept the iterate Clarabel stopped at for
+    lack of progress (not proven optimal), for callers that verify the result exactly anyway.
+    """
+    import clarabel  # the optional dependency: loaded only when a design is solved
+    from scipy import sparse
+
+    extra = len(cost)
+    A = np.vstack([a for a, _ in blocks] + [a for a, _, _, _ in cones])
+    b = np.concatenate([v for _, v in blocks] + [v for _, v, _, _ in cones])
+    # Whiten the coefficients (q = T p with A_q T orthonormal): the basis' responses are
+    # nearly collinear, and without this Clarabel stalled on the noise-free problem.
+    _, sigma, vt = linalg.svd(A[:, :-extra], full_matrices=False, lapack_driver="gesvd")
+    keep = sigma > WHITENING_CUTOFF * sigma[0]
+    T = vt[keep].T / sigma[keep]
+    A = np.hstack([A[:, :-extra] @ T, A[:, -extra:]])
+    size = T.shape[1] + extra
+    kinds = [clarabel.NonnegativeConeT(sum(len(v) for _, v in blocks))]
+    for _, _, count, dimension in cones:
+        kinds += [clarabel.SecondOrderConeT(dimension)] * count
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    objective = np.zeros(size)
+    objective[-extra:] = cost
+    solver = clarabel.DefaultSolver(
+        sparse.csc_matrix((size, size)), objective, sparse.csc_matrix(A), b, kinds, settings
+    )
+    solution = solver.solve()
+    accepted = [clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved]
+    if stalled and np.all(np.isfinite(solution.x)):
+        accepted.append(clarabel.SolverStatus.InsufficientProgress)
+    if solution.status not in accepted:
+        raise InfeasibleError(
+            f"the convex design problem was not solved ({solution.status})",
+            "loosen the force limit, widen the basis or lower the passivity margin",
+        )
+    return T @ np.asarray(solution.x[:-extra]), float(solution.solve_time)
+
+
+def _reference_dissipation(spec: Spec, omega: np.ndarray) -> np.ndarray:
+    """``min(Re Y_des, Re Y_open)``: the target's and the uncontrolled SEA's ``Re Y(jw)``."""
+    desired = build_desired(spec).freqresp(omega)[:, 0, 0] * 1j * omega
+    sea = build_sea(spec.sea).select(outputs=["link_velocity"], inputs=["F_ext"])
+    return np.minimum(desired.real, sea.freqresp(omega)[:, 0, 0].real)
+
+
+def _desired_step(desired: Lti, time_grid: np.ndarray) -> np.ndarray:
+    settings = Simulation(duration=float(time_grid[-1]), samples=len(time_grid))
+    return simulate_step(desired, settings).outputs[:, 0]
