@@ -217,8 +217,9 @@ def design_passive(
             return replace(design, mode=mode, total_time=time.perf_counter() - start)
     raise InfeasibleError(
         f"no {mode} design passed the exact tests ({'; '.join(reasons)})",
-        "try objective 'weighted' (the step's force limit may be out of reach), or raise "
-        "synthesis margin",
+        "try objective 'weighted' (the step's force limit may be out of reach)"
+        if objective == "step"
+        else "use mode 'coupled' (stable against the spec's environment class only)",
     )
 
 
