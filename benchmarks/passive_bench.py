@@ -19,7 +19,7 @@ GOAL_SECONDS = 2.0
 """The issue's aim per case."""
 
 
-def time_passive(cases: tuple[str, ...] = CASES) -> dict:
+def measure(cases: tuple[str, ...] = CASES) -> dict:
     """Return ``{case: {"mode/objective": figures}}`` for the passive design of each case."""
     paths = {p.stem: p for p in packaged_spec_paths()}
     results: dict = {"goal_seconds": GOAL_SECONDS}
@@ -52,4 +52,4 @@ def time_passive(cases: tuple[str, ...] = CASES) -> dict:
 if __name__ == "__main__":
     import json
 
-    print(json.dumps(time_passive(), indent=2))
+    print(json.dumps(measure(), indent=2))
