@@ -32,7 +32,8 @@ class SpecOutcome:
     folder
         The output folder relative to ``out`` when one was written, else None.
     norm
-        The verified closed-loop H-infinity norm, when a controller was designed.
+        The verified weighted closed-loop norm of the delivered controller (the passive
+        design's with ``synthesis.passive``), when a controller was designed.
     checks
         The requirement checks as plain data (:meth:`sea_hinf.requirements.Check.as_dict`).
     seconds

@@ -32,10 +32,20 @@ def paper_design(k_des: int) -> Design:
 
 @cache
 def k300_passive():
-    """The passive design of ``specs/k300-passive.yaml`` (a few seconds), once per session."""
+    """The passive design of ``specs/k300-passive.yaml`` (a few seconds), once per session.
+
+    Tests that call it take the :func:`k300_passive_design` fixture (or sit in a module of
+    :data:`SHARED_WORK`'s ``"compare"`` group), so that one worker computes it.
+    """
     from sea_hinf.pipeline import design_safe
 
     return design_safe(load_spec(SPECS / "k300-passive.yaml"))
+
+
+@pytest.fixture
+def k300_passive_design():
+    """:func:`k300_passive`, for a test that :func:`pytest_collection_modifyitems` groups."""
+    return k300_passive()
 
 
 def spec_with(k_des: int = 3000, **sections: dict) -> Spec:
@@ -61,17 +71,24 @@ SHARED_WORK = {
     "test_switching": "schedule",
     "test_schedule_files": "schedule",
     "test_compare": "compare",
+    "test_passive_report": "compare",
 }
 """Test modules whose tests share one expensive cached result (a passive design, the
 schedule of ``tests.test_schedule.schedule_of``, the compare run of a module fixture): one
 xdist group each, so that ``make test``'s workers (``--dist loadgroup``) compute it once,
-not once per worker."""
+not once per worker. ``"compare"`` also holds every user of :func:`k300_passive` (the
+compare tables' third controller, the synth of ``specs/k300-passive.yaml``)."""
+SHARED_FIXTURES = {"k300_passive_design": "compare"}
+"""Fixtures of cached work whose tests elsewhere join the group of that work."""
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Put the tests of :data:`SHARED_WORK`'s modules on one worker per group."""
     for item in items:
         group = SHARED_WORK.get(item.module.__name__.rsplit(".", 1)[-1])
+        for fixture, shared in SHARED_FIXTURES.items():
+            if fixture in getattr(item, "fixturenames", ()):
+                group = shared
         if group is not None:
             item.add_marker(pytest.mark.xdist_group(group))
 

@@ -19,7 +19,7 @@ from sea_hinf.errors import InfeasibleError
 from sea_hinf.loading import load_spec
 from sea_hinf.loop import evaluate_controller
 from sea_hinf.lti import Lti
-from tests.conftest import SPECS
+from tests.conftest import SPECS, k300_passive
 
 runner = CliRunner()
 SPEC = SPECS / "k300-passive.yaml"
@@ -28,9 +28,20 @@ SPEC = SPECS / "k300-passive.yaml"
 @pytest.fixture(scope="module")
 def passive_out(tmp_path_factory):
     """The folder ``seahinf synth specs/k300-passive.yaml --no-plots`` wrote, and its output
-    (the plots take most of the time; compare's tests check the passive traces)."""
+    (the plots take most of the time; compare's tests check the passive traces). The passive
+    design is the session's cached one of the same spec (``tests.conftest.k300_passive``:
+    computed once for this module, compare's and sweep's tests); the rest of synth runs."""
+
+    designed = k300_passive()  # before design_safe is replaced by its cache
+
+    def cached(spec):
+        assert spec == load_spec(SPEC)
+        return designed
+
     out = tmp_path_factory.mktemp("passive")
-    result = runner.invoke(app, ["synth", str(SPEC), "--out", str(out), "--no-plots"])
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(pipeline, "design_safe", cached)
+        result = runner.invoke(app, ["synth", str(SPEC), "--out", str(out), "--no-plots"])
     assert result.exit_code == 0, result.output
     return out / "k300-passive", result.output
 
@@ -83,6 +94,26 @@ def test_report_prices_passivity(passive_out):
     markdown = (folder / "report.md").read_text()
     assert "## Price of passivity" in markdown and "## Passive design (delivered)" in markdown
     assert "| time: solver / whole design |" in markdown
+
+
+def test_no_reader_calls_the_delivered_passive_controller_h_infinity(passive_out):
+    """Every section about the delivered controller (coupled stability, margins, passivity,
+    the C header, the CLI line) names it passive; H-infinity is only the unconstrained
+    optimum (its Verification section and the price-of-passivity column)."""
+    folder, output = passive_out
+    markdown = (folder / "report.md").read_text()
+    head, rest = markdown.split("## Verification (unconstrained H-infinity optimum)")
+    rest = rest[rest.index("\n## ") :]  # the Verification section is the optimum's
+    assert "H-infinity" not in head + rest.replace("unconstrained H-infinity", "")
+    assert "- passive: **stable** against the whole class" in rest
+    assert "| passive | " in rest  # the margins row
+    assert "- passive: **passive** (Re Y(jw) >= 0" in rest
+    assert "| environment mass (kg) | passive, undamped | passive, 100 N s/m |" in rest
+    report = json.loads((folder / "report.json").read_text())
+    assert report["delivered"] == "passive"
+    header = (folder / "controller.h").read_text()
+    assert "Discrete passive impedance controller" in header and "H-infinity" not in header
+    assert "delivered passive design" in output
 
 
 def test_failed_passive_design_exits_1_with_reason(tmp_path, monkeypatch):

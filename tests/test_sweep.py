@@ -200,7 +200,9 @@ def test_cli_sweeps_spring_damping(tmp_path):
     assert [p["value"] for p in doc["points"]] == [0.0, 20.0]
 
 
-def test_passive_spec_sweeps_the_passive_design_beside_the_unconstrained(tmp_path, monkeypatch):
+def test_passive_spec_sweeps_the_passive_design_beside_the_unconstrained(
+    tmp_path, monkeypatch, k300_passive_design
+):
     """With synthesis.passive the sweep holds a third curve and its stiffest rendered target;
     the H-infinity side stays the unconstrained design. The passive design of k300 is the
     session's cached one (a failure at the other point is a point, not a failed sweep)."""
@@ -208,9 +210,8 @@ def test_passive_spec_sweeps_the_passive_design_beside_the_unconstrained(tmp_pat
     from sea_hinf.errors import InfeasibleError
     from sea_hinf.loading import load_spec
     from sea_hinf.outputs.sweep_files import write_sweep_files
-    from tests.conftest import k300_passive
 
-    designed = k300_passive()
+    designed = k300_passive_design
 
     def cached(spec):
         if spec.target.stiffness != 300:

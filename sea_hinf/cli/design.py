@@ -35,7 +35,7 @@ def synth(
     force: ForceOption = False,
     debug: DebugOption = False,
 ) -> None:
-    """Synthesize, verify and simulate the H-infinity controller of each spec.
+    """Synthesize, verify and simulate the H-infinity (or passive) controller of each spec.
 
     Writes OUT/<name>/ with controller.json/.npz/.mat, controller.h, report.json, report.md,
     report.html and plots; nothing else in OUT is touched.
@@ -118,13 +118,15 @@ def schema() -> None:
 
 def summary_line(result) -> str:
     """One line per design: the verified gamma and the tracking it gives."""
+    from sea_hinf.outputs.passive_report import delivered_name
+
     syn, m, units = result.synthesis, result.evaluation.metrics, result.spec.units
     return (
         f"{result.spec.name}: gamma {syn.gamma_design:.4g} "
         f"(optimum in [{syn.gamma_lower:.4g}, {syn.gamma_upper:.4g}]), "
         f"verified norm {syn.norm:.4g}, closed loop stable; "
         + (
-            f"delivered {result.passive.mode} design, verified norm {result.norm:.4g}; "
+            f"delivered {delivered_name(result)} design, verified norm {result.norm:.4g}; "
             if result.passive
             else ""
         )

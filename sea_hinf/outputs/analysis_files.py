@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 
-from sea_hinf.analysis.assessment import Assessment
 from sea_hinf.outputs.analysis_report import (
     DISCRETE_FILE,
     HEADER_FILE,
@@ -17,8 +16,8 @@ from sea_hinf.outputs.analysis_report import (
 from sea_hinf.outputs.c_header import write_c_header
 from sea_hinf.outputs.controller_files import controller_document
 from sea_hinf.outputs.documents import frequency, number, rate
+from sea_hinf.outputs.passive_report import delivered_name, delivered_role
 from sea_hinf.results import Design
-from sea_hinf.spec import Spec
 
 
 def write_analysis_files(design: Design, folder: Path, plots: bool = True) -> list[Path]:
@@ -43,26 +42,32 @@ def write_analysis_files(design: Design, folder: Path, plots: bool = True) -> li
     if HEADER_FILE in names:
         aw = analysis.anti_windup
         discrete = aw.discrete if aw is not None else analysis.sampling.controller
-        written.append(write_c_header(discrete, spec, folder / HEADER_FILE))
+        path = folder / HEADER_FILE
+        written.append(write_c_header(discrete, spec, path, delivered_name(design)))
     if plots:
-        written += write_analysis_plots(spec, analysis, folder)
+        written += write_analysis_plots(design, folder)
     return written
 
 
-def write_analysis_plots(spec: Spec, analysis: Assessment, folder: Path) -> list[Path]:
-    """Write passivity.png, saturation.png and (with a control rate) sampled.png."""
+def write_analysis_plots(design: Design, folder: Path) -> list[Path]:
+    """Write passivity.png, saturation.png and (with a control rate) sampled.png.
+
+    The curves of the delivered controller carry its name and style (passive or H-infinity).
+    """
     from sea_hinf.outputs.plots import FORCE_ZOOM, Panel, Trace, plot_signed_frequency, plot_time
 
+    spec, analysis = design.spec, design.analysis
     name, units = spec.name, spec.units
+    word, role = delivered_name(design), delivered_role(design)
     matched = spec.target.matched_signal  # velocity for a zero-stiffness target
     position, force = units.signal(matched), units.force
     hinf = analysis.safety.passivity
-    traces = [Trace(hinf.omega, hinf.real_part, "H-infinity", "hinf")]
+    traces = [Trace(hinf.omega, hinf.real_part, word, role)]
     markers = [
         (
             hinf.at_frequency,
             hinf.min_real,
-            f"H-inf min Re Y = {number(hinf.min_real, 3)} {units.admittance.unit} "
+            f"{word} min Re Y = {number(hinf.min_real, 3)} {units.admittance.unit} "
             f"at {frequency(hinf.at_frequency)}",
         )
     ]
@@ -76,7 +81,7 @@ def write_analysis_plots(spec: Spec, analysis: Assessment, folder: Path) -> list
             traces,
             f"Re Y(jw), {units.admittance.unit}",
             f"{name}: admittance F_ext -> link velocity "
-            + ("(passive)" if hinf.passive else "(H-infinity NOT passive)"),
+            + ("(passive)" if hinf.passive else f"({word} NOT passive)"),
             folder / "passivity.png",
             markers=markers,
             threshold=min(dip, 1e-3 * peak) / 20 if dip > 0 else 0.0,
@@ -89,16 +94,16 @@ def write_analysis_plots(spec: Spec, analysis: Assessment, folder: Path) -> list
         return Trace(response.time, q * position.scale, label, role)
 
     link_label = f"{matched.replace('_', ' ')} ({position.display_unit})"
-    clipped = f"H-infinity, |u| <= {force.show(sat.max_force, 3)}"
+    clipped = f"{word}, |u| <= {force.show(sat.max_force, 3)}"
     aw = analysis.anti_windup.saturation if analysis.anti_windup is not None else None
     force_traces = [
         Trace(sat.linear_response.time, sat.linear_response.signal("u"), "linear", "extra"),
-        Trace(sat.response.time, sat.response.signal("u"), "clipped", "hinf"),
+        Trace(sat.response.time, sat.response.signal("u"), "clipped", role),
     ]
     link_traces = [
         link(sat.desired_response, "desired model", "desired", 0),
-        link(sat.linear_response, "H-infinity, linear", "extra"),
-        link(sat.response, clipped, "hinf"),
+        link(sat.linear_response, f"{word}, linear", "extra"),
+        link(sat.response, clipped, role),
     ]
     if aw is not None:  # the anti-windup run takes the baseline's colour (no baseline here)
         force_traces.append(
@@ -131,9 +136,7 @@ def write_analysis_plots(spec: Spec, analysis: Assessment, folder: Path) -> list
                 [
                     link(sampling.desired_response, "desired model", "desired", 0),
                     link(sat.linear_response, "continuous, full order", "extra"),
-                    link(
-                        sampling.response, f"{sampling.method} at {rate(sampling.rate_hz)}", "hinf"
-                    ),
+                    link(sampling.response, f"{sampling.method} at {rate(sampling.rate_hz)}", role),
                 ],
                 link_label,
                 f"{name}: sampled loop, order {sampling.controller.order}",

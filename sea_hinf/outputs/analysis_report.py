@@ -208,10 +208,10 @@ def _uncertainty(result: UncertaintyResult, units: Units) -> dict:
     }
 
 
-def analysis_markdown(doc: dict, units: Units) -> list[str]:
-    """Return the report.md lines of the analysis section."""
+def analysis_markdown(doc: dict, units: Units, name: str) -> list[str]:
+    """Return the report.md lines of the analysis section (``name``: the delivered controller)."""
     lines = ["## Beyond the paper", ""]
-    lines += _passivity_lines(doc["passivity"], units)
+    lines += _passivity_lines(doc["passivity"], units, name)
     lines += _saturation_lines(doc["saturation"], units, doc.get("anti_windup"))
     if doc["reduction"]:
         lines += _reduction_lines(doc["reduction"], units)
@@ -236,9 +236,9 @@ def _verdict(p: dict, units: Units) -> str:
     return f"**not passive**: Re Y < 0 for w in [{bands}] rad/s, minimum {minimum}"
 
 
-def _passivity_lines(doc: dict, units: Units) -> list[str]:
+def _passivity_lines(doc: dict, units: Units, name: str) -> list[str]:
     lines = ["### Coupled stability (passivity of F_ext -> link velocity)", ""]
-    lines.append(f"- H-infinity: {_verdict(doc['hinf'], units)}.")
+    lines.append(f"- {name}: {_verdict(doc['hinf'], units)}.")
     baseline = doc["baseline"]
     lines.append(
         f"- passivity-based baseline: {_verdict(baseline, units)}."

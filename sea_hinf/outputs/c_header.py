@@ -37,13 +37,16 @@ import numpy as np
 from sea_hinf.analysis.anti_windup import APPLIED_INPUT
 from sea_hinf.analysis.discretization import DiscreteController
 from sea_hinf.outputs.controller_files import shaft_conversion
+from sea_hinf.outputs.passive_report import HINF_NAME
 from sea_hinf.spec import Spec
 
 GUARD = "SEAHINF_CONTROLLER_H"
 
 
-def render_c_header(controller: DiscreteController, spec: Spec) -> str:
+def render_c_header(controller: DiscreteController, spec: Spec, name: str = HINF_NAME) -> str:
     """Return the C header text of a discrete controller (at least one state).
+
+    ``name`` is what the comment calls the controller (``passive`` for a passive design).
 
     A controller whose last input is ``u_applied`` (the anti-windup form) gets the step
     function with the applied force as an argument.
@@ -63,7 +66,7 @@ def render_c_header(controller: DiscreteController, spec: Spec) -> str:
         if conversion else []
     )  # fmt: skip
     lines = [
-        f"/* Discrete H-infinity impedance controller of design '{spec.name}', written by seahinf.",
+        f"/* Discrete {name} impedance controller of design '{spec.name}', written by seahinf.",
         f" * Discretization: {controller.method}, sample time {controller.sample_time!r} s.",
         " * Call seahinf_step once per sample: u = C x + D y, then "
         + (
@@ -133,9 +136,11 @@ _COMMAND = [
 """The anti-windup header's output function: the caller needs the command before the step."""
 
 
-def write_c_header(controller: DiscreteController, spec: Spec, path: Path) -> Path:
+def write_c_header(
+    controller: DiscreteController, spec: Spec, path: Path, name: str = HINF_NAME
+) -> Path:
     """Write ``render_c_header`` to ``path``; return it."""
-    path.write_text(render_c_header(controller, spec), encoding="utf-8")
+    path.write_text(render_c_header(controller, spec, name), encoding="utf-8")
     return path
 
 

@@ -1,6 +1,6 @@
 """Coupled stability and margins in ``report.json``, ``report.md`` and ``comparison.*``.
 
-``report.json`` carries ``coupled_stability``: the H-infinity loop's verdict for the spec's
+``report.json`` carries ``coupled_stability``: the delivered loop's verdict for the spec's
 environment class (``stable``, the class, the worst environment and its growth rate, the
 stiffest wall survived per environment mass) with the baseline's beside it, and
 ``margins`` of both loops broken at the motor force.
@@ -69,7 +69,7 @@ def margins_document(result: Margins) -> dict:
     }
 
 
-def coupled_markdown(hinf: dict, baseline: dict | None, units: Units) -> list[str]:
+def coupled_markdown(hinf: dict, baseline: dict | None, units: Units, name: str) -> list[str]:
     """Return the report.md lines: verdicts, the stiffest wall per mass, the worst contact."""
     env = hinf["environment"]
     stiff, mass, damp = units.stiffness.unit, units.mass.unit, units.damping.unit
@@ -79,14 +79,14 @@ def coupled_markdown(hinf: dict, baseline: dict | None, units: Units) -> list[st
         f"Environment class: mass {_range(env['mass'])} {mass}, damping "
         f"{_range(env['damping'])} {damp}, stiffness {_range(env['stiffness'])} {stiff}.",
         "",
-        f"- H-infinity: {_verdict(hinf, units)}",
+        f"- {name}: {_verdict(hinf, units)}",
         f"- passivity-based baseline: {_verdict(baseline, units)}"
         if baseline
         else "- passivity-based baseline: not available for this target.",
         "",
         f"Stiffest wall survived, {stiff} (none: stable up to 100 x the class's stiffest):",
         "",
-        f"| environment mass ({mass}) | H-infinity, undamped | H-infinity, "
+        f"| environment mass ({mass}) | {name}, undamped | {name}, "
         f"{number(hinf['dampings'][-1])} {damp} | baseline, undamped |",
         "|---|---|---|---|",
     ]
@@ -103,14 +103,14 @@ def coupled_markdown(hinf: dict, baseline: dict | None, units: Units) -> list[st
     return [*lines, "", note, "", f"Method: {hinf['method']}.", ""]
 
 
-def margins_markdown(hinf: dict, baseline: dict | None) -> list[str]:
+def margins_markdown(hinf: dict, baseline: dict | None, name: str) -> list[str]:
     """Return the report.md table of gain, phase and delay margins at the motor force."""
     lines = [
         "### Margins (loop broken at the motor force)",
         "",
         "| controller | gain margin | phase margin | delay margin |",
         "|---|---|---|---|",
-        _margin_row("H-infinity", hinf),
+        _margin_row(name, hinf),
     ]
     if baseline:
         lines.append(_margin_row("passivity-based baseline", baseline))

@@ -9,6 +9,7 @@ import numpy as np
 from sea_hinf.outputs.analysis_files import write_analysis_files
 from sea_hinf.outputs.controller_files import write_controller
 from sea_hinf.outputs.html import write_html_report
+from sea_hinf.outputs.passive_report import delivered_name, delivered_role
 from sea_hinf.outputs.report import build_report, render_markdown, write_report
 from sea_hinf.results import Design
 
@@ -40,12 +41,13 @@ def write_design_plots(design: Design, folder: Path) -> None:
     t = ev.response.time
     q_des = ev.desired_response.outputs[:, 0] * position.scale
     q = ev.response.signal(matched) * position.scale
-    label, role = ("passive", "passive") if design.passive else ("H-infinity", "hinf")
-    shown = [(q, ev.response.signal("u"), label, role)]
+    label, role = delivered_name(design), delivered_role(design)
+    shown = []
     if design.unconstrained is not None:  # the price of passivity, on the paper's figures
         response = design.unconstrained.response
         shown.append((response.signal(matched) * position.scale, response.signal("u"),
                       "H-infinity (unconstrained)", "hinf"))  # fmt: skip
+    shown.append((q, ev.response.signal("u"), label, role))  # last: drawn on top
     plot_time(
         [Trace(t, q_des, "desired model", "desired")]
         + [Trace(t, y, name, kind) for y, _, name, kind in shown],
@@ -106,7 +108,7 @@ def write_coupled_plot(design: Design, path: Path) -> Path:
     analysis, units = design.analysis, design.spec.units
     hinf = analysis.safety.coupled
     limits = hinf.limits()
-    word, role = ("passive", "passive") if design.passive else ("H-infinity", "hinf")
+    word, role = delivered_name(design), delivered_role(design)
     traces = [
         Trace(hinf.masses, limits[:, 0], f"{word}, undamped contact", role),
         Trace(

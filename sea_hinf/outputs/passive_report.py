@@ -18,6 +18,24 @@ MODE_WORDS = {
     "passive": "passive (admittance F_ext -> link velocity positive real)",
     "coupled": "coupled-stable for the spec's environment class",
 }
+HINF_NAME = "H-infinity"
+"""What readers call the delivered controller without ``synthesis.passive``."""
+DELIVERED_NAMES = {"passive": "passive", "coupled": "coupled-stable"}
+"""What readers call the delivered controller, per passive design mode."""
+
+
+def delivered_name(design: Design) -> str:
+    """Return the name every reader gives the delivered controller (report, plots, CLI).
+
+    With ``synthesis.passive`` the delivered controller (and what the analyses, margins,
+    coupled-stability tables and plots describe) is the passive design, not H-infinity.
+    """
+    return HINF_NAME if design.passive is None else DELIVERED_NAMES[design.passive.mode]
+
+
+def delivered_role(design: Design) -> str:
+    """Return the plot style role of the delivered controller (``plots.STYLES``)."""
+    return "hinf" if design.passive is None else "passive"
 
 
 def controller_column(controller: Lti, norm: float, evaluation: Evaluation) -> dict:
@@ -85,8 +103,9 @@ def passive_markdown(document: dict | None, timing: dict | None, units: Units) -
     if document is None:
         return []
     verdict = "verified" if document["verified"] else "NOT verified"
+    name = DELIVERED_NAMES[document["mode"]]
     lines = [
-        "## Passive design (delivered)",
+        f"## {name.capitalize()} design (delivered)",
         "",
         f"Mode: {MODE_WORDS[document['mode']]}; objective: {document['objective']}; "
         f"sensors {', '.join(document['sensors'])}. Verdict: **{verdict}**.",
@@ -105,7 +124,7 @@ def passive_markdown(document: dict | None, timing: dict | None, units: Units) -
             f"| time: solver / whole design | {timing['solver']:.2f} s / {timing['total']:.2f} s |"
         )
     lines += ["", f"Method: {document['method']}.", "", "## Price of passivity", ""]
-    lines += ["| | passive (delivered) | unconstrained H-infinity |", "|---|---|---|"]
+    lines += [f"| | {name} (delivered) | unconstrained H-infinity |", "|---|---|---|"]
     price = document["price"]
     for label, key in PRICE_ROWS:
         lines.append(f"| {label} | {price_cell(price['passive'], key, units)} | "

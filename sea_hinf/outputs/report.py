@@ -27,7 +27,13 @@ from sea_hinf.outputs.documents import (
     poles_document,
     value,
 )
-from sea_hinf.outputs.passive_report import passive_document, passive_markdown, passive_timing
+from sea_hinf.outputs.passive_report import (
+    HINF_NAME,
+    delivered_name,
+    passive_document,
+    passive_markdown,
+    passive_timing,
+)
 from sea_hinf.outputs.sampled_report import (
     discrete_controller,
     discrete_verification,
@@ -138,6 +144,7 @@ def build_report(design: Design, plots: bool = True) -> dict:
         if not discrete
         else discrete_controller(design),
         "closed_loop": {"poles": None if discrete else poles_document(physical_poles)},
+        "delivered": delivered_name(design),  # what "hinf" keys below describe
         "passive": passive_document(design),
         "passive_timing": passive_timing(design),
         "routes_at_rate": routes_document(design),
@@ -293,7 +300,7 @@ def render_markdown(report: dict) -> str:
         *_plot_lines([n for n in report["plots"] if n in STEP_PLOTS], PLOTS),
         *requirements_markdown(report["requirements"]),
         *_safety_lines(report, units),
-        *(analysis_markdown(report["analysis"], units) if report.get("analysis") else []),
+        *_analysis_lines(report, units),
         *(["## Frequency responses", ""] if set(report["plots"]) & set(FREQUENCY_PLOTS) else []),
         *_plot_lines([n for n in report["plots"] if n in FREQUENCY_PLOTS], PLOTS),
     ]
@@ -307,11 +314,23 @@ def _safety_lines(report: dict, units: Units) -> list[str]:
     if coupled is None:
         return []
     lines = ["## Safe to touch?", ""]
-    lines += coupled_markdown(coupled, coupled["baseline"], units)
-    lines += margins_markdown(margins["hinf"], margins["baseline"])
+    name = _delivered(report)
+    lines += coupled_markdown(coupled, coupled["baseline"], units, name)
+    lines += margins_markdown(margins["hinf"], margins["baseline"], name)
     if "coupled.png" in report["plots"]:
         lines += [f"![{PLOTS['coupled.png']}](coupled.png)", ""]
     return lines
+
+
+def _analysis_lines(report: dict, units: Units) -> list[str]:
+    if not report.get("analysis"):
+        return []
+    return analysis_markdown(report["analysis"], units, _delivered(report))
+
+
+def _delivered(report: dict) -> str:
+    """The delivered controller's name (reports written before it was recorded: H-infinity)."""
+    return report.get("delivered", HINF_NAME)
 
 
 def _plot_lines(names: list[str], captions: dict[str, str]) -> list[str]:

@@ -143,38 +143,41 @@ def plot_sweep(result: SweepResult, path: Path) -> Path:
     """Plot gamma, max tracking error (with its bound) and peak force against the x axis.
 
     A 2-D sweep draws one curve per setting of the other parameters (line styles of one
-    controller share its colour, markers tell the settings apart).
+    controller share its colour, markers tell the settings apart). The passive curve's
+    legend names its objective: with ``passive_objective: step`` its weighted norm is not
+    what was minimized, so it is not comparable to H-infinity's gamma. A stiffness sweep
+    marks the series spring's stiffness, the bound on what a passive design can render
+    (and the bound lines reach it).
     """
     from sea_hinf.outputs.plots import Trace, plot_panels
 
     units = result.spec.units
     rows = _rows(result)
     x = np.array(sorted({p.value for p in result.points}))
+    first = result.parameter
+    spring = result.spec.sea.spring_stiffness
+    marks = [(spring, f"spring k = {spring:g} {units.stiffness.unit}")]
+    marks = marks if first == "stiffness" else []
+    names = dict(sides(result.has_passive))
+    if result.has_passive:
+        names["passive"] = (
+            f"{names['passive']} ({result.spec.synthesis.passive_objective} objective)"
+        )
     gamma, error, force = [], [], []
     for others, points in rows.items():
         tag = ", ".join(f"{p} {v:g}" for p, v in others)
         px = np.array([p.value for p in points])
-        for side, label in sides(result.has_passive):
+        for side, label in names.items():
             text = f"{label} ({tag})" if tag else label
             error.append(Trace(px, _series(points, side, "max_tracking_error", 100), text, side))
             force.append(Trace(px, _series(points, side, "peak_force"), text, side))
-        gamma.append(
-            Trace(
-                px,
-                _series(points, "hinf", "gamma"),
-                f"H-infinity ({tag})" if tag else "H-infinity",
-                "hinf",
-            )
-        )
-        if result.has_passive:
-            text = f"{PASSIVE_SIDE[1]} ({tag})" if tag else PASSIVE_SIDE[1]
-            gamma.append(Trace(px, _series(points, "passive", "gamma"), text, "passive"))
+            if side != "baseline":  # the baseline minimizes no norm
+                gamma.append(Trace(px, _series(points, side, "gamma"), text, side))
+    span = np.array([x[0], max([x[-1]] + [value for value, _ in marks])])
     bound = f"render bound {percent(result.max_error)}"
     limit = result.spec.requirements.max_peak_force
-    error.append(Trace(x, np.full(len(x), result.max_error * 100), bound, "limit"))
-    force.append(Trace(x, np.full(len(x), limit), "force limit", "limit"))
-    first = result.parameter
-    spring = [(result.spec.sea.spring_stiffness, "spring k")] if first == "stiffness" else []
+    error.append(Trace(span, np.full(2, result.max_error * 100), bound, "limit"))
+    force.append(Trace(span, np.full(2, limit), "force limit", "limit"))
     return plot_panels(
         [
             ("gamma (verified norm)", gamma, True),
@@ -184,7 +187,7 @@ def plot_sweep(result: SweepResult, path: Path) -> Path:
         f"target {first} ({result.unit(first)})",
         f"{result.spec.name}: sweep of target {' and '.join(result.parameters)}",
         path,
-        vlines=spring,
+        vlines=marks,
         log_x=_log_spaced(x),
     )
 
