@@ -247,7 +247,7 @@ def plot_panels(
     the role's colour and differ by marker. A log axis is labelled at 1, 2 and 5 times
     each decade in plain numbers, so that a bound such as 15 % can be read off it.
     """
-    wide = max(len(traces) for _, traces, _ in panels) > 4
+    wide = max(len(traces) for _, traces, _ in panels) + len(vlines) > 4  # legend lines
     fig, axes = _subplots(
         len(panels), 1, figsize=(6.4 + WIDE_LEGEND * wide, 2.4 * len(panels)), sharex=True
     )
@@ -264,7 +264,7 @@ def plot_panels(
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
         if wide:
-            ax.legend(fontsize=6, loc="center left", bbox_to_anchor=(1.01, 0.5))
+            ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
         else:
             ax.legend(fontsize=7)
     top = np.atleast_1d(axes)

@@ -158,6 +158,9 @@ def plot_sweep(result: SweepResult, path: Path) -> Path:
     spring = result.spec.sea.spring_stiffness
     marks = [(spring, f"spring k = {spring:g} {units.stiffness.unit}")]
     marks = marks if first == "stiffness" else []
+    damping = result.spec.actuator.spring_damping  # a damper parallel to the spring, if any
+    swept = "spring_damping" in result.parameters
+    damper = f", spring damping {damping:g} {units.damping.unit}" if damping and not swept else ""
     names = dict(sides(result.has_passive))
     if result.has_passive:
         names["passive"] = (
@@ -185,7 +188,7 @@ def plot_sweep(result: SweepResult, path: Path) -> Path:
             (f"peak motor {units.force_word} ({units.force.unit})", force, False),
         ],
         f"target {first} ({result.unit(first)})",
-        f"{result.spec.name}: sweep of target {' and '.join(result.parameters)}",
+        f"{result.spec.name}: sweep of target {' and '.join(result.parameters)}" + damper,
         path,
         vlines=marks,
         log_x=_log_spaced(x),
