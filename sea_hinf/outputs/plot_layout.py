@@ -55,7 +55,7 @@ def _place_once(fig: Figure, renderer: RendererBase, legend_width: float) -> Non
     right = MARGIN + max(legend_width, overhang / 2)  # the last x label is centred on the edge
     top = MARGIN + max(_head(ax) for (r, _), ax in cells.items() if r == 0)
     if fig.get_suptitle():
-        top += 1.5 * LINE_HEIGHT
+        top += (0.5 + len(fig.get_suptitle().splitlines())) * LINE_HEIGHT  # a wrapped one too
     bottom = MARGIN + max(_foot(ax) for (r, _), ax in cells.items() if r == rows - 1)
     inner = [_foot(ax) + _head(cells[r + 1, c]) for (r, c), ax in cells.items() if r < rows - 1]
     vgap = MARGIN + max(inner, default=0.0)

@@ -6,6 +6,7 @@ same curve looks the same in every command's output.
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +31,8 @@ STYLES = {
     "extra": {"color": "tab:green", "linestyle": "-.", "linewidth": 1.4},
     "passive": {"color": "tab:purple", "linestyle": "-", "linewidth": 1.6},
 }
+TITLE_CHARS_PER_INCH = 13
+"""Characters of an 11-point title that fit in an inch of figure (DejaVu Sans, about)."""
 MARKERS = (".", "o", "s", "^", "v", "D", "x", "+")
 """Markers that tell apart curves of one role (one per setting of a 2-D sweep)."""
 DPI = 120
@@ -184,7 +187,8 @@ def plot_grid(
     else:
         for ax in axes[0]:
             ax.legend(fontsize=7)
-    fig.suptitle(title, fontsize=11)
+    # A one-case comparison is one panel wide: wrap the title to the figure, not past it.
+    fig.suptitle(textwrap.fill(title, int(TITLE_CHARS_PER_INCH * 4.2 * len(panels))), fontsize=11)
     return _save(fig, path)
 
 
