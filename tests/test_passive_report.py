@@ -105,14 +105,15 @@ def test_no_reader_calls_the_delivered_passive_controller_h_infinity(passive_out
     head, rest = markdown.split("## Verification (unconstrained H-infinity optimum)")
     rest = rest[rest.index("\n## ") :]  # the Verification section is the optimum's
     assert "H-infinity" not in head + rest.replace("unconstrained H-infinity", "")
-    assert "- passive: **stable** against the whole class" in rest
-    assert "| passive | " in rest  # the margins row
-    assert "- passive: **passive** (Re Y(jw) >= 0" in rest
-    assert "| environment mass (kg) | passive, undamped | passive, 100 N s/m |" in rest
+    assert "- passive design: **stable** against the whole class" in rest
+    assert "| passive design | " in rest  # the margins row
+    assert "- passive design: **passive** (Re Y(jw) >= 0" in rest
+    assert "| environment mass (kg) | passive design, undamped | passive design, 100 N" in rest
     report = json.loads((folder / "report.json").read_text())
-    assert report["delivered"] == "passive"
+    assert report["delivered"] == "passive design"
     header = (folder / "controller.h").read_text()
-    assert "Discrete passive impedance controller" in header and "H-infinity" not in header
+    assert "Discrete impedance controller (passive design)" in header
+    assert "H-infinity" not in header
     assert "delivered passive design" in output
 
 

@@ -126,7 +126,7 @@ def summary_line(result) -> str:
         f"(optimum in [{syn.gamma_lower:.4g}, {syn.gamma_upper:.4g}]), "
         f"verified norm {syn.norm:.4g}, closed loop stable; "
         + (
-            f"delivered {delivered_name(result)} design, verified norm {result.norm:.4g}; "
+            f"delivered {delivered_name(result)}, verified norm {result.norm:.4g}; "
             if result.passive
             else ""
         )

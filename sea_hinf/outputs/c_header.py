@@ -66,7 +66,7 @@ def render_c_header(controller: DiscreteController, spec: Spec, name: str = HINF
         if conversion else []
     )  # fmt: skip
     lines = [
-        f"/* Discrete {name} impedance controller of design '{spec.name}', written by seahinf.",
+        f"/* Discrete impedance controller ({name}) of design '{spec.name}', written by seahinf.",
         f" * Discretization: {controller.method}, sample time {controller.sample_time!r} s.",
         " * Call seahinf_step once per sample: u = C x + D y, then "
         + (

@@ -20,7 +20,7 @@ MODE_WORDS = {
 }
 HINF_NAME = "H-infinity"
 """What readers call the delivered controller without ``synthesis.passive``."""
-DELIVERED_NAMES = {"passive": "passive", "coupled": "coupled-stable"}
+DELIVERED_NAMES = {"passive": "passive design", "coupled": "coupled-stable design"}
 """What readers call the delivered controller, per passive design mode."""
 
 
@@ -105,7 +105,7 @@ def passive_markdown(document: dict | None, timing: dict | None, units: Units) -
     verdict = "verified" if document["verified"] else "NOT verified"
     name = DELIVERED_NAMES[document["mode"]]
     lines = [
-        f"## {name.capitalize()} design (delivered)",
+        f"## {name.capitalize()} (delivered)",
         "",
         f"Mode: {MODE_WORDS[document['mode']]}; objective: {document['objective']}; "
         f"sensors {', '.join(document['sensors'])}. Verdict: **{verdict}**.",
