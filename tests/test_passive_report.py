@@ -7,6 +7,7 @@ by the tests; its controller is checked independently of the report, from contro
 from __future__ import annotations
 
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ from sea_hinf.errors import InfeasibleError
 from sea_hinf.loading import load_spec
 from sea_hinf.loop import evaluate_controller
 from sea_hinf.lti import Lti
+from sea_hinf.outputs.passive_report import delivered_name, delivered_role
 from tests.conftest import SPECS, k300_passive
 
 runner = CliRunner()
@@ -161,3 +163,18 @@ def test_spec_settings_choose_the_mode_and_objective(monkeypatch, fields, asked,
     other = "weighted" if asked[1] == "step" else "step"
     assert f"try synthesis.passive_objective: {other}" in caught.value.hint
     assert ("synthesis.passive: environment" in caught.value.hint) == (asked[0] == "passive")
+
+
+NAMES = [
+    # (the design's passive part, what every reader calls the delivered controller)
+    (None, "H-infinity"),
+    (SimpleNamespace(mode="passive"), "passive design"),
+    (SimpleNamespace(mode="coupled"), "coupled-stable design"),
+]
+
+
+@pytest.mark.parametrize(("passive", "name"), NAMES)
+def test_delivered_controller_is_named_by_its_mode(passive, name):
+    design = SimpleNamespace(passive=passive)
+    assert delivered_name(design) == name
+    assert delivered_role(design) == ("hinf" if passive is None else "passive")
