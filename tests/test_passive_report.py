@@ -7,6 +7,7 @@ by the tests; its controller is checked independently of the report, from contro
 from __future__ import annotations
 
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -19,7 +20,8 @@ from sea_hinf.errors import InfeasibleError
 from sea_hinf.loading import load_spec
 from sea_hinf.loop import evaluate_controller
 from sea_hinf.lti import Lti
-from tests.conftest import SPECS
+from sea_hinf.outputs.passive_report import delivered_name, delivered_role
+from tests.conftest import SPECS, k300_passive
 
 runner = CliRunner()
 SPEC = SPECS / "k300-passive.yaml"
@@ -28,9 +30,20 @@ SPEC = SPECS / "k300-passive.yaml"
 @pytest.fixture(scope="module")
 def passive_out(tmp_path_factory):
     """The folder ``seahinf synth specs/k300-passive.yaml --no-plots`` wrote, and its output
-    (the plots take most of the time; compare's tests check the passive traces)."""
+    (the plots take most of the time; compare's tests check the passive traces). The passive
+    design is the session's cached one of the same spec (``tests.conftest.k300_passive``:
+    computed once for this module, compare's and sweep's tests); the rest of synth runs."""
+
+    designed = k300_passive()  # before design_safe is replaced by its cache
+
+    def cached(spec):
+        assert spec == load_spec(SPEC)
+        return designed
+
     out = tmp_path_factory.mktemp("passive")
-    result = runner.invoke(app, ["synth", str(SPEC), "--out", str(out), "--no-plots"])
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(pipeline, "design_safe", cached)
+        result = runner.invoke(app, ["synth", str(SPEC), "--out", str(out), "--no-plots"])
     assert result.exit_code == 0, result.output
     return out / "k300-passive", result.output
 
@@ -85,6 +98,27 @@ def test_report_prices_passivity(passive_out):
     assert "| time: solver / whole design |" in markdown
 
 
+def test_no_reader_calls_the_delivered_passive_controller_h_infinity(passive_out):
+    """Every section about the delivered controller (coupled stability, margins, passivity,
+    the C header, the CLI line) names it passive; H-infinity is only the unconstrained
+    optimum (its Verification section and the price-of-passivity column)."""
+    folder, output = passive_out
+    markdown = (folder / "report.md").read_text()
+    head, rest = markdown.split("## Verification (unconstrained H-infinity optimum)")
+    rest = rest[rest.index("\n## ") :]  # the Verification section is the optimum's
+    assert "H-infinity" not in head + rest.replace("unconstrained H-infinity", "")
+    assert "- passive design: **stable** against the whole class" in rest
+    assert "| passive design | " in rest  # the margins row
+    assert "- passive design: **passive** (Re Y(jw) >= 0" in rest
+    assert "| environment mass (kg) | passive design, undamped | passive design, 100 N" in rest
+    report = json.loads((folder / "report.json").read_text())
+    assert report["delivered"] == "passive design"
+    header = (folder / "controller.h").read_text()
+    assert "Discrete impedance controller (passive design)" in header
+    assert "H-infinity" not in header
+    assert "delivered passive design" in output
+
+
 def test_failed_passive_design_exits_1_with_reason(tmp_path, monkeypatch):
     """A passive design that finds nothing is a design failure: exit 1, reason and hint."""
 
@@ -129,3 +163,18 @@ def test_spec_settings_choose_the_mode_and_objective(monkeypatch, fields, asked,
     other = "weighted" if asked[1] == "step" else "step"
     assert f"try synthesis.passive_objective: {other}" in caught.value.hint
     assert ("synthesis.passive: environment" in caught.value.hint) == (asked[0] == "passive")
+
+
+NAMES = [
+    # (the design's passive part, what every reader calls the delivered controller)
+    (None, "H-infinity"),
+    (SimpleNamespace(mode="passive"), "passive design"),
+    (SimpleNamespace(mode="coupled"), "coupled-stable design"),
+]
+
+
+@pytest.mark.parametrize(("passive", "name"), NAMES)
+def test_delivered_controller_is_named_by_its_mode(passive, name):
+    design = SimpleNamespace(passive=passive)
+    assert delivered_name(design) == name
+    assert delivered_role(design) == ("hinf" if passive is None else "passive")

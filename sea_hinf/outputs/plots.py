@@ -6,6 +6,7 @@ same curve looks the same in every command's output.
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +31,8 @@ STYLES = {
     "extra": {"color": "tab:green", "linestyle": "-.", "linewidth": 1.4},
     "passive": {"color": "tab:purple", "linestyle": "-", "linewidth": 1.6},
 }
+TITLE_CHARS_PER_INCH = 13
+"""Characters of an 11-point title that fit in an inch of figure (DejaVu Sans, about)."""
 MARKERS = (".", "o", "s", "^", "v", "D", "x", "+")
 """Markers that tell apart curves of one role (one per setting of a 2-D sweep)."""
 DPI = 120
@@ -184,7 +187,8 @@ def plot_grid(
     else:
         for ax in axes[0]:
             ax.legend(fontsize=7)
-    fig.suptitle(title, fontsize=11)
+    # A one-case comparison is one panel wide: wrap the title to the figure, not past it.
+    fig.suptitle(textwrap.fill(title, int(TITLE_CHARS_PER_INCH * 4.2 * len(panels))), fontsize=11)
     return _save(fig, path)
 
 
@@ -247,7 +251,7 @@ def plot_panels(
     the role's colour and differ by marker. A log axis is labelled at 1, 2 and 5 times
     each decade in plain numbers, so that a bound such as 15 % can be read off it.
     """
-    wide = max(len(traces) for _, traces, _ in panels) > 4
+    wide = max(len(traces) for _, traces, _ in panels) + len(vlines) > 4  # legend lines
     fig, axes = _subplots(
         len(panels), 1, figsize=(6.4 + WIDE_LEGEND * wide, 2.4 * len(panels)), sharex=True
     )
@@ -264,7 +268,7 @@ def plot_panels(
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
         if wide:
-            ax.legend(fontsize=6, loc="center left", bbox_to_anchor=(1.01, 0.5))
+            ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
         else:
             ax.legend(fontsize=7)
     top = np.atleast_1d(axes)
