@@ -78,21 +78,24 @@ def balance_states(system: Lti, sweeps: int = 50) -> np.ndarray:
     """
     A2 = system.A**2
     np.fill_diagonal(A2, 0.0)
-    b2, c2 = np.sum(system.B**2, axis=1), np.sum(system.C**2, axis=0)
-    s = np.ones(system.order)
-    square, inverse = s**2, s**-2.0  # kept up to date entry by entry (powers of two: exact)
+    columns, rows = list(A2.T), list(A2)  # views: the very vectors A2[:, i] and A2[i, :]
+    b2 = np.sum(system.B**2, axis=1).tolist()
+    c2 = np.sum(system.C**2, axis=0).tolist()
+    s = [1.0] * system.order  # Python floats: the same IEEE arithmetic, without numpy's
+    square, inverse = np.ones(system.order), np.ones(system.order)  # per-scalar overhead
     for _ in range(sweeps):
         changed = False
         for i in range(system.order):
-            col = square[i] * (A2[:, i] @ inverse + c2[i])  # squared norms in the new
-            row = (A2[i, :] @ square + b2[i]) / square[i]  # coordinates
+            scale = s[i] * s[i]  # squared norms in the new coordinates (powers of two: exact)
+            col = scale * (float(columns[i] @ inverse) + c2[i])
+            row = (float(rows[i] @ square) + b2[i]) / scale
             if col == 0 or row == 0:
                 continue
-            exponent = round(0.25 * np.log2(row / col))  # Python's round: half to even, as np
+            exponent = round(0.25 * float(np.log2(row / col)))  # half to even, as np.round
             if exponent:
                 s[i] *= 2.0**exponent
                 square[i], inverse[i] = s[i] ** 2, s[i] ** -2.0
                 changed = True
         if not changed:
             break
-    return s
+    return np.array(s)
