@@ -76,6 +76,24 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
             item.add_marker(pytest.mark.xdist_group(group))
 
 
+@pytest.fixture(scope="session", autouse=True)
+def single_threaded_blas():
+    """Run every test with BLAS on one thread, as seahinf's design route runs it.
+
+    ``sea_hinf.reproducible`` limits ``design`` alone; the schedule, passive and switching
+    routes ran on every core, where OpenBLAS threads on matrices of tens of states only
+    spin, and with ``make test``'s two workers on two cores oversubscribe them (measured on
+    a loaded machine: ``pipeline.schedule`` of two members 4.2 -> 1.1 s CPU). The libraries
+    are imported first: the limit applies to the BLAS libraries loaded when it is set.
+    """
+    import scipy.linalg  # noqa: F401  (their BLAS libraries, loaded before the limit)
+    import slycot  # noqa: F401
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
+
+
 COMPILER = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
 """The system C compiler the C-header tests use (they are skipped without one)."""
 
