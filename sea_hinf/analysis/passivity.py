@@ -27,6 +27,7 @@ Theory*, SIAM, 1994 (the KYP lemma and its Hamiltonian test). docs/design-note.m
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -234,7 +235,7 @@ def _finite_eigenvalues(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     The same workspace query and call as ``scipy.linalg.eigvals(a, b)`` (the same values),
     without its wrapper's overhead; infinite eigenvalues (``beta = 0``) are dropped.
     """
-    lwork = int(lapack.dggev(a, b, lwork=-1)[-2][0].real)  # scipy's query, as scipy asks it
+    lwork = _ggev_workspace(a.shape[0])
     alphar, alphai, beta, *_, info = lapack.dggev(a, b, compute_vl=0, compute_vr=0, lwork=lwork)
     if info != 0:
         raise np.linalg.LinAlgError(f"generalized eigenvalues (xGGEV) failed: info {info}")
@@ -242,6 +243,17 @@ def _finite_eigenvalues(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     finite = beta != 0
     zeros = alpha[finite] / beta[finite]
     return zeros[np.isfinite(zeros)]
+
+
+@functools.cache
+def _ggev_workspace(n: int) -> int:
+    """xGGEV's optimal workspace for order ``n``: scipy's query, as scipy asks it, once per order.
+
+    LAPACK's DGGEV sizes it from ``n`` and the block sizes of ILAENV alone, never from the
+    matrices, so one query per order gives every call the workspace it had before.
+    """
+    eye = np.eye(n)
+    return int(lapack.dggev(eye, eye, lwork=-1)[-2][0].real)
 
 
 def _real_part(admittance: Lti, omega: np.ndarray) -> np.ndarray:
