@@ -9,7 +9,7 @@ whose import alone took over half a second of every ``seahinf synth`` (benchmark
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cache, cached_property
 
 import numpy as np
 from scipy import linalg
@@ -35,8 +35,7 @@ class Lti:
             ("states", self.states, n),
         ):
             if not names:
-                prefix = {"inputs": "u", "outputs": "y", "states": "x"}[name]
-                object.__setattr__(self, name, tuple(f"{prefix}{i}" for i in range(size)))
+                object.__setattr__(self, name, _default_names(name, size))
             elif len(names) != size:
                 raise ValueError(f"{len(names)} {name} names for {size} {name}")
 
@@ -254,3 +253,11 @@ def connect(blocks: list[Lti], inputs: tuple[str, ...], outputs: tuple[str, ...]
             rows_w[row, inputs.index(name)] = 1.0
     states = tuple(s for b in blocks for s in b.states)
     return Lti(A + B @ Vx, B @ Vw, rows_x, rows_w, tuple(inputs), tuple(outputs), states)
+
+
+@cache
+def _default_names(kind: str, size: int) -> tuple[str, ...]:
+    """``u0, u1, ...`` (inputs), ``y...`` (outputs) or ``x...`` (states): built once per size,
+    since analyses build thousands of small unnamed systems."""
+    prefix = {"inputs": "u", "outputs": "y", "states": "x"}[kind]
+    return tuple(f"{prefix}{i}" for i in range(size))

@@ -36,6 +36,7 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -277,10 +278,16 @@ class _Coupling:
             raise ValueError("F_ext does not accelerate the link (c_v b <= 0): ill posed")
         return coupling
 
+    @cached_property
+    def _link(self) -> tuple[float, np.ndarray]:
+        """``(c_v b, c_v A)``, the same for every environment: computed once per loop."""
+        return self.c_v @ self.b, self.c_v @ self.A
+
     def base(self, mass: float, damping: float) -> tuple[np.ndarray, np.ndarray]:
         """``(A_0, g)``: the loop coupled to mass and damping, and its stiffness input."""
-        g = self.b / (1.0 + mass * (self.c_v @ self.b))
-        return self.A - np.outer(g, mass * (self.c_v @ self.A) + damping * self.c_v), g
+        cv_b, cv_A = self._link
+        g = self.b / (1.0 + mass * cv_b)
+        return self.A - np.outer(g, mass * cv_A + damping * self.c_v), g
 
     def growth_rates(self, mass: float, damping: float, stiffness: np.ndarray) -> np.ndarray:
         """Largest real part of the coupled poles for each stiffness, 1/s."""
@@ -318,7 +325,7 @@ class _Coupling:
             order = np.argsort(stiffness[keep])
             crossings, at = stiffness[keep][order], frequencies[keep][order]
             edges = np.concatenate([[0.0], crossings, [math.inf]])
-            probes = np.array([_probe(lo, hi) for lo, hi in itertools.pairwise(edges)])
+            probes = np.array([_probe(lo, hi) for lo, hi in itertools.pairwise(edges.tolist())])
             found.append((mass, damping, crossings, at, edges, probes))
         rates = self.growth_rates_of([(m, b, probes) for m, b, *_, probes in found])
         return [
@@ -383,7 +390,8 @@ def _unstable_probes(line: StiffnessLine, low: float, high: float) -> np.ndarray
 def _merge(edges: np.ndarray, stable: np.ndarray) -> tuple[tuple[float, float], ...]:
     """The stable intervals between ``edges``, adjacent ones joined (spurious crossings)."""
     intervals: list[tuple[float, float]] = []
-    for (low, high), ok in zip(itertools.pairwise(edges), stable, strict=True):
+    pairs = itertools.pairwise(edges.tolist())  # Python floats: the same values, faster
+    for (low, high), ok in zip(pairs, stable.tolist(), strict=True):
         if not ok:
             continue
         if intervals and intervals[-1][1] == low:
