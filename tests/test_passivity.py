@@ -207,3 +207,17 @@ def test_golden_search_matches_scipy_bounded_minimizer(function, low, high):
                           method="bounded", options={"xatol": 1e-12})  # fmt: skip
     assert np.log(w) == pytest.approx(ref.x, abs=1e-6)
     assert value == pytest.approx(ref.fun, abs=1e-12)
+
+
+@pytest.mark.parametrize("n", [3, 15, 29])  # 29: the pencil of a 14-state loop
+def test_ggev_workspace_depends_on_the_order_alone(n):
+    """The cached xGGEV workspace is what scipy's query gives for any pencil of that order."""
+    from scipy.linalg import lapack
+
+    from sea_hinf.analysis.passivity import _ggev_workspace
+
+    rng = np.random.default_rng(n)
+    for _ in range(3):
+        a = rng.normal(size=(n, n)) * 10.0 ** rng.uniform(-6, 6)
+        b = np.diag((rng.random(n) > 0.3).astype(float))
+        assert _ggev_workspace(n) == int(lapack.dggev(a, b, lwork=-1)[-2][0].real)
