@@ -11,8 +11,6 @@ from functools import cached_property
 
 import numpy as np
 import slycot
-from slycot import _wrapper
-from slycot.exceptions import SlycotArithmeticError, SlycotParameterError
 
 from sea_hinf.errors import InfeasibleError
 from sea_hinf.lti import Lti
@@ -22,6 +20,7 @@ from sea_hinf.spec_fields import STATE_NAMES
 from sea_hinf.synthesis.assumptions import check_assumptions
 from sea_hinf.synthesis.norms import balance_states, hinf_norm
 from sea_hinf.synthesis.records import Attempt, Candidate, CrossCheck, SynthesisResult, Verdict
+from sea_hinf.synthesis.sb10fd import call_sb10fd
 
 RCOND_NAMES = ("control_transformation", "measurement_transformation", "x_riccati", "y_riccati")
 """SB10FD's reciprocal condition estimates, in its order."""
@@ -378,43 +377,6 @@ class _Search:
             f"formulation; certificates tried: {evidence})",
             self.hints.get(code, _NUMERICAL_HINT) if numerical else _INFEASIBLE_HINT,
         )
-
-
-def call_sb10fd(
-    n: int, m: int, p: int, ncon: int, nmeas: int, gamma: float, *matrices: np.ndarray
-) -> tuple[np.ndarray, ...]:
-    """Return ``(Ak, Bk, Ck, Dk, rcond)`` of SLICOT SB10FD, as ``slycot.sb10fd`` does.
-
-    SB10FD: P. Hr. Petkov, D.-W. Gu, M. M. Konstantinov, "Fortran 77 routines for Hinf and
-    H2 design of continuous-time linear control systems", Rep. 98-14, Department of
-    Engineering, Leicester University, 1998 (the formulas of K. Glover, J. C. Doyle, Systems &
-    Control Letters 11:167-172, 1988). The same compiled routine, arguments and workspace
-    (slycot's default size, tolerance 0) as ``slycot.sb10fd``, hence the same bits; only the
-    refusal is cheaper: ``slycot.sb10fd`` parses its whole docstring to word the exception of
-    every refused gamma, and about half the gammas of a search are refused. Go back to
-    ``slycot.sb10fd`` if a slycot release changes its wrapper's signature.
-
-    Raises
-    ------
-    slycot.exceptions.SlycotArithmeticError
-        SB10FD refused (``info`` > 0, see :data:`_SB10FD_INFO`).
-    slycot.exceptions.SlycotParameterError
-        An argument was illegal (``info`` < 0): a bug here, not a refusal.
-    """
-    q = max(m - ncon, ncon, p - nmeas, nmeas)  # slycot's default ("good performance") size
-    ldwork = 2 * q * (3 * q + 2 * n) + max(
-        1, (n + q) * (n + q + 6), q * (1 + max(n, q, 5) + 1),
-        2 * n * (n + 2 * q) + max(
-            1, 4 * q * q + max(2 * q, 3 * n * n + max(2 * n * q, 10 * n * n + 12 * n + 5)),
-            q * (3 * n + 3 * q + max(2 * n, 4 * q + max(n, q))),
-        ),
-    )  # fmt: skip
-    *out, info = _wrapper.sb10fd(n, m, p, ncon, nmeas, gamma, *matrices, 0.0, ldwork)
-    if info > 0:
-        raise SlycotArithmeticError(_SB10FD_INFO.get(info, f"SB10FD INFO={info}"), info)
-    if info < 0:
-        raise SlycotParameterError(f"SB10FD: argument {-info} had an illegal value", info)
-    return tuple(out)
 
 
 def _formulations(plant: GeneralizedPlant) -> list[tuple[str, Lti, np.ndarray]]:
