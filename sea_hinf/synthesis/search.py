@@ -20,6 +20,7 @@ from sea_hinf.spec_fields import STATE_NAMES
 from sea_hinf.synthesis.assumptions import check_assumptions
 from sea_hinf.synthesis.norms import balance_states, hinf_norm
 from sea_hinf.synthesis.records import Attempt, Candidate, CrossCheck, SynthesisResult, Verdict
+from sea_hinf.synthesis.sb10fd import call_sb10fd
 
 RCOND_NAMES = ("control_transformation", "measurement_transformation", "x_riccati", "y_riccati")
 """SB10FD's reciprocal condition estimates, in its order."""
@@ -267,7 +268,7 @@ class _Search:
         """Return ``(Ak, Bk, Ck, Dk, rcond)`` of SB10FD at ``gamma`` (raises SlycotError)."""
         plant = self.plant
         n, m, p = scaled.order, scaled.B.shape[1], scaled.C.shape[0]
-        Ak, Bk, Ck, Dk, rcond = slycot.sb10fd(
+        Ak, Bk, Ck, Dk, rcond = call_sb10fd(
             n, m, p, plant.n_control, plant.n_measurements, gamma,
             scaled.A, scaled.B, scaled.C, scaled.D,
         )  # fmt: skip
