@@ -239,6 +239,7 @@ def design_baseline(spec: Spec) -> BaselineDesign:
     return BaselineDesign(gains, controller, evaluation)
 
 
+@single_threaded_blas
 def compare(spec: Spec, passive: bool = False) -> Comparison:
     """Design the H-infinity controller and the baseline of one spec; neither stops the other.
 
@@ -324,6 +325,7 @@ def write_design(design: Design, out_root: Path, force: bool = False, plots: boo
     return folder
 
 
+@single_threaded_blas
 def sweep(
     spec: Spec, grid: Mapping[str, Sequence[float]], max_error: float = DEFAULT_MAX_ERROR
 ) -> SweepResult:
@@ -387,6 +389,7 @@ DEFAULT_SCHEDULE_RATE_HZ = 10_000.0
 """Rate of ``schedule.h`` when the spec gives no ``implementation.control_rate_hz``."""
 
 
+@single_threaded_blas
 def schedule(spec: Spec, parameter: str, values: Sequence[float]) -> ScheduleDesign:
     """Design the scheduled family over ``target.<parameter>`` (``seahinf schedule``).
 
