@@ -258,9 +258,11 @@ def _design_with(
         if not evaluation.loop.is_stable():  # rounding: the parametrization is stable
             raise InfeasibleError("the realized loop is unstable (rounding)", "")
         passivity = assess_passivity(evaluation.loop)
-        coupled = assess_coupled_stability(evaluation.loop, environment)
-        if coupled.stable and (passivity.passive or mode == "coupled"):
-            break
+        coupled = None  # the class test costs 5 to 10 passivity tests: only when it decides
+        if passivity.passive or mode == "coupled":
+            coupled = assess_coupled_stability(evaluation.loop, environment)
+            if coupled.stable:
+                break
         cuts = _cuts(evaluation.loop, passivity, coupled, limit)
         if np.all(np.isin(cuts, passive)):  # the dips sit on the grid: ask for more margin
             problem.margin = MARGIN_GROWTH * max(problem.margin, DEFAULT_MARGIN)
@@ -313,7 +315,7 @@ def _with_sensors(spec: Spec, sensors: Sequence[str]) -> Spec:
 
 
 def _cuts(
-    loop: Lti, passivity: PassivityResult, coupled: CoupledStability, top: float
+    loop: Lti, passivity: PassivityResult, coupled: CoupledStability | None, top: float
 ) -> np.ndarray:
     """Frequencies to add to the passivity grid: where an exact test found it broken.
 
@@ -324,8 +326,10 @@ def _cuts(
     ``Re Y / |Y|`` below the exact test's tolerance are added with their neighbours (the
     test's own points only mark where to look).
     """
-    stiffest = coupled.environment.stiffness[1]
-    lines = [ln.frequency for ln in coupled.lines if ln.limit <= stiffest and ln.frequency > 0]
+    lines = []
+    if coupled is not None:  # not run while the positive-real test fails
+        stiffest = coupled.environment.stiffness[1]
+        lines = [ln.frequency for ln in coupled.lines if ln.limit <= stiffest and ln.frequency > 0]
     points = [np.array(lines) * f for f in (0.97, 1.0, 1.03)]
     if not passivity.passive and (not lines or np.isinf(top)):
         admittance = driving_point_admittance(loop)

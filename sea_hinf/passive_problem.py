@@ -30,7 +30,13 @@ from sea_hinf.spec import Spec
 from sea_hinf.youla import AffineMaps, Observer, build_affine_maps
 
 TIME_SAMPLES = 1201
-"""Points of the step's time grid (over ``simulation.duration``)."""
+"""Points of the step's simulated time grid (over ``simulation.duration``)."""
+STEP_ROWS = 200
+"""Of those, the times the step's error and force rows are written at: geometrically spaced
+(dense in the first milliseconds, where the transient and the force peak are, sparse in
+the tail). The rows are most of the program: all 1201 took 2.5 s a solve at k_des 3000 N/m,
+these (134 distinct) 0.4 s for the same optimum to 4 digits; the exact evaluation of the
+realized loop on the spec's own grid decides the figure that is reported."""
 PASSIVITY_TOLERANCE = 1e-10
 """Rounding allowance of the grid rows, relative to |Y| (a tenth of the exact test's)."""
 WHITENING_CUTOFF = 1e-12
@@ -75,8 +81,9 @@ class Problem:
             time_grid = np.linspace(0.0, settings.duration, TIME_SAMPLES)
             q_des = _desired_step(desired, time_grid) * settings.step
             deflection = abs(float(desired.dc_gain()[0, 0]) * settings.step)
-            rows = np.concatenate([offset[:, 0] - q_des, offset[:, 1]])
-            terms_t = np.concatenate([responses[:, :, 0], responses[:, :, 1]], axis=1)
+            kept = step_rows(TIME_SAMPLES, STEP_ROWS)
+            rows = np.concatenate([offset[kept, 0] - q_des[kept], offset[kept, 1]])
+            terms_t = np.concatenate([responses[:, kept, 0], responses[:, kept, 1]], axis=1)
             step = (rows, terms_t.T * scale, deflection)
         return cls(
             spec,
@@ -169,8 +176,11 @@ def solve_cones(
     A = np.vstack([a for a, _ in blocks] + [a for a, _, _, _ in cones])
     b = np.concatenate([v for _, v in blocks] + [v for _, v, _, _ in cones])
     # Whiten the coefficients (q = T p with A_q T orthonormal): the basis' responses are
-    # nearly collinear, and without this Clarabel stalled on the noise-free problem.
-    _, sigma, vt = linalg.svd(A[:, :-extra], full_matrices=False, lapack_driver="gesvd")
+    # nearly collinear, and without this Clarabel stalled on the noise-free problem. The SVD
+    # of the small triangular factor has the same singular values and vectors as that of
+    # the tall matrix, at a fraction of the cost (0.7 s of each round before).
+    triangular = np.linalg.qr(A[:, :-extra], mode="r")
+    _, sigma, vt = linalg.svd(triangular, lapack_driver="gesvd")
     keep = sigma > WHITENING_CUTOFF * sigma[0]
     T = vt[keep].T / sigma[keep]
     A = np.hstack([A[:, :-extra] @ T, A[:, -extra:]])
@@ -202,6 +212,11 @@ def _reference_dissipation(spec: Spec, omega: np.ndarray) -> np.ndarray:
     desired = build_desired(spec).freqresp(omega)[:, 0, 0] * 1j * omega
     sea = build_sea(spec.sea).select(outputs=["link_velocity"], inputs=["F_ext"])
     return np.minimum(desired.real, sea.freqresp(omega)[:, 0, 0].real)
+
+
+def step_rows(samples: int, count: int) -> np.ndarray:
+    """Indices of ``count`` (about) geometrically spaced times of a ``samples``-point grid."""
+    return np.unique(np.concatenate([[0], np.geomspace(1, samples - 1, count).round()])).astype(int)
 
 
 def _desired_step(desired: Lti, time_grid: np.ndarray) -> np.ndarray:
