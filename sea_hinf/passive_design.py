@@ -89,6 +89,9 @@ and 13.0 and step error 54 %, 58 % and 62 % with shares 1e-3, 1e-2 and 1 at k_de
 MARGIN_GROWTH = 10.0
 """When the exact test fails only at frequencies already on the grid (the grid rows' rounding
 allowance let a dip through), the margin grows by this factor for the next round."""
+FORCE_TOLERANCE = 1e-3
+"""Step objective: share by which the exact peak force may exceed ``max_force`` (the rows
+bound it on samples only; a larger peak tightens them, see ``Problem.cut_force``)."""
 CUT_FLOOR, CUT_CEILING = 1e-4, 1e8
 """Range, rad/s, in which a negative band is scanned for cutting planes."""
 CUT_POINTS_PER_DECADE = 60
@@ -257,6 +260,10 @@ def _design_with(
         evaluation = evaluate_controller(sensed, controller, sensors)
         if not evaluation.loop.is_stable():  # rounding: the parametrization is stable
             raise InfeasibleError("the realized loop is unstable (rounding)", "")
+        peak = evaluation.metrics.peak_force
+        if objective == "step" and peak > (1.0 + FORCE_TOLERANCE) * sensed.sea.max_force:
+            problem.cut_force(coefficients, peak)
+            continue
         passivity = assess_passivity(evaluation.loop)
         coupled = None  # the class test costs 5 to 10 passivity tests: only when it decides
         if passivity.passive or mode == "coupled":

@@ -61,6 +61,8 @@ class Problem:
     step: tuple[np.ndarray, np.ndarray, float] | None
     performance: tuple[str, ...]
     exogenous: tuple[str, ...]
+    times: np.ndarray | None = None
+    force_limit: float = 0.0
 
     @classmethod
     def build(
@@ -81,10 +83,8 @@ class Problem:
             time_grid = np.linspace(0.0, settings.duration, TIME_SAMPLES)
             q_des = _desired_step(desired, time_grid) * settings.step
             deflection = abs(float(desired.dc_gain()[0, 0]) * settings.step)
-            kept = step_rows(TIME_SAMPLES, STEP_ROWS)
-            rows = np.concatenate([offset[kept, 0] - q_des[kept], offset[kept, 1]])
-            terms_t = np.concatenate([responses[:, kept, 0], responses[:, kept, 1]], axis=1)
-            step = (rows, terms_t.T * scale, deflection)
+            rows = np.stack([offset[:, 0] - q_des, offset[:, 1]])  # (2, n_t): error, force
+            step = (rows, responses.transpose(2, 1, 0) * scale, deflection)  # (2, n_t, n_q)
         return cls(
             spec,
             weighted,
@@ -95,7 +95,21 @@ class Problem:
             step,
             plant.performance,
             plant.exogenous,
+            step_rows(TIME_SAMPLES, STEP_ROWS),
+            spec.sea.max_force,
         )
+
+    def cut_force(self, coefficients: np.ndarray, peak: float) -> None:
+        """Tighten the step's force rows after the realized loop's exact peak ``peak`` > limit.
+
+        The sampled times where ``|u|`` exceeds the limit join the rows, and the rows' limit
+        shrinks by ``max_force / peak``, for a peak between the simulated samples (seen at
+        k_des 3000 N/m in coupled mode: 22.96 N against 22 N with all 1201 samples as rows).
+        """
+        rows, terms, _ = self.step
+        force = rows[1] + terms[1] @ (coefficients / self.scale)
+        self.times = np.union1d(self.times, np.flatnonzero(np.abs(force) > self.force_limit))
+        self.force_limit *= self.spec.sea.max_force / peak
 
     def solve(self, omega: np.ndarray, passive: np.ndarray) -> tuple[np.ndarray, float]:
         """Return the coefficients solving the program, and the solver's seconds.
@@ -129,17 +143,17 @@ class Problem:
         cones = [(soc.reshape(-1, n + extra), soc_b.ravel(), len(grid), h.shape[1] + 1)]
         cost = (1.0,)
         if self.objective == "step":
-            rows, terms_t, deflection = self.step
-            half = len(rows) // 2
-            error = _pad(terms_t[:half] / deflection, extra)
+            rows, terms, deflection = self.step
+            rows, terms = rows[:, self.times], terms[:, self.times]
+            error = _pad(terms[0] / deflection, extra)
             error[:, -1] = -1.0
-            flipped = _pad(-terms_t[:half] / deflection, extra)
+            flipped = _pad(-terms[0] / deflection, extra)
             flipped[:, -1] = -1.0
-            force = _pad(terms_t[half:] / self.spec.sea.max_force, extra)
-            limit = rows[half:] / self.spec.sea.max_force
+            force = _pad(terms[1] / self.force_limit, extra)
+            limit = rows[1] / self.force_limit
             blocks += [
-                (error, -rows[:half] / deflection),  # error <= t_s
-                (flipped, rows[:half] / deflection),  # -error <= t_s
+                (error, -rows[0] / deflection),  # error <= t_s
+                (flipped, rows[0] / deflection),  # -error <= t_s
                 (force, 1.0 - limit),  # |u| <= max_force
                 (-force, 1.0 + limit),
             ]
@@ -208,10 +222,16 @@ def solve_cones(
 
 
 def _reference_dissipation(spec: Spec, omega: np.ndarray) -> np.ndarray:
-    """``min(Re Y_des, Re Y_open)``: the target's and the uncontrolled SEA's ``Re Y(jw)``."""
-    desired = build_desired(spec).freqresp(omega)[:, 0, 0] * 1j * omega
+    """``min(Re Y_des, Re Y_open)``: the target's and the uncontrolled SEA's ``Re Y(jw)``.
+
+    Where the target itself is not passive (``Re Y_des < 0``: a third-order ``P_des`` of
+    relative degree 3 above 253 rad/s in ``specs/k3000-third-order.yaml``) the SEA's alone:
+    a negative floor let the grid rows ask for ``Re Y < 0``, and the cuts never settled.
+    """
+    desired = (build_desired(spec).freqresp(omega)[:, 0, 0] * 1j * omega).real
     sea = build_sea(spec.sea).select(outputs=["link_velocity"], inputs=["F_ext"])
-    return np.minimum(desired.real, sea.freqresp(omega)[:, 0, 0].real)
+    open_loop = sea.freqresp(omega)[:, 0, 0].real
+    return np.where(desired > 0.0, np.minimum(desired, open_loop), open_loop)
 
 
 def step_rows(samples: int, count: int) -> np.ndarray:
