@@ -274,7 +274,6 @@ def _design_with(
         if np.all(np.isin(cuts, passive)):  # the dips sit on the grid: ask for more margin
             problem.margin = MARGIN_GROWTH * max(problem.margin, DEFAULT_MARGIN)
         passive = np.union1d(passive, cuts)
-        omega = np.union1d(omega, cuts) if mode == "passive" else omega
     else:
         raise InfeasibleError(f"the exact test still fails after {max_rounds} rounds", "")
     closed = build_generalized_plant(sensed).close(controller)

@@ -11,7 +11,7 @@ own sparse interface, imported only when a design is solved.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import linalg
@@ -63,6 +63,7 @@ class Problem:
     exogenous: tuple[str, ...]
     times: np.ndarray | None = None
     force_limit: float = 0.0
+    cones: dict = field(default_factory=dict)
 
     @classmethod
     def build(
@@ -122,7 +123,6 @@ class Problem:
         form ``A x + s = b``, ``s`` in a product of cones (non-negative orthant for the linear
         rows, one second-order cone per frequency for the weighted norm).
         """
-        n = len(self.scale)
         extra = 1 if self.objective == "weighted" else 2
         offset, terms = self.physical.freqresp(passive, ["link_velocity"], ["F_ext"])
         floor = self.margin * _reference_dissipation(self.spec, passive)
@@ -131,16 +131,9 @@ class Problem:
         bound = offset[:, 0, 0].real - floor + PASSIVITY_TOLERANCE * size
         blocks = [(_pad(-real / size[:, None], extra), bound / size)]  # non-negative cone
         grid = omega if self.objective == "weighted" else omega[::STEP_REGULARIZATION_STRIDE]
-        z0, zt = self.weighted.freqresp(grid, self.performance, self.exogenous)
-        flat0 = z0.reshape(len(grid), -1)
-        flat = zt.reshape(n, len(grid), -1) * self.scale[:, None, None]
-        G = np.concatenate([flat.real, flat.imag], axis=2).transpose(1, 2, 0)  # (w, r, n)
-        h = np.concatenate([flat0.real, flat0.imag], axis=1)  # (w, r)
-        top = np.zeros((len(grid), 1, n + extra))
-        top[:, 0, n] = -1.0  # ||h + G p|| <= t_w
-        soc = np.concatenate([top, -np.concatenate([G, np.zeros((*G.shape[:2], extra))], 2)], 1)
-        soc_b = np.concatenate([np.zeros((len(grid), 1)), h], axis=1)
-        cones = [(soc.reshape(-1, n + extra), soc_b.ravel(), len(grid), h.shape[1] + 1)]
+        if grid.tobytes() not in self.cones:  # the objective's grid is the same every round
+            self.cones = {grid.tobytes(): self._cones(grid, extra)}
+        cones, factor = self.cones[grid.tobytes()]
         cost = (1.0,)
         if self.objective == "step":
             rows, terms, deflection = self.step
@@ -160,8 +153,24 @@ class Problem:
             cost = (STEP_REGULARIZATION, 1.0)
         # a stalled iterate is kept: the exact tests, not the solver, decide (near the spring
         # Clarabel stalled on the step's linear rows at k_des 4500 N/m)
-        coefficients, seconds = solve_cones(blocks, cones, cost, stalled=True)
+        coefficients, seconds = solve_cones(blocks, cones, cost, stalled=True, factor=factor)
         return coefficients * self.scale, seconds
+
+    def _cones(self, grid: np.ndarray, extra: int) -> tuple[list, np.ndarray]:
+        """The matching cones ``||h + G p|| <= t_w`` on ``grid``, and their triangular factor."""
+        n = len(self.scale)
+        z0, zt = self.weighted.freqresp(grid, self.performance, self.exogenous)
+        flat0 = z0.reshape(len(grid), -1)
+        flat = zt.reshape(n, len(grid), -1) * self.scale[:, None, None]
+        G = np.concatenate([flat.real, flat.imag], axis=2).transpose(1, 2, 0)  # (w, r, n)
+        h = np.concatenate([flat0.real, flat0.imag], axis=1)  # (w, r)
+        top = np.zeros((len(grid), 1, n + extra))
+        top[:, 0, n] = -1.0
+        soc = np.concatenate([top, -np.concatenate([G, np.zeros((*G.shape[:2], extra))], 2)], 1)
+        soc_b = np.concatenate([np.zeros((len(grid), 1)), h], axis=1)
+        rows = soc.reshape(-1, n + extra)
+        factor = np.linalg.qr(rows[:, :n], mode="r")
+        return [(rows, soc_b.ravel(), len(grid), h.shape[1] + 1)], factor
 
 
 def _pad(rows: np.ndarray, extra: int) -> np.ndarray:
@@ -174,6 +183,7 @@ def solve_cones(
     cones: Sequence[tuple[np.ndarray, np.ndarray, int, int]],
     cost: Sequence[float] = (1.0,),
     stalled: bool = False,
+    factor: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float]:
     """Minimize ``cost`` over the last variables subject to linear rows and second-order cones.
 
@@ -182,6 +192,8 @@ def solve_cones(
     the coefficients, the last ``len(cost)`` the epigraph variables. Returns the coefficients
     and the solver's seconds. ``stalled``: also accept the iterate Clarabel stopped at for
     lack of progress (not proven optimal), for callers that verify the result exactly anyway.
+    ``factor``: the triangular QR factor of the cones' coefficient columns, from a caller that
+    solves the same cones again with other linear rows (it saves the QR of the tall part).
     """
     import clarabel  # the optional dependency: loaded only when a design is solved
     from scipy import sparse
@@ -193,7 +205,9 @@ def solve_cones(
     # nearly collinear, and without this Clarabel stalled on the noise-free problem. The SVD
     # of the small triangular factor has the same singular values and vectors as that of
     # the tall matrix, at a fraction of the cost (0.7 s of each round before).
-    triangular = np.linalg.qr(A[:, :-extra], mode="r")
+    rows = len(b) - sum(len(v) for _, v, _, _ in cones) if factor is not None else len(b)
+    stacked = A[:rows, :-extra] if factor is None else np.vstack([factor, A[:rows, :-extra]])
+    triangular = np.linalg.qr(stacked, mode="r")
     _, sigma, vt = linalg.svd(triangular, lapack_driver="gesvd")
     keep = sigma > WHITENING_CUTOFF * sigma[0]
     T = vt[keep].T / sigma[keep]
