@@ -208,11 +208,30 @@ class AffineMaps:
         offset = simulate_step(self.offset.select(list(outputs), [source]), settings)
         left = self.to_outputs.select(outputs=list(outputs))
         right = self.innovation.select(inputs=[source])
-        terms = [
-            simulate_step(connect([right, q, left], (source,), tuple(outputs)), settings).outputs
-            for q in self.basis
-        ]
+        terms = [simulate_step(_cascade(right, q, left), settings).outputs for q in self.basis]
         return offset.outputs, np.stack(terms)
+
+
+def _cascade(*blocks: Lti) -> Lti:
+    """Return ``blocks[-1] ... blocks[0]`` in series (each one's outputs feed the next's inputs).
+
+    Written out rather than through :func:`sea_hinf.lti.connect`: the product has no
+    algebraic loop, and a seed with a large feedthrough (the baseline's filtered velocity
+    gain, 1e4 N/m and more) made ``connect``'s loop test report one.
+    """
+    system = blocks[0]
+    for block in blocks[1:]:
+        block = block.select(inputs=list(system.outputs))
+        n, m = system.order, block.order
+        system = Lti(
+            np.block([[system.A, np.zeros((n, m))], [block.B @ system.C, block.A]]),
+            np.vstack([system.B, block.B @ system.D]),
+            np.hstack([block.D @ system.C, block.C]),
+            block.D @ system.D,
+            system.inputs,
+            block.outputs,
+        )
+    return system
 
 
 def respond(system: Lti, omega: np.ndarray) -> np.ndarray:
