@@ -209,17 +209,20 @@ def design_passive(
         raise ValueError(f"mode must be one of {MODES} and objective one of {OBJECTIVES}")
     start = time.perf_counter()
     sensed = spec if sensors is None else _with_sensors(spec, sensors)
-    seeds = (*seeds, *_baseline_seed(sensed))
+    baseline, exact = _baseline_seed(sensed)
+    seeds = (*seeds, *baseline) if exact else tuple(seeds)
     sizes = (disturbance,) if disturbance else [d * spec.sea.max_force for d in DISTURBANCES]
     reasons = []
     for attempt in (mode, "passive") if mode == "coupled" else (mode,):
         for size in sizes:
+            arguments = (sensed, attempt, objective, poles, grid, seeds, margin, max_rounds, size)
             try:
-                design = _design_with(sensed, attempt, objective, poles, grid, seeds, margin,
-                                      max_rounds, size)  # fmt: skip
+                design = _design_with(*arguments)
             except InfeasibleError as error:
                 reasons.append(f"{attempt}, observer disturbance {size:.3g}: {error.args[0]}")
                 continue
+            if baseline and not exact and objective == "step":
+                design = _reseeded(design, arguments, baseline)
             return replace(design, mode=mode, total_time=time.perf_counter() - start)
     raise InfeasibleError(
         f"no {mode} design passed the exact tests ({'; '.join(reasons)})",
@@ -274,7 +277,9 @@ def _design_with(
             if coupled.stable:
                 break
         cuts = _cuts(evaluation.loop, passivity, coupled, limit)
-        if np.all(np.isin(cuts, passive)):  # the dips sit on the grid: ask for more margin
+        # the dips sit on the grid, or the port is positive real but lossless where a wall of
+        # the class resonates with it (an undamped coupled pole): ask for more margin
+        if np.all(np.isin(cuts, passive)) or passivity.passive:
             problem.margin = MARGIN_GROWTH * max(problem.margin, DEFAULT_MARGIN)
         passive = np.union1d(passive, cuts)
     else:
@@ -299,7 +304,26 @@ def _design_with(
     )
 
 
-def _baseline_seed(spec: Spec) -> tuple[Lti, ...]:
+def _reseeded(design: PassiveDesign, arguments: tuple, baseline: tuple[Lti, ...]) -> PassiveDesign:
+    """The step design again with the filtered baseline seed, when the baseline tracks better.
+
+    Not in the first search: at k_des 300 N/m the seed's fast filter kept the cutting planes
+    from settling (10 rounds), while without it the design beats the baseline anyway; at
+    4500 the seed takes the step error from 95.1 % to 88.6 % (the baseline's: 89.3 %).
+    """
+    sensed, mode, objective, poles, grid, seeds, margin, max_rounds, size = arguments
+    error = design.evaluation.metrics.max_tracking_error
+    if error <= evaluate_controller(sensed, baseline[0]).metrics.max_tracking_error:
+        return design
+    try:
+        again = _design_with(sensed, mode, objective, poles, grid, (*seeds, *baseline), margin,
+                             max_rounds, size)  # fmt: skip
+    except InfeasibleError:
+        return design
+    return again if again.evaluation.metrics.max_tracking_error < error else design
+
+
+def _baseline_seed(spec: Spec) -> tuple[tuple[Lti, ...], bool]:
     """The passivity-based baseline on the spec's sensors, when they can realize it.
 
     The baseline is a state feedback ``u = k_p x + k_v x'`` (positions and velocities). Its
@@ -307,28 +331,29 @@ def _baseline_seed(spec: Spec) -> tuple[Lti, ...]:
     the sensed positions filtered at :data:`DERIVATIVE_POLE` (``a s / (s + a)``), unless a
     velocity is measured. The seed is left out when the sensors span neither, or when the
     filtered controller does not stabilize the SEA (its Youla parameter would be unstable).
+    Returns the seed (or none) and whether it is the baseline exactly.
     """
     try:
         baseline = build_baseline(compute_gains(spec), spec.sea.spring_stiffness)
     except BaselineUnavailableError:
-        return ()
+        return (), False
     names = tuple(f"y_{n}" for n in spec.weights.sense_names())
     C2 = spec.weights.sense_matrix()
     state = baseline.D @ np.array([SIGNAL_ROWS[n[2:]] for n in baseline.inputs])  # (1, 4)
     static = _span(C2, state)
     if static is not None:
         return (Lti(np.zeros((0, 0)), np.zeros((0, len(names))), np.zeros((1, 0)), static,
-                    names, ("u",)),)  # fmt: skip
+                    names, ("u",)),), True  # fmt: skip
     positions = state * np.array([1.0, 0.0, 1.0, 0.0])
     rates = _span(C2, (state * np.array([0.0, 1.0, 0.0, 1.0]))[:, [1, 0, 3, 2]])
     fixed = _span(C2, positions)
     if rates is None or fixed is None:
-        return ()
+        return (), False
     a = DERIVATIVE_POLE
     seed = Lti(-a * np.eye(1), a * rates, -a * np.eye(1), fixed + a * rates, names, ("u",))
     if not close_physical_loop(spec, seed).is_stable():
-        return ()
-    return (seed,)
+        return (), False
+    return (seed,), False
 
 
 def _span(rows: np.ndarray, target: np.ndarray) -> np.ndarray | None:

@@ -245,7 +245,7 @@ def _reference_dissipation(spec: Spec, omega: np.ndarray) -> np.ndarray:
     desired = (build_desired(spec).freqresp(omega)[:, 0, 0] * 1j * omega).real
     sea = build_sea(spec.sea).select(outputs=["link_velocity"], inputs=["F_ext"])
     open_loop = sea.freqresp(omega)[:, 0, 0].real
-    return np.where(desired > 0.0, np.minimum(desired, open_loop), open_loop)
+    return np.maximum(np.where(desired > 0.0, np.minimum(desired, open_loop), open_loop), 0.0)
 
 
 def step_rows(samples: int, count: int) -> np.ndarray:

@@ -4,13 +4,24 @@ from __future__ import annotations
 
 from functools import cache
 
+import numpy as np
 import pytest
+from scipy import linalg, signal
 
 from sea_hinf.baseline import BASELINE_SENSORS, build_baseline, compute_gains
 from sea_hinf.loading import load_spec
 from sea_hinf.loop import evaluate_controller
-from sea_hinf.passive_design import DISTURBANCES, PassiveDesign, design_passive
-from sea_hinf.plant import build_generalized_plant
+from sea_hinf.passive_design import (
+    DISTURBANCES,
+    FORCE_TOLERANCE,
+    PassiveDesign,
+    _baseline_seed,
+    design_passive,
+)
+from sea_hinf.passive_problem import _reference_dissipation
+from sea_hinf.plant import build_generalized_plant, build_sea
+from sea_hinf.spec import Spec
+from sea_hinf.spec_fields import SIGNAL_ROWS
 from sea_hinf.synthesis import hinf_norm
 from tests.conftest import SPECS, paper_spec, spec_with
 
@@ -56,8 +67,70 @@ def assert_verified(design: PassiveDesign) -> None:
         assert design.passivity.passive and design.passivity.stable
 
 
+def closed_by_hand(spec: Spec, design: PassiveDesign) -> dict[str, float]:
+    """An oracle independent of the design's own evaluation: the loop closed by hand.
+
+    The SEA's matrices closed by ``u = K y`` from the controller's matrices, the step
+    simulated by scipy's ``lsim`` on a 10 us grid against ``P_des`` from its polynomials, the
+    admittance's ``Re Y / |Y|`` on 20001 frequencies from the modal form.
+    """
+    K, sea = design.controller, build_sea(spec.sea)
+    A, Bu, Bf = sea.A, sea.B[:, :1], sea.B[:, 1:]
+    C2 = np.array([SIGNAL_ROWS[name[2:]] for name in K.inputs])
+    Acl = np.block([[A + Bu @ K.D @ C2, Bu @ K.C], [K.B @ C2, K.A]])
+    Bcl = np.vstack([Bf, np.zeros((K.order, 1))])
+    rows = np.zeros((3, len(Acl)))
+    rows[0, 2], rows[2, 3] = 1.0, 1.0  # q, q'
+    rows[1] = np.hstack([K.D @ C2, K.C])  # u
+    t = np.linspace(0.0, spec.simulation.duration, int(spec.simulation.duration / 1e-5) + 1)
+    force = spec.simulation.step * np.ones_like(t)
+    _, y, _ = signal.lsim((Acl, Bcl, rows, np.zeros((3, 1))), force, t)
+    num, den = spec.target.transfer_function().coefficients()
+    _, q_des, _ = signal.lsim((num, den), force, t)
+    poles, modes = linalg.eig(Acl)
+    w = np.geomspace(1e-2, 1e7, 20001)
+    left, right = rows[2] @ modes, linalg.solve(modes, Bcl)[:, 0]
+    Y = (left * right / (1j * w[:, None] - poles)).sum(axis=1)
+    return {
+        "error": np.max(np.abs(y[:, 0] - q_des)) / abs(force[0] * num[-1] / den[-1]),
+        "peak_force": np.max(np.abs(y[:, 1])),
+        "growth": poles.real.max(),
+        "dissipation": np.min(Y.real / np.abs(Y)),
+    }
+
+
+def assert_agrees_with_the_hand_closed_loop(spec: Spec, design: PassiveDesign) -> None:
+    oracle = closed_by_hand(spec, design)
+    assert oracle["growth"] < 0.0 and oracle["dissipation"] > -1e-9
+    assert oracle["peak_force"] <= spec.sea.max_force * (1.0 + FORCE_TOLERANCE)
+    metrics = design.evaluation.metrics
+    assert oracle["error"] == pytest.approx(metrics.max_tracking_error, rel=1e-2)
+    assert oracle["peak_force"] == pytest.approx(metrics.peak_force, rel=1e-3)
+
+
 def test_passive_design_passes_the_exact_positive_real_test():
     assert_verified(passive_design(300))
+
+
+def test_passive_design_agrees_with_the_loop_closed_by_hand():
+    assert_agrees_with_the_hand_closed_loop(paper_spec(300), passive_design(300))
+
+
+def test_passivity_floor_is_never_negative():
+    """A target that is not passive itself (third order: Re Y_des < 0 above 253 rad/s) gave a
+    negative floor, the grid rows asked for Re Y < 0 and the cuts never settled."""
+    spec = load_spec(SPECS / "k3000-third-order.yaml")
+    assert np.all(_reference_dissipation(spec, np.geomspace(1e-3, 1e6, 400)) >= 0.0)
+
+
+@pytest.mark.parametrize("k_des", [300, 4500])
+def test_baseline_is_seeded_on_the_papers_position_sensors(k_des):
+    """The baseline measures the motor velocity; on positions its seed differentiates them."""
+    spec = paper_spec(k_des)
+    (seed,), exact = _baseline_seed(spec)
+    assert not exact
+    error = evaluate_controller(spec, seed).metrics.max_tracking_error
+    assert error == pytest.approx(baseline_figures(k_des)[1], rel=5e-2)  # the filter: 3 %
 
 
 def test_step_objective_beats_the_baseline_step_error():
@@ -108,7 +181,7 @@ def test_weighted_objective_is_never_worse_than_the_baseline(k_des):
 
 
 @pytest.mark.oracle
-@pytest.mark.parametrize("k_des", [300, 3000])
+@pytest.mark.parametrize("k_des", [300, 3000, 4500])
 def test_step_objective_reaches_the_baseline_step_error(k_des):
     design = design_passive(paper_spec(k_des), objective="step")
     assert_verified(design)
@@ -123,3 +196,19 @@ def test_with_the_baselines_sensors_the_weighted_norm_is_never_worse(k_des):
     design = design_passive(spec)
     assert_verified(design)
     assert design.weighted_norm <= baseline_figures(k_des)[0] * (1 + 1e-6)
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize(
+    ("k_des", "mode", "damping"),
+    [(3000, "coupled", 0.0), (3000, "passive", 10.0), (3000, "passive", 40.0)],
+)
+def test_step_designs_agree_with_the_loop_closed_by_hand(k_des, mode, damping):
+    """The coupled step design at k_des 3000 peaked at 22.96 N against max_force 22 N; with
+    spring damping the step errors (0.023 % and 0.0016 %) are real, not a metric artefact."""
+    data = paper_spec(k_des).model_dump()
+    data["actuator"]["spring_damping"] = damping
+    spec = Spec.model_validate(data)
+    design = design_passive(spec, mode=mode, objective="step")
+    assert_verified(design)
+    assert_agrees_with_the_hand_closed_loop(spec, design)
