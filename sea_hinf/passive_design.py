@@ -99,6 +99,8 @@ CUT_FLOOR, CUT_CEILING = 1e-4, 1e8
 """Range, rad/s, in which a negative band is scanned for cutting planes."""
 CUT_POINTS_PER_DECADE = 60
 CUT_NEIGHBOURS = (0.99, 1.0, 1.01)
+DIP_SCAN = (1e-2, 1e7, 4001)
+"""The dense sample of ``Re Y`` each round: lowest, highest rad/s and points (444 a decade)."""
 """Each dip found is added with these multiples of its frequency."""
 
 
@@ -270,6 +272,10 @@ def _design_with(
         if objective == "step" and peak > (1.0 + FORCE_TOLERANCE) * sensed.sea.max_force:
             problem.cut_force(coefficients, peak)
             continue
+        dips = _sampled_dips(evaluation.loop) if mode == "passive" else np.zeros(0)
+        if dips.size:  # a dense sample first: cheaper, and it catches what the exact test missed
+            passive = np.union1d(passive, np.concatenate([dips * f for f in CUT_NEIGHBOURS]))
+            continue
         passivity = assess_passivity(evaluation.loop)
         coupled = None  # the class test costs 5 to 10 passivity tests: only when it decides
         if passivity.passive or mode == "coupled":
@@ -370,6 +376,20 @@ def _with_sensors(spec: Spec, sensors: Sequence[str]) -> Spec:
     if isinstance(noise, list):  # one value per sensor no longer fits: keep the smallest
         data["synthesis"]["sensor_noise"] = min(noise)
     return Spec.model_validate(data)
+
+
+def _sampled_dips(loop: Lti) -> np.ndarray:
+    """Local minima of ``Re Y / |Y|`` below the exact test's tolerance on a dense log grid.
+
+    A guard beside the exact positive-real test, which passed main's k_des 300 N/m step
+    design with ``Re Y = -0.062 |Y|`` at 204 rad/s (a dip 5 % wide: found by this grid,
+    and by an independent modal-form evaluation in the tests).
+    """
+    scan = np.geomspace(*DIP_SCAN)
+    response = respond(driving_point_admittance(loop), scan)[:, 0, 0]
+    ratio = response.real / np.maximum(np.abs(response), np.finfo(float).tiny)
+    dip = (ratio < -SIGN_TOLERANCE) & (ratio <= np.roll(ratio, 1)) & (ratio <= np.roll(ratio, -1))
+    return scan[dip]
 
 
 def _cuts(
