@@ -184,7 +184,7 @@ def test_passive_design_is_a_third_controller_in_every_table(tmp_path):
     assert passive_rows[0]["passive"] == "yes" and passive_rows[1]["note"]
     table = (tmp_path / "comparison.md").read_text()
     assert "| passive design | failed: no passive controller found |" in table
-    assert "| paper-k300 | 1/(0.2s² + 15s + 300) | passive design | 0.501 % |" in table
+    assert "| paper-k300 | 1/(0.2s² + 15s + 300) | passive design | 0.51 % |" in table
     labels = [[trace.label for trace in position_traces(c)] for c in comparisons]
     assert labels[0][-1] == "passive design" and "passive design" not in labels[1]
 
