@@ -48,14 +48,12 @@ from sea_hinf.analysis.passivity import (
     driving_point_admittance,
 )
 from sea_hinf.analysis.safety import environment_class
-from sea_hinf.baseline import build_baseline, compute_gains
-from sea_hinf.errors import BaselineUnavailableError, InfeasibleError
-from sea_hinf.loop import Evaluation, close_physical_loop, evaluate_controller
+from sea_hinf.errors import InfeasibleError
+from sea_hinf.loop import Evaluation, evaluate_controller
 from sea_hinf.lti import Lti
-from sea_hinf.passive_problem import Problem, solve_cones
+from sea_hinf.passive_problem import Problem, baseline_seed, solve_cones
 from sea_hinf.plant import build_generalized_plant
 from sea_hinf.spec import Spec
-from sea_hinf.spec_fields import SIGNAL_ROWS
 from sea_hinf.synthesis import hinf_norm
 from sea_hinf.youla import (
     build_basis,
@@ -90,8 +88,6 @@ and 13.0 and step error 54 %, 58 % and 62 % with shares 1e-3, 1e-2 and 1 at k_de
 MARGIN_GROWTH = 10.0
 """When the exact test fails only at frequencies already on the grid (the grid rows' rounding
 allowance let a dip through), the margin grows by this factor for the next round."""
-DERIVATIVE_POLE = 2e4
-"""rad/s: the filter of the baseline seed's velocity from sensed positions (the basis' top)."""
 FORCE_TOLERANCE = 1e-3
 """Step objective: share by which the exact peak force may exceed ``max_force`` (the rows
 bound it on samples only; a larger peak tightens them, see ``Problem.cut_force``)."""
@@ -211,7 +207,7 @@ def design_passive(
         raise ValueError(f"mode must be one of {MODES} and objective one of {OBJECTIVES}")
     start = time.perf_counter()
     sensed = spec if sensors is None else _with_sensors(spec, sensors)
-    baseline, exact = _baseline_seed(sensed)
+    baseline, exact = baseline_seed(sensed)
     seeds = (*seeds, *baseline) if exact else tuple(seeds)
     sizes = (disturbance,) if disturbance else [d * spec.sea.max_force for d in DISTURBANCES]
     reasons = []
@@ -327,45 +323,6 @@ def _reseeded(design: PassiveDesign, arguments: tuple, baseline: tuple[Lti, ...]
     except InfeasibleError:
         return design
     return again if again.evaluation.metrics.max_tracking_error < error else design
-
-
-def _baseline_seed(spec: Spec) -> tuple[tuple[Lti, ...], bool]:
-    """The passivity-based baseline on the spec's sensors, when they can realize it.
-
-    The baseline is a state feedback ``u = k_p x + k_v x'`` (positions and velocities). Its
-    position part is taken from the sensors exactly, its velocity part as the derivative of
-    the sensed positions filtered at :data:`DERIVATIVE_POLE` (``a s / (s + a)``), unless a
-    velocity is measured. The seed is left out when the sensors span neither, or when the
-    filtered controller does not stabilize the SEA (its Youla parameter would be unstable).
-    Returns the seed (or none) and whether it is the baseline exactly.
-    """
-    try:
-        baseline = build_baseline(compute_gains(spec), spec.sea.spring_stiffness)
-    except BaselineUnavailableError:
-        return (), False
-    names = tuple(f"y_{n}" for n in spec.weights.sense_names())
-    C2 = spec.weights.sense_matrix()
-    state = baseline.D @ np.array([SIGNAL_ROWS[n[2:]] for n in baseline.inputs])  # (1, 4)
-    static = _span(C2, state)
-    if static is not None:
-        return (Lti(np.zeros((0, 0)), np.zeros((0, len(names))), np.zeros((1, 0)), static,
-                    names, ("u",)),), True  # fmt: skip
-    positions = state * np.array([1.0, 0.0, 1.0, 0.0])
-    rates = _span(C2, (state * np.array([0.0, 1.0, 0.0, 1.0]))[:, [1, 0, 3, 2]])
-    fixed = _span(C2, positions)
-    if rates is None or fixed is None:
-        return (), False
-    a = DERIVATIVE_POLE
-    seed = Lti(-a * np.eye(1), a * rates, -a * np.eye(1), fixed + a * rates, names, ("u",))
-    if not close_physical_loop(spec, seed).is_stable():
-        return (), False
-    return (seed,), False
-
-
-def _span(rows: np.ndarray, target: np.ndarray) -> np.ndarray | None:
-    """``c`` with ``c rows = target`` (1 x n_y), or None when ``target`` is not in their span."""
-    c = np.linalg.lstsq(rows.T, target.ravel(), rcond=None)[0][None]
-    return c if np.allclose(c @ rows, target, atol=1e-9 * np.abs(target).max()) else None
 
 
 def _with_sensors(spec: Spec, sensors: Sequence[str]) -> Spec:

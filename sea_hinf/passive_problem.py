@@ -5,7 +5,8 @@ second-order cone program in the Youla coefficients (the weighted matching norm 
 per frequency, ``Re Y(j w_k) >= delta(w_k)`` and the step's error and force limit as linear
 rows) and solves it with Clarabel (P. J. Goulart and Y. Chen, "Clarabel: an interior-point
 solver for conic programs with quadratic objectives", arXiv:2405.12762, 2024) through its
-own sparse interface, imported only when a design is solved.
+own sparse interface, imported only when a design is solved; and the baseline's seed for
+the basis (:func:`baseline_seed`).
 """
 
 from __future__ import annotations
@@ -16,7 +17,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import linalg
 
-from sea_hinf.errors import InfeasibleError
+from sea_hinf.baseline import build_baseline, compute_gains
+from sea_hinf.errors import BaselineUnavailableError, InfeasibleError
+from sea_hinf.loop import close_physical_loop
 from sea_hinf.lti import Lti
 from sea_hinf.plant import (
     build_desired,
@@ -27,6 +30,7 @@ from sea_hinf.plant import (
 from sea_hinf.settings import Simulation
 from sea_hinf.simulate import simulate_step
 from sea_hinf.spec import Spec
+from sea_hinf.spec_fields import SIGNAL_ROWS
 from sea_hinf.youla import AffineMaps, Observer, build_affine_maps
 
 TIME_SAMPLES = 1201
@@ -44,6 +48,8 @@ WHITENING_CUTOFF = 1e-12
 largest (relative singular value) are dropped: they change no constraint."""
 STEP_REGULARIZATION = 1e-4
 """Step objective: weight of the weighted norm added to the step error (see ``solve``)."""
+DERIVATIVE_POLE = 2e4
+"""rad/s: the filter of the baseline seed's velocity from sensed positions (the basis' top)."""
 STEP_REGULARIZATION_STRIDE = 4
 """Step objective: the weighted norm is bounded on every this-many-th grid frequency."""
 
@@ -246,6 +252,45 @@ def _reference_dissipation(spec: Spec, omega: np.ndarray) -> np.ndarray:
     sea = build_sea(spec.sea).select(outputs=["link_velocity"], inputs=["F_ext"])
     open_loop = sea.freqresp(omega)[:, 0, 0].real
     return np.maximum(np.where(desired > 0.0, np.minimum(desired, open_loop), open_loop), 0.0)
+
+
+def baseline_seed(spec: Spec) -> tuple[tuple[Lti, ...], bool]:
+    """The passivity-based baseline on the spec's sensors, when they can realize it.
+
+    The baseline is a state feedback ``u = k_p x + k_v x'`` (positions and velocities). Its
+    position part is taken from the sensors exactly, its velocity part as the derivative of
+    the sensed positions filtered at :data:`DERIVATIVE_POLE` (``a s / (s + a)``), unless a
+    velocity is measured. The seed is left out when the sensors span neither, or when the
+    filtered controller does not stabilize the SEA (its Youla parameter would be unstable).
+    Returns the seed (or none) and whether it is the baseline exactly.
+    """
+    try:
+        baseline = build_baseline(compute_gains(spec), spec.sea.spring_stiffness)
+    except BaselineUnavailableError:
+        return (), False
+    names = tuple(f"y_{n}" for n in spec.weights.sense_names())
+    C2 = spec.weights.sense_matrix()
+    state = baseline.D @ np.array([SIGNAL_ROWS[n[2:]] for n in baseline.inputs])  # (1, 4)
+    static = _span(C2, state)
+    if static is not None:
+        return (Lti(np.zeros((0, 0)), np.zeros((0, len(names))), np.zeros((1, 0)), static,
+                    names, ("u",)),), True  # fmt: skip
+    positions = state * np.array([1.0, 0.0, 1.0, 0.0])
+    rates = _span(C2, (state * np.array([0.0, 1.0, 0.0, 1.0]))[:, [1, 0, 3, 2]])
+    fixed = _span(C2, positions)
+    if rates is None or fixed is None:
+        return (), False
+    a = DERIVATIVE_POLE
+    seed = Lti(-a * np.eye(1), a * rates, -a * np.eye(1), fixed + a * rates, names, ("u",))
+    if not close_physical_loop(spec, seed).is_stable():
+        return (), False
+    return (seed,), False
+
+
+def _span(rows: np.ndarray, target: np.ndarray) -> np.ndarray | None:
+    """``c`` with ``c rows = target`` (1 x n_y), or None when ``target`` is not in their span."""
+    c = np.linalg.lstsq(rows.T, target.ravel(), rcond=None)[0][None]
+    return c if np.allclose(c @ rows, target, atol=1e-9 * np.abs(target).max()) else None
 
 
 def step_rows(samples: int, count: int) -> np.ndarray:

@@ -15,10 +15,9 @@ from sea_hinf.passive_design import (
     DISTURBANCES,
     FORCE_TOLERANCE,
     PassiveDesign,
-    _baseline_seed,
     design_passive,
 )
-from sea_hinf.passive_problem import _reference_dissipation
+from sea_hinf.passive_problem import _reference_dissipation, baseline_seed
 from sea_hinf.plant import build_generalized_plant, build_sea
 from sea_hinf.spec import Spec
 from sea_hinf.spec_fields import SIGNAL_ROWS
@@ -127,7 +126,7 @@ def test_passivity_floor_is_never_negative():
 def test_baseline_is_seeded_on_the_papers_position_sensors(k_des):
     """The baseline measures the motor velocity; on positions its seed differentiates them."""
     spec = paper_spec(k_des)
-    (seed,), exact = _baseline_seed(spec)
+    (seed,), exact = baseline_seed(spec)
     assert not exact
     error = evaluate_controller(spec, seed).metrics.max_tracking_error
     assert error == pytest.approx(baseline_figures(k_des)[1], rel=5e-2)  # the filter: 3 %
