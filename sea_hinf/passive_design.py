@@ -48,11 +48,10 @@ from sea_hinf.analysis.passivity import (
     driving_point_admittance,
 )
 from sea_hinf.analysis.safety import environment_class
-from sea_hinf.baseline import BASELINE_SENSORS, build_baseline, compute_gains
-from sea_hinf.errors import BaselineUnavailableError, InfeasibleError
+from sea_hinf.errors import InfeasibleError
 from sea_hinf.loop import Evaluation, evaluate_controller
 from sea_hinf.lti import Lti
-from sea_hinf.passive_problem import Problem, solve_cones
+from sea_hinf.passive_problem import Problem, baseline_seed, solve_cones
 from sea_hinf.plant import build_generalized_plant
 from sea_hinf.spec import Spec
 from sea_hinf.synthesis import hinf_norm
@@ -89,10 +88,15 @@ and 13.0 and step error 54 %, 58 % and 62 % with shares 1e-3, 1e-2 and 1 at k_de
 MARGIN_GROWTH = 10.0
 """When the exact test fails only at frequencies already on the grid (the grid rows' rounding
 allowance let a dip through), the margin grows by this factor for the next round."""
+FORCE_TOLERANCE = 1e-3
+"""Step objective: share by which the exact peak force may exceed ``max_force`` (the rows
+bound it on samples only; a larger peak tightens them, see ``Problem.cut_force``)."""
 CUT_FLOOR, CUT_CEILING = 1e-4, 1e8
 """Range, rad/s, in which a negative band is scanned for cutting planes."""
 CUT_POINTS_PER_DECADE = 60
 CUT_NEIGHBOURS = (0.99, 1.0, 1.01)
+DIP_SCAN = (1e-2, 1e7, 4001)
+"""The dense sample of ``Re Y`` each round: lowest, highest rad/s and points (444 a decade)."""
 """Each dip found is added with these multiples of its frequency."""
 
 
@@ -203,17 +207,20 @@ def design_passive(
         raise ValueError(f"mode must be one of {MODES} and objective one of {OBJECTIVES}")
     start = time.perf_counter()
     sensed = spec if sensors is None else _with_sensors(spec, sensors)
-    seeds = (*seeds, *_baseline_seed(sensed))
+    baseline, exact = baseline_seed(sensed)
+    seeds = (*seeds, *baseline) if exact else tuple(seeds)
     sizes = (disturbance,) if disturbance else [d * spec.sea.max_force for d in DISTURBANCES]
     reasons = []
     for attempt in (mode, "passive") if mode == "coupled" else (mode,):
         for size in sizes:
+            arguments = (sensed, attempt, objective, poles, grid, seeds, margin, max_rounds, size)
             try:
-                design = _design_with(sensed, attempt, objective, poles, grid, seeds, margin,
-                                      max_rounds, size)  # fmt: skip
+                design = _design_with(*arguments)
             except InfeasibleError as error:
                 reasons.append(f"{attempt}, observer disturbance {size:.3g}: {error.args[0]}")
                 continue
+            if baseline and not exact and objective == "step":
+                design = _reseeded(design, arguments, baseline)
             return replace(design, mode=mode, total_time=time.perf_counter() - start)
     raise InfeasibleError(
         f"no {mode} design passed the exact tests ({'; '.join(reasons)})",
@@ -257,15 +264,26 @@ def _design_with(
         evaluation = evaluate_controller(sensed, controller, sensors)
         if not evaluation.loop.is_stable():  # rounding: the parametrization is stable
             raise InfeasibleError("the realized loop is unstable (rounding)", "")
+        peak = evaluation.metrics.peak_force
+        if objective == "step" and peak > (1.0 + FORCE_TOLERANCE) * sensed.sea.max_force:
+            problem.cut_force(coefficients, peak)
+            continue
+        dips = _sampled_dips(evaluation.loop) if mode == "passive" else np.zeros(0)
+        if dips.size:  # a dense sample first: cheaper, and it catches what the exact test missed
+            passive = np.union1d(passive, np.concatenate([dips * f for f in CUT_NEIGHBOURS]))
+            continue
         passivity = assess_passivity(evaluation.loop)
-        coupled = assess_coupled_stability(evaluation.loop, environment)
-        if coupled.stable and (passivity.passive or mode == "coupled"):
-            break
+        coupled = None  # the class test costs 5 to 10 passivity tests: only when it decides
+        if passivity.passive or mode == "coupled":
+            coupled = assess_coupled_stability(evaluation.loop, environment)
+            if coupled.stable:
+                break
         cuts = _cuts(evaluation.loop, passivity, coupled, limit)
-        if np.all(np.isin(cuts, passive)):  # the dips sit on the grid: ask for more margin
+        # the dips sit on the grid, or the port is positive real but lossless where a wall of
+        # the class resonates with it (an undamped coupled pole): ask for more margin
+        if np.all(np.isin(cuts, passive)) or passivity.passive:
             problem.margin = MARGIN_GROWTH * max(problem.margin, DEFAULT_MARGIN)
         passive = np.union1d(passive, cuts)
-        omega = np.union1d(omega, cuts) if mode == "passive" else omega
     else:
         raise InfeasibleError(f"the exact test still fails after {max_rounds} rounds", "")
     closed = build_generalized_plant(sensed).close(controller)
@@ -288,18 +306,23 @@ def _design_with(
     )
 
 
-def _baseline_seed(spec: Spec) -> tuple[Lti, ...]:
-    """The passivity-based baseline, padded to the spec's sensors, when they can realize it."""
-    names = tuple(f"y_{n}" for n in spec.weights.sense_names())
-    if not set(BASELINE_SENSORS) <= set(spec.weights.sense_names()):
-        return ()
+def _reseeded(design: PassiveDesign, arguments: tuple, baseline: tuple[Lti, ...]) -> PassiveDesign:
+    """The step design again with the filtered baseline seed, when the baseline tracks better.
+
+    Not in the first search: at k_des 300 N/m the seed's fast filter kept the cutting planes
+    from settling (10 rounds), while without it the design beats the baseline anyway; at
+    4500 the seed takes the step error from 95.1 % to 88.6 % (the baseline's: 89.3 %).
+    """
+    sensed, mode, objective, poles, grid, seeds, margin, max_rounds, size = arguments
+    error = design.evaluation.metrics.max_tracking_error
+    if error <= evaluate_controller(sensed, baseline[0]).metrics.max_tracking_error:
+        return design
     try:
-        baseline = build_baseline(compute_gains(spec), spec.sea.spring_stiffness)
-    except BaselineUnavailableError:
-        return ()
-    D = np.array([[baseline.D[0, baseline.inputs.index(n)] if n in baseline.inputs else 0.0
-                   for n in names]])  # fmt: skip
-    return (Lti(np.zeros((0, 0)), np.zeros((0, len(names))), np.zeros((1, 0)), D, names, ("u",)),)
+        again = _design_with(sensed, mode, objective, poles, grid, (*seeds, *baseline), margin,
+                             max_rounds, size)  # fmt: skip
+    except InfeasibleError:
+        return design
+    return again if again.evaluation.metrics.max_tracking_error < error else design
 
 
 def _with_sensors(spec: Spec, sensors: Sequence[str]) -> Spec:
@@ -312,8 +335,22 @@ def _with_sensors(spec: Spec, sensors: Sequence[str]) -> Spec:
     return Spec.model_validate(data)
 
 
+def _sampled_dips(loop: Lti) -> np.ndarray:
+    """Local minima of ``Re Y / |Y|`` below the exact test's tolerance on a dense log grid.
+
+    A guard beside the exact positive-real test, which passed main's k_des 300 N/m step
+    design with ``Re Y = -0.062 |Y|`` at 204 rad/s (a dip 5 % wide: found by this grid,
+    and by an independent modal-form evaluation in the tests).
+    """
+    scan = np.geomspace(*DIP_SCAN)
+    response = respond(driving_point_admittance(loop), scan)[:, 0, 0]
+    ratio = response.real / np.maximum(np.abs(response), np.finfo(float).tiny)
+    dip = (ratio < -SIGN_TOLERANCE) & (ratio <= np.roll(ratio, 1)) & (ratio <= np.roll(ratio, -1))
+    return scan[dip]
+
+
 def _cuts(
-    loop: Lti, passivity: PassivityResult, coupled: CoupledStability, top: float
+    loop: Lti, passivity: PassivityResult, coupled: CoupledStability | None, top: float
 ) -> np.ndarray:
     """Frequencies to add to the passivity grid: where an exact test found it broken.
 
@@ -324,8 +361,10 @@ def _cuts(
     ``Re Y / |Y|`` below the exact test's tolerance are added with their neighbours (the
     test's own points only mark where to look).
     """
-    stiffest = coupled.environment.stiffness[1]
-    lines = [ln.frequency for ln in coupled.lines if ln.limit <= stiffest and ln.frequency > 0]
+    lines = []
+    if coupled is not None:  # not run while the positive-real test fails
+        stiffest = coupled.environment.stiffness[1]
+        lines = [ln.frequency for ln in coupled.lines if ln.limit <= stiffest and ln.frequency > 0]
     points = [np.array(lines) * f for f in (0.97, 1.0, 1.03)]
     if not passivity.passive and (not lines or np.isinf(top)):
         admittance = driving_point_admittance(loop)
