@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from fractions import Fraction
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -221,3 +222,38 @@ def test_ggev_workspace_depends_on_the_order_alone(n):
         a = rng.normal(size=(n, n)) * 10.0 ** rng.uniform(-6, 6)
         b = np.diag((rng.random(n) > 0.3).astype(float))
         assert _ggev_workspace(n) == int(lapack.dggev(a, b, lwork=-1)[-2][0].real)
+
+
+def narrow_dip(depth: float, damping: float) -> Lti:
+    """``1/(s + 1) + k s/(s^2 + 2 z w0 s + w0^2)``, w0 = 100 rad/s, with ``k`` chosen so that
+    ``Re Y(j w0) = -depth / (1 + w0^2)``: a negative band about ``w0 z sqrt(depth)`` wide."""
+    w0 = 100.0
+    k = -2 * damping * w0 * (1 + depth) / (1 + w0**2)
+    resonance = [1.0, 2 * damping * w0, w0**2]
+    num = np.polyadd(resonance, np.polymul([k, 0.0], [1.0, 1.0]))
+    return admittance(list(num), list(np.polymul([1.0, 1.0], resonance)))
+
+
+@pytest.mark.parametrize(
+    "system",
+    [
+        # The admittance of a 56-state passive design (Youla basis) that the test passed: its
+        # negative bands 580.7-583.4, 970-981 and 1800-1842 rad/s (Re Y down to -3.1e-7 |Y|)
+        # came out of the pencil as an off-axis quartet and two crossings 14 rad/s off.
+        pytest.param("false_pass_admittance.npz", id="56-state-quartet"),
+        # Two crossings 6e-7 apart (relative) were merged as one touching zero.
+        pytest.param((1e-5, 1e-4), id="crossings-6e-7-apart"),
+    ],
+)
+def test_narrow_negative_bands_are_found(system):
+    if isinstance(system, str):
+        data = np.load(Path(__file__).parent / "data" / system)
+        Y = Lti(data["A"], data["B"], data["C"], data["D"], ("F_ext",), ("link_velocity",))
+    else:
+        Y = narrow_dip(*system)
+    result = assess_passivity(Y)
+    # Oracle: a dense grid over the bands (1e5 points a decade near them).
+    omega = np.concatenate([np.geomspace(50.0, 5e3, 200001), np.linspace(99.99, 100.01, 20001)])
+    response = Y.freqresp(omega)[:, 0, 0]
+    assert np.min(response.real / np.abs(response)) < -1e-8  # the grid sees a violation
+    assert not result.passive and result.negative_bands

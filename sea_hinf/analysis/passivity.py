@@ -41,12 +41,21 @@ from sea_hinf.lti import Lti
 METHOD = (
     "positive-real test: stability of Y plus the sign of Re Y(jw) between the imaginary-axis "
     "zeros of the Popov function Y(s) + Y(-s) (generalized eigenvalues of its zero pencil), "
-    "tested relative to |Y(jw)|, and relative degree at most one"
+    "and densely around every zero near the axis (a close pair of crossings can come out as "
+    "an off-axis quartet), tested relative to |Y(jw)|, and relative degree at most one"
 )
 IMAGINARY_TOLERANCE = 1e-7
 """Relative size of the real part below which a Popov zero counts as on the imaginary axis."""
 SIGN_TOLERANCE = 1e-9
 """``Re Y(jw)`` above ``-SIGN_TOLERANCE * |Y(jw)|`` counts as non-negative (rounding)."""
+NEAR_AXIS = 1e-2
+"""Popov zeros with a real part up to this share of their size are scanned around: in a
+56-state loop a narrow negative band (580.7 to 583.4 rad/s) came out as the quartet
++-0.60 +- 582.1j and two crossings 14 rad/s off (relative real parts 1e-3 and 5e-6)."""
+SCAN_WIDTH = 0.02
+"""Half-width of the scan around a near-axis zero, relative, at least four real parts."""
+SCAN_POINTS = 65
+"""Points of each scan."""
 POINTS_PER_DECADE = 8
 """Sign-test points per decade of an interval between crossings (at least 8 per interval)."""
 RELATIVE_DEGREE_TOLERANCE = 1e-12
@@ -106,7 +115,8 @@ def assess_passivity(loop: Lti) -> PassivityResult:
     """
     admittance = driving_point_admittance(loop)
     stable = admittance.is_stable()
-    crossings = _sign_changes(admittance, popov_crossings(admittance))
+    zeros = _popov_zeros(admittance)
+    crossings = _sign_changes(admittance, _on_axis(zeros))
     grid = frequency_grid(admittance, points=600)
     omega = np.union1d(grid, crossings)
     real_part = _real_part(admittance, omega)
@@ -120,6 +130,7 @@ def assess_passivity(loop: Lti) -> PassivityResult:
             if bands and bands[-1][1] == low:  # a touching zero inside a negative band
                 low = bands.pop()[0]
             bands.append((float(low), float(high)))
+    bands = _merge_bands(bands + _scanned_bands(admittance, zeros))
     min_real, at = _minimum(admittance, omega, real_part, bands, SIGN_TOLERANCE * scale)
     return PassivityResult(
         passive=bool(stable and not bands and _relative_degree_at_most_one(admittance)),
@@ -148,6 +159,41 @@ def _negative_between(admittance: Lti, low: float, high: float, open_end: bool) 
     points = np.geomspace(low, high, count + 2)[1:-1]
     response = admittance.freqresp(points)[:, 0, 0]
     return bool(np.any(response.real < -SIGN_TOLERANCE * np.abs(response)))
+
+
+def _scanned_bands(admittance: Lti, zeros: np.ndarray) -> list[tuple[float, float]]:
+    """Negative stretches found by scanning around every Popov zero near the imaginary axis.
+
+    The pencil's eigenvalues lose accuracy with the order: a pair of crossings a few rad/s
+    apart is a near-double zero, and rounding splits it into an off-axis quartet that no
+    on-axis tolerance accepts, so the sign test between crossings never looks inside the
+    band. Each zero within ``NEAR_AXIS`` of the axis is scanned over
+    ``w (1 +- max(SCAN_WIDTH, 4 |Re z| / |z|))``; a scan point with
+    ``Re Y < -SIGN_TOLERANCE |Y|`` makes the scan's negative stretch a band.
+    """
+    bands = []
+    for zero in zeros:
+        w, size = abs(zero.imag), abs(zero)
+        if w <= IMAGINARY_TOLERANCE or abs(zero.real) > NEAR_AXIS * size:
+            continue
+        width = max(SCAN_WIDTH, 4.0 * abs(zero.real) / size)
+        points = w * np.linspace(1.0 - width, 1.0 + width, SCAN_POINTS)
+        response = admittance.freqresp(points)[:, 0, 0]
+        negative = points[response.real < -SIGN_TOLERANCE * np.abs(response)]
+        if negative.size:
+            bands.append((float(negative[0]), float(negative[-1])))
+    return bands
+
+
+def _merge_bands(bands: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Sorted, overlapping or touching bands joined."""
+    merged: list[tuple[float, float]] = []
+    for low, high in sorted(bands):
+        if merged and low <= merged[-1][1]:
+            merged[-1] = (merged[-1][0], max(merged[-1][1], high))
+        else:
+            merged.append((low, high))
+    return merged
 
 
 def _sign_changes(admittance: Lti, candidates: np.ndarray) -> np.ndarray:
@@ -188,9 +234,28 @@ def popov_crossings(admittance: Lti) -> np.ndarray:
     its zeros are the finite generalized eigenvalues of ``([A_p B_p; C_p D_p], diag(I, 0))``,
     computed from a balanced realization (LAPACK's ``gebal`` scaling of ``A``).
     """
+    return _on_axis(_popov_zeros(admittance))
+
+
+def _on_axis(zeros: np.ndarray) -> np.ndarray:
+    """The distinct positive frequencies of the zeros on the imaginary axis, sorted."""
+    on_axis = np.abs(zeros.real) <= IMAGINARY_TOLERANCE * np.maximum(1.0, np.abs(zeros))
+    frequencies = np.sort(np.abs(zeros[on_axis].imag))
+    frequencies = frequencies[frequencies > IMAGINARY_TOLERANCE]
+    if frequencies.size == 0:
+        return frequencies
+    distinct = [frequencies[0]]
+    for w in frequencies[1:]:  # +-jw give the same w; two close crossings stay two
+        if w - distinct[-1] > 1e-12 * w:
+            distinct.append(w)
+    return np.array(distinct)
+
+
+def _popov_zeros(admittance: Lti) -> np.ndarray:
+    """All finite zeros of ``Y(s) + Y(-s)`` (see :func:`popov_crossings`)."""
     n = admittance.order
     if n == 0:
-        return np.array([])
+        return np.array([], dtype=complex)
     # Balanced A and unit-norm B, C (Y times a positive constant: the same zeros of Re Y).
     # Unbalanced, coefficients from 1 to 5e9 moved a crossing at 27 rad/s off the axis.
     scaling = _balance(admittance.A)[3]
@@ -206,17 +271,7 @@ def popov_crossings(admittance: Lti) -> np.ndarray:
     # the zeros accurate when the scales differ widely, e.g. a 3e4 rad/s controller pole.
     pencil = _balance(pencil)[0]
     mass = np.diag(np.append(np.ones(2 * n), 0.0))
-    zeros = _finite_eigenvalues(pencil, mass)
-    on_axis = np.abs(zeros.real) <= IMAGINARY_TOLERANCE * np.maximum(1.0, np.abs(zeros))
-    frequencies = np.sort(np.abs(zeros[on_axis].imag))
-    frequencies = frequencies[frequencies > IMAGINARY_TOLERANCE]
-    if frequencies.size == 0:
-        return frequencies
-    distinct = [frequencies[0]]
-    for w in frequencies[1:]:  # zeros come in pairs +-jw (and double at a touching point)
-        if w - distinct[-1] > 1e-6 * w:
-            distinct.append(w)
-    return np.array(distinct)
+    return _finite_eigenvalues(pencil, mass)
 
 
 def _balance(matrix: np.ndarray) -> tuple:
