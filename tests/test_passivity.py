@@ -252,8 +252,8 @@ def test_narrow_negative_bands_are_found(system):
     else:
         Y = narrow_dip(*system)
     result = assess_passivity(Y)
-    # Oracle: a dense grid over the bands (1e5 points a decade near them).
-    omega = np.concatenate([np.geomspace(50.0, 5e3, 200001), np.linspace(99.99, 100.01, 20001)])
+    # Oracle: a dense grid over the bands (5 mrad/s and 1 urad/s steps).
+    omega = np.concatenate([np.linspace(575.0, 590.0, 3001), np.linspace(99.99, 100.01, 20001)])
     response = Y.freqresp(omega)[:, 0, 0]
     assert np.min(response.real / np.abs(response)) < -1e-8  # the grid sees a violation
     assert not result.passive and result.negative_bands
