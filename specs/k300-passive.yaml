@@ -1,8 +1,9 @@
 # The paper's Fig. 5 case (k_des 300 N/m) delivered passive: the rendered admittance F_ext ->
 # link velocity is positive real, so the actuator is stable against every passive environment
 # (the unconstrained H-infinity design of paper-k300 is not: stiff light walls). The weighted
-# objective: measured 0.50 % step error against the baseline's 0.52 % and H-infinity's 0.49 %;
-# the step objective did not pass the exact test within 10 cutting-plane rounds here (Dec 2026).
+# objective, a close match at a small price: measured (seahinf synth, Dec 2026) verified norm
+# 0.1061 against the optimum's 0.1052, 0.51 % step error against the baseline's 0.52 % and
+# H-infinity's 0.49 %.
 name: k300-passive
 description: Paper Fig. 5 target (k_des = 300 N/m) with a passive controller (synthesis.passive).
 actuator:                # Table I, SI units

@@ -1,10 +1,10 @@
 # The paper's Fig. 6 case (k_des 3000 N/m) delivered passive: the hard case of issue 17, a
-# target at half the series spring's stiffness (5500 N/m), where passivity costs tracking (no
-# causal controller renders a stiffness above the spring's passively: IEEE Transactions on
-# Haptics 2023, doi 10.1109/TOH.2023.3260063).
-# The step objective is the one the issue judges it by (baseline: 51.9 % step error). Measured
-# in Dec 2026 with the first passive_design: no passive controller found (exit 1, the step
-# objective fails the exact test after 10 rounds, the weighted one stalls in the solver).
+# target at about half the series spring's stiffness (5500 N/m), where passivity costs
+# tracking (no causal controller renders a stiffness above the spring's passively: IEEE
+# Transactions on Haptics 2023, doi 10.1109/TOH.2023.3260063).
+# The step objective is the one the issue judges it by. Measured (seahinf synth, Dec 2026):
+# passive, 50.2 % step error, peak force 1.61 N, against the baseline's 51.9 % and the
+# unconstrained H-infinity design's 6.5 % (which is not stable against stiff light walls).
 name: k3000-passive
 description: Paper Fig. 6 target (k_des = 3000 N/m) with a passive controller (synthesis.passive).
 actuator:                # Table I, SI units
