@@ -87,7 +87,10 @@ share 1 at k_des 3000 N/m, 3e10 with 1e-3), and the best designs: weighted norm 
 and 13.0 and step error 54 %, 58 % and 62 % with shares 1e-3, 1e-2 and 1 at k_des 3000."""
 MARGIN_GROWTH = 10.0
 """When the exact test fails only at frequencies already on the grid (the grid rows' rounding
-allowance let a dip through), the margin grows by this factor for the next round."""
+allowance let a dip through), the margin grows by this factor for the next round; and when
+every observer fails at the asked margin, they are tried again at this factor times it
+(paper k_des 4500, weighted objective: at 1e-3 a dip at 203 rad/s, -1.6e-3 |Y|, came back
+for 10 rounds; at 1e-2 the design passed in 4 rounds, gamma 16.40)."""
 FORCE_TOLERANCE = 1e-3
 """Step objective: share by which the exact peak force may exceed ``max_force`` (the rows
 bound it on samples only; a larger peak tightens them, see ``Problem.cut_force``)."""
@@ -192,7 +195,8 @@ def design_passive(
         result is never worse than them on the grid (the baseline is added by itself).
     margin
         ``delta``: share of the reference dissipation ``Re Y`` must keep (see above); raise
-        it if the cutting planes keep finding dips between grid points.
+        it if the cutting planes keep finding dips between grid points (when every observer
+        fails at it, they are tried again at ``MARGIN_GROWTH`` times it).
     disturbance
         One observer force disturbance, N (:func:`sea_hinf.youla.build_observer`), in place
         of the list tried by default: to reproduce a design or to save time.
@@ -211,17 +215,24 @@ def design_passive(
     seeds = (*seeds, *baseline) if exact else tuple(seeds)
     sizes = (disturbance,) if disturbance else [d * spec.sea.max_force for d in DISTURBANCES]
     reasons = []
-    for attempt in (mode, "passive") if mode == "coupled" else (mode,):
-        for size in sizes:
-            arguments = (sensed, attempt, objective, poles, grid, seeds, margin, max_rounds, size)
-            try:
-                design = _design_with(*arguments)
-            except InfeasibleError as error:
-                reasons.append(f"{attempt}, observer disturbance {size:.3g}: {error.args[0]}")
-                continue
-            if baseline and not exact and objective == "step":
-                design = _reseeded(design, arguments, baseline)
-            return replace(design, mode=mode, total_time=time.perf_counter() - start)
+    tries = [
+        (attempt, share, size)
+        for attempt in ((mode, "passive") if mode == "coupled" else (mode,))
+        for share in (margin, MARGIN_GROWTH * max(margin, DEFAULT_MARGIN))
+        for size in sizes
+    ]
+    for attempt, share, size in tries:
+        arguments = (sensed, attempt, objective, poles, grid, seeds, share, max_rounds, size)
+        try:
+            design = _design_with(*arguments)
+        except InfeasibleError as error:
+            reasons.append(
+                f"{attempt}, margin {share:.3g}, observer disturbance {size:.3g}: {error.args[0]}"
+            )
+            continue
+        if baseline and not exact and objective == "step":
+            design = _reseeded(design, arguments, baseline)
+        return replace(design, mode=mode, total_time=time.perf_counter() - start)
     raise InfeasibleError(
         f"no {mode} design passed the exact tests ({'; '.join(reasons)})",
         "try objective 'weighted' (the step's force limit may be out of reach)"
