@@ -46,6 +46,7 @@ from sea_hinf.sampled_plant import as_sampled, build_sampled_plant, zoh_matrices
 from sea_hinf.schedule import (
     REGULATOR_SPEEDUP,
     SCHEDULE_POLES,
+    FittedMember,
     build_common_realization,
     build_output_map,
     close_force_input,
@@ -61,38 +62,8 @@ SAMPLED_GRID_POINTS = 200
 fewer make the fit faster and its verified norm less close to the grid's."""
 
 
-@dataclass(frozen=True)
-class SampledMember:
-    """One target of the sampled schedule: its output map and its evidence.
-
-    Attributes
-    ----------
-    value
-        The swept target field's value (model units).
-    coefficients
-        Q's coefficients on the shared discrete basis.
-    C, D
-        ``u[k] = C x[k] + D [y[k]; u[k]]`` (D's last column is 0).
-    norm
-        Verified discrete H-infinity norm of the sampled generalized closed loop.
-    optimum
-        The same norm of the member's own sampled H-infinity design (SB10DD).
-    design_time
-        Seconds to fit this member on the shared basis.
-    """
-
-    value: float
-    coefficients: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    norm: float
-    optimum: float
-    design_time: float
-
-    @property
-    def cost_ratio(self) -> float:
-        """``norm / optimum``: what the common realization costs in sampled matching."""
-        return self.norm / self.optimum
+class SampledMember(FittedMember):
+    """A member of the sampled schedule (its norm and optimum those of the sampled loop)."""
 
 
 @dataclass(frozen=True)

@@ -63,8 +63,8 @@ the online redesign faster and its verified norm less close to the grid's."""
 
 
 @dataclass(frozen=True)
-class Member:
-    """One target of the schedule: its output map on the shared realization and its evidence.
+class FittedMember:
+    """One target fitted on a shared realization: its output map and its verified norm.
 
     Attributes
     ----------
@@ -73,13 +73,13 @@ class Member:
     coefficients
         ``q``: Q's coefficients on the shared basis.
     C, D
-        ``u = C x_K + D [y; u]`` (D's last column, the ``u`` input, is 0).
+        ``u = C x_K + D [y; u]`` (D's last column, the ``u`` input, is 0); in the sampled
+        schedule ``u[k] = C x[k] + D [y[k]; u[k]]``.
     norm
-        Verified H-infinity norm of the generalized closed loop (Fig. 4) with this member.
+        Verified H-infinity norm of the generalized closed loop (Fig. 4) with this member
+        (the discrete norm of the sampled loop in the sampled schedule).
     optimum
-        The same norm of the member's own H-infinity design (its unconstrained optimum).
-    metrics
-        The force step (:func:`sea_hinf.loop.evaluate_controller`).
+        The same norm of the member's own H-infinity design (SB10DD in the sampled schedule).
     design_time
         Seconds to fit this member on the shared basis (the online redesign's cost).
     """
@@ -90,13 +90,25 @@ class Member:
     D: np.ndarray
     norm: float
     optimum: float
-    metrics: StepMetrics
     design_time: float
 
     @property
     def cost_ratio(self) -> float:
         """``norm / optimum``: what the common realization costs in matching (>= ~1)."""
         return self.norm / self.optimum
+
+
+@dataclass(frozen=True)
+class Member(FittedMember):
+    """A member of the continuous schedule, with its force step.
+
+    Attributes
+    ----------
+    metrics
+        The force step (:func:`sea_hinf.loop.evaluate_controller`).
+    """
+
+    metrics: StepMetrics
 
 
 @dataclass(frozen=True)
@@ -257,7 +269,7 @@ def design_schedule(
         controller = close_force_input(A, B, C, D, observer.measurements)
         norm = verify_member(variant, controller)
         metrics = evaluate_controller(variant, controller).metrics
-        members.append(Member(float(value), coefficients, C, D, norm, optimum.norm, metrics,
-                              seconds))  # fmt: skip
+        members.append(Member(float(value), coefficients, C, D, norm, optimum.norm, seconds,
+                              metrics))  # fmt: skip
     return Schedule(parameter, spec, observer, basis, A, B, tuple(members),
                     tuple(o.controller for o in optima))  # fmt: skip

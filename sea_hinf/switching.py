@@ -82,8 +82,7 @@ def simulate_switching(
     ValueError
         The controllers' orders differ (no state to carry over).
     """
-    if len({k.order for k in controllers}) != 1:
-        raise ValueError("switching needs controllers of one order to carry the state over")
+    _check_one_order(controllers)
     loops = [close_loop_matrices(spec, k) for k in controllers]
     steps = [zoh_matrices(A, B, sample_time) for A, B, _ in loops]
     x = np.zeros(loops[0][0].shape[0])
@@ -172,8 +171,7 @@ def simulate_sampled(sea: SampledSea, controllers: Sequence[Lti], force: float) 
     ValueError
         The controllers' orders differ (no state to carry over).
     """
-    if len({k.order for k in controllers}) != 1:
-        raise ValueError("switching needs controllers of one order to carry the state over")
+    _check_one_order(controllers)
     loops: dict[int, tuple[np.ndarray, ...]] = {}
     x = np.zeros(sea.Phi.shape[0] + sea.delay + controllers[0].order)
     outputs, norms = np.empty((len(controllers), 2)), np.empty(len(controllers))
@@ -253,3 +251,9 @@ def simulate_target(
         Phi, Gamma = steps[value]
         x = Phi @ x + Gamma[:, 0] * force
     return position
+
+
+def _check_one_order(controllers: Sequence[Lti]) -> None:
+    """Raise ValueError unless the controllers share one order (the state carried over)."""
+    if len({k.order for k in controllers}) != 1:
+        raise ValueError("switching needs controllers of one order to carry the state over")
