@@ -62,26 +62,61 @@ class Lti:
     def freqresp(self, omega: np.ndarray) -> np.ndarray:
         """Return the frequency response as an array of shape (len(omega), p, m).
 
-        One Hessenberg decomposition ``A = Q H Q^T`` serves every frequency (and every later
-        call: it is kept with the system), then all the shifted solves
-        ``(jw I - H) X = Q^T B`` run as one batched LAPACK call, the same arithmetic per
-        frequency as a loop over them (bit-identical results), without its Python cost.
+        ``A`` is balanced once (LAPACK's xGEBAL: a diagonal similarity by powers of 2, so
+        exact; kept with the system), then every shifted solve ``(jw I - A) X = B`` runs as
+        one batched LAPACK LU call. Why the balancing, and why no Hessenberg or Schur form:
+        on a passive design's admittance (entries of ``A`` from 1 to 5e9) the unbalanced
+        Hessenberg solve was off by 4e-7 ``|Y|`` and gave ``Re Y`` the wrong sign at 582
+        rad/s; any orthogonal reduction mixes the scales again (1e-8 off on the paper's
+        weighted loop at 1 rad/s), the balanced direct solve agrees with a 30-digit
+        evaluation to 1e-10 or better (tests/test_lti.py). :meth:`scan_response` is the
+        O(n^2)-per-frequency route for dense scans of large systems.
         """
         omega = np.asarray(omega, dtype=float).reshape(-1)
         if not self.order:
             return np.broadcast_to(self.D.astype(complex), (len(omega), *self.D.shape)).copy()
-        H, B, C = self._hessenberg
-        shifted = 1j * omega[:, None, None] * np.eye(self.order) - H
+        A, B, C = self._balanced
+        shifted = 1j * omega[:, None, None] * np.eye(self.order) - A
         # numpy's solve: scipy's would warn (LinAlgWarning) near a lightly damped pole,
         # where the response is large but still what the system does.
         solved = np.linalg.solve(shifted, np.broadcast_to(B, (len(omega), *B.shape)))
         return C @ solved + self.D
 
+    def scan_response(self, omega: np.ndarray) -> np.ndarray:
+        """Return the frequency response (len(omega), p, m) for a dense scan of a larger system.
+
+        The balanced ``A`` in complex Schur form ``Z T Z^H`` (once, kept with the system),
+        then one back substitution per frequency, vectorized over the frequencies: O(n^2)
+        per frequency where :meth:`freqresp`'s LU is O(n^3), 0.02 s against 1.4 s for
+        4,001 frequencies of a 56-state passive design. Backward stable, but the unitary
+        ``Z`` mixes the scales that balancing separated: about 1e-8 relative where
+        :meth:`freqresp` reaches 1e-10. For scans that look for signs and minima well above
+        that (the passive design's guard against dips of ``Re Y``, dense test oracles).
+        """
+        omega = np.asarray(omega, dtype=float).reshape(-1)
+        if not self.order:
+            return self.freqresp(omega)
+        T, B, C = self._schur
+        solved = np.zeros((len(omega), *B.shape), dtype=complex)
+        shifts = 1j * omega[:, None]
+        for i in range(self.order - 1, -1, -1):
+            known = T[i, i + 1 :] @ solved[:, i + 1 :, :]  # (jw - T_ii) x_i = b_i + sum T_ij x_j
+            solved[:, i, :] = (B[i] + known) / (shifts - T[i, i])
+        return C @ solved + self.D
+
     @cached_property
-    def _hessenberg(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(H, Q^T B, C Q)`` with ``A = Q H Q^T``: a Hessenberg form keeps each solve accurate."""
-        H, Q = linalg.hessenberg(self.A, calc_q=True)
-        return H, Q.T @ self.B, self.C @ Q
+    def _balanced(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(S^-1 A S, S^-1 B, C S)`` with xGEBAL's diagonal scaling ``S`` (no permutation)."""
+        _, (scaling, _) = linalg.matrix_balance(self.A, permute=False, separate=True)
+        A = self.A * scaling[None, :] / scaling[:, None]
+        return A, self.B / scaling[:, None], self.C * scaling[None, :]
+
+    @cached_property
+    def _schur(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(T, Z^H B, C Z)`` with the balanced ``A = Z T Z^H``, ``T`` upper triangular."""
+        A, B, C = self._balanced
+        T, Z = linalg.schur(A, output="complex")
+        return T, Z.conj().T @ B, C @ Z
 
     def select(self, outputs: list[str] | None = None, inputs: list[str] | None = None) -> Lti:
         """Return the subsystem from the named inputs to the named outputs."""

@@ -59,7 +59,6 @@ from sea_hinf.youla import (
     build_basis,
     build_observer,
     realize_controller,
-    respond,
     youla_parameter,
 )
 
@@ -97,10 +96,11 @@ bound it on samples only; a larger peak tightens them, see ``Problem.cut_force``
 CUT_FLOOR, CUT_CEILING = 1e-4, 1e8
 """Range, rad/s, in which a negative band is scanned for cutting planes."""
 CUT_POINTS_PER_DECADE = 60
+"""Density of the scan of each negative band for its dips."""
 CUT_NEIGHBOURS = (0.99, 1.0, 1.01)
+"""Each dip found is added with these multiples of its frequency."""
 DIP_SCAN = (1e-2, 1e7, 4001)
 """The dense sample of ``Re Y`` each round: lowest, highest rad/s and points (444 a decade)."""
-"""Each dip found is added with these multiples of its frequency."""
 
 
 @dataclass(frozen=True)
@@ -354,7 +354,7 @@ def _sampled_dips(loop: Lti) -> np.ndarray:
     and by an independent modal-form evaluation in the tests).
     """
     scan = np.geomspace(*DIP_SCAN)
-    response = respond(driving_point_admittance(loop), scan)[:, 0, 0]
+    response = driving_point_admittance(loop).scan_response(scan)[:, 0, 0]
     ratio = response.real / np.maximum(np.abs(response), np.finfo(float).tiny)
     dip = (ratio < -SIGN_TOLERANCE) & (ratio <= np.roll(ratio, 1)) & (ratio <= np.roll(ratio, -1))
     return scan[dip]
@@ -386,7 +386,7 @@ def _cuts(
                 continue
             count = max(16, int(CUT_POINTS_PER_DECADE * np.log10(high / low)))
             scan = np.geomspace(low, high, count)
-            response = respond(admittance, scan)[:, 0, 0]
+            response = admittance.scan_response(scan)[:, 0, 0]
             ratio = response.real / np.maximum(np.abs(response), np.finfo(float).tiny)
             dip = (ratio < -SIGN_TOLERANCE) & (ratio <= np.roll(ratio, 1))
             dip &= ratio <= np.roll(ratio, -1)

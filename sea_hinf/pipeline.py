@@ -32,14 +32,14 @@ from sea_hinf.analysis.sweep import (
     measure_point,
     run_sweep,
 )
-from sea_hinf.baseline import BASELINE_SENSORS, build_baseline, compute_gains
+from sea_hinf.baseline import BASELINE_SENSORS, BaselineGains, build_baseline, compute_gains
 from sea_hinf.errors import (
     BaselineUnavailableError,
     DeploymentError,
     DesignError,
     InfeasibleError,
 )
-from sea_hinf.loop import Evaluation, evaluate_controller
+from sea_hinf.loop import Evaluation, close_physical_loop, evaluate_controller
 from sea_hinf.lti import Lti
 from sea_hinf.outputs.comparison import write_comparison_files
 from sea_hinf.outputs.design_files import write_design_files
@@ -94,9 +94,9 @@ def design(spec: Spec, analyze: bool = True) -> Design:
     norm = passive.weighted_norm if passive else result.norm
     analysis = None
     if analyze:
-        try:
-            base = design_baseline(spec)
-            baseline = (base.controller, base.evaluation.loop)
+        try:  # the baseline's loop alone: the analyses read no baseline step
+            base = _baseline_controller(spec)
+            baseline = (base, close_physical_loop(spec, base, BASELINE_SENSORS))
         except BaselineUnavailableError:
             baseline = None
         analysis = assess_design(spec, plant, controller, evaluation, baseline)
@@ -234,9 +234,14 @@ def design_baseline(spec: Spec) -> BaselineDesign:
         When the baseline cannot render the target (see :func:`compute_gains`).
     """
     gains = compute_gains(spec)
-    controller = build_baseline(gains, spec.sea.spring_stiffness)
+    controller = _baseline_controller(spec, gains)
     evaluation = evaluate_controller(spec, controller, BASELINE_SENSORS)
     return BaselineDesign(gains, controller, evaluation)
+
+
+def _baseline_controller(spec: Spec, gains: BaselineGains | None = None) -> Lti:
+    """The baseline's controller (raises :class:`BaselineUnavailableError` like ``gains``)."""
+    return build_baseline(gains or compute_gains(spec), spec.sea.spring_stiffness)
 
 
 @single_threaded_blas

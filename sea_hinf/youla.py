@@ -195,10 +195,10 @@ class AffineMaps:
         self, omega: np.ndarray, outputs: Sequence[str], inputs: Sequence[str]
     ) -> tuple[np.ndarray, np.ndarray]:
         """Return ``T_0(jw)`` (n_w, p, m) and every ``T_i(jw)`` (n_q, n_w, p, m)."""
-        offset = respond(self.offset.select(list(outputs), list(inputs)), omega)
-        left = respond(self.to_outputs.select(outputs=list(outputs)), omega)
-        right = respond(self.innovation.select(inputs=list(inputs)), omega)
-        terms = np.stack([left @ respond(q, omega) @ right for q in self.basis])
+        offset = self.offset.select(list(outputs), list(inputs)).freqresp(omega)
+        left = self.to_outputs.select(outputs=list(outputs)).freqresp(omega)
+        right = self.innovation.select(inputs=list(inputs)).freqresp(omega)
+        terms = np.stack([left @ q.freqresp(omega) @ right for q in self.basis])
         return offset, terms
 
     def step(
@@ -232,24 +232,6 @@ def _cascade(*blocks: Lti) -> Lti:
             block.outputs,
         )
     return system
-
-
-def respond(system: Lti, omega: np.ndarray) -> np.ndarray:
-    """Return the frequency response (n_w, p, m) with one batched solve (many frequencies).
-
-    The same values as :meth:`sea_hinf.lti.Lti.freqresp`, computed for all frequencies at
-    once: the convex design samples dozens of maps on hundreds of frequencies per round.
-    """
-    if system.order == 0:
-        return np.broadcast_to(system.D.astype(complex), (len(omega), *system.D.shape)).copy()
-    _, (scaling, _) = linalg.matrix_balance(system.A, permute=False, separate=True)
-    A = system.A * scaling[None, :] / scaling[:, None]
-    B, C = system.B / scaling[:, None], system.C * scaling[None, :]
-    shifted = 1j * omega[:, None, None] * np.eye(system.order)[None] - A[None]
-    return (
-        C[None] @ np.linalg.solve(shifted, np.broadcast_to(B, shifted.shape[:1] + B.shape))
-        + system.D
-    )
 
 
 def build_affine_maps(plant: Lti, observer: Observer, basis: Sequence[Lti]) -> AffineMaps:

@@ -64,6 +64,28 @@ def test_freqresp_of_the_paper_loop_matches_python_control():
     np.testing.assert_array_equal(system.freqresp(omega[:3]), got[:3])  # the kept form
 
 
+def test_freqresp_of_a_badly_scaled_admittance_matches_30_digits():
+    """A 56-state passive design's admittance (A's entries from 1 to 5e9) at its near-zeros
+    of Re Y: unbalanced, the response was off by 4e-7 |Y| and Re Y had the wrong sign at 582
+    and 975 rad/s (-3.1e-7 |Y| for +6.1e-8); the value at 1820 rad/s is truly negative.
+    (30 digits: the matrices' own 16 digits and a condition number below 1e10 need no more.)"""
+    import mpmath
+
+    from tests.test_passivity import load_admittance
+
+    system = load_admittance("badly_scaled_admittance.npz")
+    omega = np.array([204.6, 582.0, 975.0, 1820.0])
+    mpmath.mp.dps = 30
+    A, B, C = (mpmath.matrix(x.tolist()) for x in (system.A, system.B, system.C))
+    eye = mpmath.eye(system.order)
+    exact = np.array(
+        [complex((C * mpmath.lu_solve(1j * w * eye - A, B))[0]) + system.D[0, 0] for w in omega]
+    )
+    got = system.freqresp(omega)[:, 0, 0]
+    np.testing.assert_allclose(got, exact, rtol=1e-9)
+    np.testing.assert_array_equal(np.sign(got.real), np.sign(exact.real))
+
+
 def test_freqresp_of_a_static_gain_is_its_gain():
     system = Lti(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), np.array([[2.0, -1.0]]))
     np.testing.assert_array_equal(system.freqresp(np.array([0.0, 1.0]))[:, 0], [[2, -1], [2, -1]])

@@ -8,7 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sea_hinf.analysis.passivity import _golden_minimum, assess_passivity, driving_point_admittance
+from sea_hinf.analysis.passivity import (
+    SIGN_TOLERANCE,
+    _golden_minimum,
+    assess_passivity,
+    driving_point_admittance,
+)
 from sea_hinf.loop import evaluate_controller
 from sea_hinf.lti import Lti
 from sea_hinf.pipeline import design_baseline
@@ -234,26 +239,32 @@ def narrow_dip(depth: float, damping: float) -> Lti:
     return admittance(list(num), list(np.polymul([1.0, 1.0], resonance)))
 
 
-@pytest.mark.parametrize(
-    "system",
-    [
-        # The admittance of a 56-state passive design (Youla basis) that the test passed: its
-        # negative bands 580.7-583.4, 970-981 and 1800-1842 rad/s (Re Y down to -3.1e-7 |Y|)
-        # came out of the pencil as an off-axis quartet and two crossings 14 rad/s off.
-        pytest.param("false_pass_admittance.npz", id="56-state-quartet"),
-        # Two crossings 6e-7 apart (relative) were merged as one touching zero.
-        pytest.param((1e-5, 1e-4), id="crossings-6e-7-apart"),
-    ],
-)
-def test_narrow_negative_bands_are_found(system):
-    if isinstance(system, str):
-        data = np.load(Path(__file__).parent / "data" / system)
-        Y = Lti(data["A"], data["B"], data["C"], data["D"], ("F_ext",), ("link_velocity",))
-    else:
-        Y = narrow_dip(*system)
+def load_admittance(name: str) -> Lti:
+    """An admittance F_ext -> link velocity kept in ``tests/data/`` (A, B, C, D arrays)."""
+    data = np.load(Path(__file__).parent / "data" / name)
+    return Lti(data["A"], data["B"], data["C"], data["D"], ("F_ext",), ("link_velocity",))
+
+
+def test_close_crossings_are_kept_apart():
+    """Two crossings 6e-7 apart (relative) were merged as one touching zero."""
+    Y = narrow_dip(1e-5, 1e-4)
     result = assess_passivity(Y)
-    # Oracle: a dense grid over the bands (5 mrad/s and 1 urad/s steps).
-    omega = np.concatenate([np.linspace(575.0, 590.0, 3001), np.linspace(99.99, 100.01, 20001)])
-    response = Y.freqresp(omega)[:, 0, 0]
+    # Oracle: a dense grid over the band (1 urad/s steps).
+    response = Y.freqresp(np.linspace(99.99, 100.01, 20001))[:, 0, 0]
     assert np.min(response.real / np.abs(response)) < -1e-8  # the grid sees a violation
     assert not result.passive and result.negative_bands
+
+
+def test_a_badly_scaled_admittance_is_judged_on_accurate_values():
+    """The admittance of a 56-state passive design (A's entries from 1 to 5e9), evaluated
+    without balancing, had Re Y down to -3.1e-7 |Y| in 580.7-583.4 and 970-981 rad/s and was
+    called not passive. Its 30-digit values (tests/test_lti.py) are positive there; its least,
+    -8.5e-10 |Y| at 1821 rad/s, is within the test's tolerance."""
+    Y = load_admittance("badly_scaled_admittance.npz")
+    result = assess_passivity(Y)
+    assert result.passive and not result.negative_bands
+    omega = np.linspace(1800.0, 1845.0, 451)
+    response = Y.freqresp(omega)[:, 0, 0]
+    ratio = response.real / np.abs(response)
+    assert -SIGN_TOLERANCE < ratio.min() < 0.0  # the dip at 1821 rad/s, within tolerance
+    assert omega[np.argmin(ratio)] == pytest.approx(1821.0, abs=0.5)

@@ -19,3 +19,18 @@ def test_report_bits_do_not_depend_on_blas_threads():
             result = design(spec)
             reports.append(json.dumps(build_report(result)))
     assert reports[0] == reports[1]
+
+
+def test_blas_runs_on_one_thread_inside_and_is_restored_after():
+    from threadpoolctl import threadpool_info
+
+    from sea_hinf.reproducible import single_threaded_blas
+
+    def blas_threads() -> set[int]:
+        return {lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"}
+
+    inner = single_threaded_blas(blas_threads)
+    outer = single_threaded_blas(lambda: (blas_threads(), inner(), blas_threads()))
+    with threadpool_limits(limits=2, user_api="blas"):
+        assert outer() == ({1}, {1}, {1})  # the nested call runs under the outer limit
+        assert blas_threads() == {2}

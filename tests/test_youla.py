@@ -16,7 +16,6 @@ from sea_hinf.youla import (
     build_basis,
     build_observer,
     realize_controller,
-    respond,
     youla_parameter,
 )
 from tests.conftest import ROOT, paper_spec
@@ -46,7 +45,7 @@ def test_affine_maps_equal_the_realized_loop(seed):
     affine = offset + np.tensordot(coefficients, terms, axes=1)
     loop = close_physical_loop(spec, realize_controller(observer, basis, coefficients))
     assert loop.is_stable()
-    exact = respond(loop.select(["link_velocity", "u"], ["F_ext"]), OMEGA)
+    exact = loop.select(["link_velocity", "u"], ["F_ext"]).freqresp(OMEGA)
     np.testing.assert_allclose(affine, exact, rtol=1e-6, atol=1e-9 * np.abs(exact).max())
 
 
@@ -58,17 +57,8 @@ def test_youla_parameter_of_the_baseline_gives_the_baseline_back():
     assert parameter.is_stable()
     controller = realize_controller(observer, [parameter], np.ones(1))
     loops = [close_physical_loop(spec, k, BASELINE_SENSORS) for k in (baseline, controller)]
-    expected, got = (respond(loop.select(["link_velocity"]), OMEGA) for loop in loops)
+    expected, got = (loop.select(["link_velocity"]).freqresp(OMEGA) for loop in loops)
     np.testing.assert_allclose(got, expected, rtol=1e-7)
-
-
-def test_respond_agrees_with_lti_freqresp():
-    loop = close_physical_loop(paper_spec(300), build_baseline(
-        compute_gains(paper_spec(300)), 5500.0), BASELINE_SENSORS)  # fmt: skip
-    exact = loop.freqresp(OMEGA)
-    np.testing.assert_allclose(
-        respond(loop, OMEGA), exact, rtol=1e-6, atol=1e-12 * abs(exact).max()
-    )
 
 
 def test_an_ordinary_synth_does_not_load_the_solver():

@@ -217,16 +217,26 @@ def assess_coupled_stability(
         any(lo <= k_low and k_high <= hi for lo, hi in line.stable_intervals) for line in lines
     ]
     # The worst environment is the largest sampled growth rate. When a line is unstable
-    # inside the class, a line stable on all of it (every rate negative) cannot hold that
-    # maximum: only the unstable lines are searched, in the same order (the same result).
+    # inside the class, that maximum is positive, so no stiffness inside a stable interval
+    # (every rate negative) can hold it: only the unstable lines are searched, at their
+    # stiffnesses outside the stable intervals, in the same order (the same result; the
+    # others count as -inf).
+    pruned = not all(covered)
     searched = [i for i, ok in enumerate(covered) if not ok] or range(len(lines))
     points = [
         np.sort(np.concatenate([samples, _unstable_probes(lines[i], k_low, k_high)]))
         for i in searched
     ]
-    rates = coupling.growth_rates_of(
-        [(*pairs[i], p) for i, p in zip(searched, points, strict=True)]
+    kept = [
+        _outside(lines[i].stable_intervals, p) if pruned else np.ones(len(p), bool)
+        for i, p in zip(searched, points, strict=True)
+    ]
+    found = coupling.growth_rates_of(
+        [(*pairs[i], p[keep]) for i, p, keep in zip(searched, points, kept, strict=True)]
     )
+    rates = [np.full(len(p), -math.inf) for p in points]
+    for line_rates, keep, values in zip(rates, kept, found, strict=True):
+        line_rates[keep] = values
     worst, growth = None, -math.inf
     for i, at, line_rates in zip(searched, points, rates, strict=True):
         best = int(np.argmax(line_rates))
@@ -385,6 +395,14 @@ def _unstable_probes(line: StiffnessLine, low: float, high: float) -> np.ndarray
     bounds = [0.0, *itertools.chain.from_iterable(line.stable_intervals), math.inf]
     gaps = [(max(a, low), min(b, high)) for a, b in zip(bounds[::2], bounds[1::2], strict=True)]
     return np.array([_probe(a, b) if a < b else a for a, b in gaps if a <= b])
+
+
+def _outside(intervals: tuple[tuple[float, float], ...], stiffness: np.ndarray) -> np.ndarray:
+    """True for each stiffness not strictly inside one of the (stable) ``intervals``."""
+    inside = np.zeros(len(stiffness), bool)
+    for low, high in intervals:
+        inside |= (stiffness > low) & (stiffness < high)
+    return ~inside
 
 
 def _merge(edges: np.ndarray, stable: np.ndarray) -> tuple[tuple[float, float], ...]:
