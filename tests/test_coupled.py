@@ -14,6 +14,7 @@ from sea_hinf.analysis.coupled import (
     ISSUE_MASSES,
     ISSUE_STIFFNESSES,
     EnvironmentClass,
+    _Coupling,
     assess_coupled_stability,
 )
 from sea_hinf.baseline import BASELINE_SENSORS
@@ -126,6 +127,18 @@ def test_growth_rate_is_that_of_the_worst_environment(cases, results, name):
     assert result.growth_rate == pytest.approx(rate[0], rel=1e-6, abs=1e-9)
     grid = oracle_abscissa(cases[name], 0.0, 0.0, np.geomspace(1e3, 1e6, 200))
     assert result.growth_rate >= grid.max() - 1e-6 * abs(grid.max())
+
+
+def test_one_pencil_per_damping_agrees_with_one_per_line(cases, results):
+    """In other coordinates (a random similarity) the velocity row is no longer bitwise the
+    position row's derivative: every line then gets its own pencil, as before the shortcut."""
+    loop = cases["hinf3000"][3]
+    T = np.eye(loop.order) + 0.1 * np.random.default_rng(0).normal(size=(loop.order,) * 2)
+    other = assess_coupled_stability(loop.similar(T), SMALL)
+    assert _Coupling.of(loop).mass_free and not _Coupling.of(loop.similar(T)).mass_free
+    for mine, theirs in zip(results["hinf3000"].lines, other.lines, strict=True):
+        assert mine.limit == pytest.approx(theirs.limit, rel=1e-8)
+        assert len(mine.stable_intervals) == len(theirs.stable_intervals)
 
 
 def test_a_softer_class_is_survived(cases):

@@ -293,6 +293,22 @@ class _Coupling:
         """``(c_v b, c_v A)``, the same for every environment: computed once per loop."""
         return self.c_v @ self.b, self.c_v @ self.A
 
+    @cached_property
+    def mass_free(self) -> bool:
+        """True when the crossing frequencies of a line do not depend on its mass.
+
+        When the velocity row is the position row's derivative (``c_v = c_q A``,
+        ``c_q b = 0``: the link's position and velocity are states of the loop, as in every
+        loop seahinf closes), ``G_v = s G_q`` and the coupled compliance is
+        ``1/G(jw) = 1/G_q(jw) - m_e w^2 + j b_e w`` (Sherman-Morrison on the rank-one
+        coupling): the mass shifts only its real part. So ``G(jw)`` is real at the same
+        frequencies for every mass of a damping, and one pencil per damping (the first
+        mass's) finds the candidate crossings of all its lines; the stiffness at each is
+        still computed on its own line. The pencils were most of the analysis' time; the
+        limits agree with one pencil per line to 2e-11, relative, on the paper's designs.
+        """
+        return bool(self.c_q @ self.b == 0 and np.array_equal(self.c_q @ self.A, self.c_v))
+
     def base(self, mass: float, damping: float) -> tuple[np.ndarray, np.ndarray]:
         """``(A_0, g)``: the loop coupled to mass and damping, and its stiffness input."""
         cv_b, cv_A = self._link
@@ -320,11 +336,14 @@ class _Coupling:
         self, pairs: Sequence[tuple[float, float]], cap: float
     ) -> list[StiffnessLine]:
         """The exact stable stiffness set at each (mass, damping), crossings up to ``cap``."""
-        found = []
+        found, candidates = [], {}
         for mass, damping in pairs:
             A0, g = self.base(mass, damping)
-            compliance = Lti(A0, g[:, None], self.c_q[None], np.zeros((1, 1)))
-            frequencies = np.concatenate([[0.0], real_axis_crossings(compliance)])
+            key = damping if self.mass_free else (mass, damping)
+            if key not in candidates:
+                compliance = Lti(A0, g[:, None], self.c_q[None], np.zeros((1, 1)))
+                candidates[key] = np.concatenate([[0.0], real_axis_crossings(compliance)])
+            frequencies = candidates[key]
             eye = np.eye(len(g))
             shifted = 1j * frequencies[:, None, None] * eye[None] - A0[None]
             rhs = np.broadcast_to(g[:, None], (*shifted.shape[:2], 1))
