@@ -21,7 +21,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from PIL import Image
 
-from sea_hinf.outputs.plot_layout import place_axes
+from sea_hinf.outputs.plot_layout import draw_ticks, place_axes
 
 STYLES = {
     "desired": {"color": "black", "linestyle": "--", "linewidth": 1.6},
@@ -36,6 +36,8 @@ TITLE_CHARS_PER_INCH = 13
 MARKERS = (".", "o", "s", "^", "v", "D", "x", "+")
 """Markers that tell apart curves of one role (one per setting of a 2-D sweep)."""
 DPI = 120
+GRID_ALPHA = 0.3
+"""Opacity of the major grid of every plot (:func:`~.plot_layout.draw_ticks` draws it)."""
 PNG_COMPRESSION = 1
 """zlib level of the PNGs: 1 encodes about twice as fast as 6 for files about as large."""
 WIDE_LEGEND = 3.0
@@ -101,7 +103,6 @@ def plot_time(
                 ax.axhline(value, label="actuator limit" if i == 0 else None, **STYLES["limit"])
             if c:
                 _zoom_to(ax, panel.traces, zoom, panel.limits)
-            ax.grid(True, alpha=0.3)
         axes[r][0].set_ylabel(panel.ylabel)
         if panel.traces:
             axes[r][0].legend(fontsize=7)
@@ -149,8 +150,6 @@ def plot_frequency(
         axes[1].semilogx(trace.x, trace.y, label=trace.label, **STYLES[trace.role])
     if phase:
         axes[1].set_ylabel("phase (deg)")
-    for ax in axes:
-        ax.grid(True, which="major", alpha=0.3)
     axes[-1].set_xlabel("frequency (rad/s)")
     return _save(fig, path)
 
@@ -177,7 +176,6 @@ def plot_grid(
             ax.axhline(value, label="actuator limit" if i == 0 else None, **STYLES["limit"])
         ax.set_title(panel_title, fontsize=9)
         ax.set_xlabel("time (ms)")
-        ax.grid(True, alpha=0.3)
     axes[0][0].set_ylabel(ylabel)
     labels = [{t.label: t.role for t in traces} for _, traces in panels]
     roles = [{role: label for label, role in names.items()} for names in labels]
@@ -222,14 +220,14 @@ def plot_signed_frequency(
         ax.set_yscale("symlog", linthresh=threshold)
         # Decade labels inside the linear band would overprint the 0 label.
         limits = ax.get_ylim()
-        ax.set_yticks([t for t in ax.get_yticks() if t == 0 or abs(t) >= 10 * threshold])
+        ticks = [t for t in ax.get_yticks() if t == 0 or abs(t) >= 10 * threshold]
+        ax.yaxis.set_major_locator(ticker.FixedLocator(ticks))  # set_yticks makes Tick objects
         ax.set_ylim(limits)
         ax.axhspan(-threshold, threshold, color="grey", alpha=0.12, linewidth=0)
         ylabel += f"\nsymlog axis: linear within ±{threshold:.1e} (shaded)"
     ax.set_xlabel("frequency (rad/s)")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
-    ax.grid(True, which="major", alpha=0.3)
     ax.legend(fontsize=8)
     return _save(fig, path)
 
@@ -266,7 +264,6 @@ def plot_panels(
         if log_y:
             _log_ticks(ax.yaxis, "y")
         ax.set_ylabel(ylabel)
-        ax.grid(True, alpha=0.3)
         if wide:
             ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
         else:
@@ -325,7 +322,6 @@ def plot_boundary(
     ax.set_xlabel(labels[0])
     ax.set_ylabel(labels[1])
     ax.set_title(title, fontsize=10)
-    ax.grid(True, which="major", alpha=0.3)
     ax.legend(fontsize=8)
     return _save(fig, path)
 
@@ -353,6 +349,7 @@ def _save(fig: Figure, path: Path, legend_width: float = 0.0) -> Path:
         _plain_log_axis(ax.yaxis, ax.get_ylim())
     canvas = FigureCanvasAgg(fig)
     place_axes(fig, canvas.get_renderer(), legend_width)
+    draw_ticks(fig, canvas.get_renderer(), GRID_ALPHA)
     canvas.draw()
     pixels = np.asarray(canvas.buffer_rgba())[..., :3]
     Image.fromarray(pixels).save(path, "png", compress_level=PNG_COMPRESSION, dpi=(DPI, DPI))
@@ -404,7 +401,6 @@ def plot_columns(columns: Sequence[tuple[str, Sequence[Panel]]], title: str, pat
             for i, value in enumerate(panel.limits):
                 ax.axhline(value, label="actuator limit" if i == 0 else None, **STYLES["limit"])
             ax.set_ylabel(panel.ylabel)
-            ax.grid(True, alpha=0.3)
             ax.legend(fontsize=7)
         axes[0][c].set_title(heading, fontsize=9)
         axes[-1][c].set_xlabel("time (ms)")
