@@ -40,7 +40,7 @@ PHASE_ORDER = (
     "report, controller and analysis files",
     "other",
 )
-PLOT_PARTS = ("plot drawing (FigureCanvasAgg.draw)", "PNG encoding (PIL)", "mathtext")
+PLOT_PARTS = ("plot drawing (FigureCanvasAgg.draw)", "PNG encoding (zlib)", "mathtext")
 PLOTS_CPU = "plots (CPU time)"
 """The plots phase in CPU time of the process (the wall time is noisy on a shared machine)."""
 
@@ -153,10 +153,10 @@ def _child(spec: str, out: str, result: str) -> None:
 
     t = mark(PHASE_ORDER[1], t)
     import matplotlib.mathtext
-    import PIL.Image
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     import sea_hinf.outputs.plots as plots
+    import sea_hinf.outputs.png as png
 
     t = mark(PHASE_ORDER[2], t)
 
@@ -189,7 +189,7 @@ def _child(spec: str, out: str, result: str) -> None:
         if name.startswith("plot_"):
             timed(plots, name, "plots")
     timed(FigureCanvasAgg, "draw", PLOT_PARTS[0])
-    timed(PIL.Image.Image, "save", PLOT_PARTS[1])
+    timed(png, "write_png", PLOT_PARTS[1])
     timed(matplotlib.mathtext.MathTextParser, "parse", PLOT_PARTS[2])
     t = time.perf_counter()
     cli.app(["synth", spec, "--out", out, "--force"], standalone_mode=False)

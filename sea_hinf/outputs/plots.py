@@ -19,9 +19,9 @@ from matplotlib import ticker
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from PIL import Image
 
 from sea_hinf.outputs.plot_layout import draw_ticks, place_axes
+from sea_hinf.outputs.png import write_png
 
 STYLES = {
     "desired": {"color": "black", "linestyle": "--", "linewidth": 1.6},
@@ -38,8 +38,6 @@ MARKERS = (".", "o", "s", "^", "v", "D", "x", "+")
 DPI = 120
 GRID_ALPHA = 0.3
 """Opacity of the major grid of every plot (:func:`~.plot_layout.draw_ticks` draws it)."""
-PNG_COMPRESSION = 1
-"""zlib level of the PNGs: 1 encodes about twice as fast as 6 for files about as large."""
 WIDE_LEGEND = 3.0
 """Inches added right of :func:`plot_panels`'s axes for a legend of more than 4 curves."""
 FORCE_ZOOM = 0.02
@@ -341,8 +339,8 @@ def _save(fig: Figure, path: Path, legend_width: float = 0.0) -> Path:
     """Lay out ``fig`` (:func:`~sea_hinf.outputs.plot_layout.place_axes`), write an RGB PNG.
 
     ``legend_width`` (inches) is kept free right of the axes for legends placed outside.
-    Why not ``savefig``: it writes RGBA at zlib level 6; the figures are opaque, so RGB at
-    level 1 (``PNG_COMPRESSION``) looks the same and encodes about 3 times faster.
+    Why not ``savefig``: it writes RGBA through Pillow; the figures are opaque, so RGB
+    (:func:`~sea_hinf.outputs.png.write_png`) looks the same and encodes several times faster.
     """
     for ax in fig.axes:
         _plain_log_axis(ax.xaxis, ax.get_xlim())
@@ -351,9 +349,7 @@ def _save(fig: Figure, path: Path, legend_width: float = 0.0) -> Path:
     place_axes(fig, canvas.get_renderer(), legend_width)
     draw_ticks(fig, canvas.get_renderer(), GRID_ALPHA)
     canvas.draw()
-    pixels = np.asarray(canvas.buffer_rgba())[..., :3]
-    Image.fromarray(pixels).save(path, "png", compress_level=PNG_COMPRESSION, dpi=(DPI, DPI))
-    return path
+    return write_png(path, np.asarray(canvas.buffer_rgba())[..., :3], DPI)
 
 
 def _plain_log_axis(axis: matplotlib.axis.Axis, limits: tuple[float, float]) -> None:
