@@ -1,4 +1,4 @@
-"""PNG plots; the only module that imports matplotlib.
+"""PNG plots; with :mod:`~sea_hinf.outputs.plot_layout`, the only importer of matplotlib.
 
 Colours and line styles are fixed per role (desired model, H-infinity, baseline) so the
 same curve looks the same in every command's output.
