@@ -103,3 +103,20 @@ def test_drawn_ticks_look_like_matplotlibs(rows, x, y, setup):
     ours, theirs = (_render(rows, x, y, setup, mine) for mine in (True, False))
     differing = np.any(ours != theirs, axis=-1)
     assert differing.mean() < 1e-4, f"{differing.sum()} pixels differ"
+
+
+def test_matplotlib_makes_no_ticks_of_its_own():
+    """What ``draw_ticks`` saves: matplotlib's Tick objects (7 to 11 per axis without it).
+
+    A ``Tick`` per axis and size is left from the axes' creation (``Axes.clear`` sets the
+    grid on its lazily made first tick)."""
+    fig, axes = _subplots(2, 1, figsize=(4.0, 4.0), sharex=True, squeeze=False)
+    for ax in axes[:, 0]:
+        ax.plot(np.linspace(0.0, 300.0, 40), np.linspace(-0.2, 0.35, 40))
+    canvas = FigureCanvasAgg(fig)
+    place_axes(fig, canvas.get_renderer())
+    draw_ticks(fig, canvas.get_renderer(), GRID_ALPHA)
+    canvas.draw()
+    for ax in axes[:, 0]:
+        for axis in (ax.xaxis, ax.yaxis):
+            assert len(axis.majorTicks) <= 1 and len(axis.minorTicks) <= 1
