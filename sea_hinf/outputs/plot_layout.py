@@ -25,6 +25,7 @@ if TYPE_CHECKING:
     from matplotlib.axis import Axis
     from matplotlib.backend_bases import RendererBase
     from matplotlib.figure import Figure
+    from matplotlib.transforms import Bbox
 
 MARGIN = 0.08
 """Inches of white space at each edge of the figure and between texts."""
@@ -180,6 +181,7 @@ def _locate(axis: Axis) -> dict[str, tuple[np.ndarray, list[str]]]:
 
 
 def _offset(axis: Axis) -> str:
+    """The offset or scale text of ``axis``'s labels (e.g. ``1e3``); '' without one."""
     return axis.get_major_formatter().get_offset()
 
 
@@ -191,9 +193,9 @@ def _rc(axis: Axis, which: str, key: str) -> object:
 def _draw_marks(axis: Axis, which: str, locations: np.ndarray, labels: list[str]) -> list[Text]:
     """Draw the tick marks and labels of one size of ``axis``; return the labels drawn.
 
-    Tick marks and labels lie outside the axes: they are the figure's artists, so that a
-    legend placed at its ``best`` location does not weigh them (it did not weigh
-    matplotlib's ticks either).
+    Tick marks (pointing out, ``xtick.direction``'s default) and labels lie outside the
+    axes: they are the figure's artists, so that a legend placed at its ``best`` location
+    does not weigh them (it did not weigh matplotlib's ticks either).
     """
     ax, fig, name = axis.axes, axis.get_figure(), axis.axis_name
     side = "bottom" if name == "x" else "left"
@@ -236,9 +238,11 @@ def _draw_marks(axis: Axis, which: str, locations: np.ndarray, labels: list[str]
     return texts
 
 
-def _place_label(axis: Axis, boxes: list, ticks: dict) -> None:
+def _place_label(
+    axis: Axis, boxes: list[Bbox], ticks: dict[str, tuple[np.ndarray, list[str]]]
+) -> None:
     """Put ``axis``'s label ``labelpad`` beyond its tick labels ``boxes`` and marks, as
-    matplotlib does (``XAxis._update_label_position``)."""
+    matplotlib does (``XAxis._update_label_position``); ``ticks`` from :func:`_locate`."""
     ax, dpi = axis.axes, axis.get_figure().dpi
     direction = mpl.rcParams[f"{axis.axis_name}tick.direction"]
     drawn = bool(len(ticks["major"][0]))  # matplotlib counts the marks only when drawn
