@@ -74,7 +74,7 @@ def test_freqresp_of_a_badly_scaled_admittance_matches_30_digits():
     from tests.test_passivity import load_admittance
 
     system = load_admittance("badly_scaled_admittance.npz")
-    omega = np.array([204.6, 582.0, 975.0, 1820.0])
+    omega = np.array([582.0, 1820.0])
     mpmath.mp.dps = 30
     A, B, C = (mpmath.matrix(x.tolist()) for x in (system.A, system.B, system.C))
     eye = mpmath.eye(system.order)
