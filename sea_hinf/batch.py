@@ -1,10 +1,11 @@
 """Many specs at once, for CI and design sweeps: ``seahinf batch``.
 
-Every spec is read in its own forked process (so that a spec file that blocks, such as a
+Every spec is read in a forked worker process (so that a spec file that blocks, such as a
 FIFO, or crashes the loader is covered by the timeout and the isolation too), then designed
-in another one, locally (``jobs`` at a time) or as a task on a Dask cluster, so that a crash
-(even a segfault in a numerical library) or a spec stuck past its timeout is recorded and
-killed without touching the others. Every worker writes only in a scratch folder that the
+in another one, locally (``jobs`` workers, each taking the next spec as it ends one:
+:class:`sea_hinf.isolation.Worker`) or as a task on a Dask cluster, so that a crash (even a
+segfault in a numerical library) or a spec stuck past its timeout is recorded and killed
+without touching the others. Every worker writes only in a scratch folder that the
 process that forked it removes however the worker ended. Workers return the files
 of a design as bytes; only this process writes into the output folder, each design folder
 atomically (:func:`sea_hinf.outputs.folder.write_folder_atomically`), so an interrupted
@@ -33,17 +34,18 @@ from sea_hinf.errors import OutputError, SeahinfError, SpecError, SpecIssue
 from sea_hinf.isolation import (
     POLL_SECONDS,
     STOP_CHECK_SECONDS,
-    Child,
     Computed,
     Status,
     StopRequest,
+    Worker,
     describe,
     run_children,
 )
 from sea_hinf.loading import find_spec_files, load_spec
-from sea_hinf.outputs.folder import MARKER, check_writable, write_folder_atomically
+from sea_hinf.outputs.design_files import write_design_files
+from sea_hinf.outputs.folder import check_writable, write_folder_atomically
 from sea_hinf.outputs.summary import SUMMARY_FILES, write_summary
-from sea_hinf.pipeline import design, write_design
+from sea_hinf.pipeline import design
 from sea_hinf.requirements import missed_requirements
 from sea_hinf.spec import Spec
 
@@ -109,7 +111,7 @@ def run_batch(
 ) -> BatchResult:
     """Run every spec below ``paths`` and write the outputs and the summary files.
 
-    ``on_running`` hears which specs run now, for a progress line: children start in
+    ``on_running`` hears which specs run now, for a progress line: specs start in
     order, ``options.jobs`` at a time, so these are the first unfinished jobs (on Dask,
     the next ones the cluster takes).
 
@@ -253,9 +255,9 @@ def compute_design(spec: Spec, plots: bool = True) -> Computed:
     started = time.perf_counter()
     try:
         result = design(spec)
-        with tempfile.TemporaryDirectory(prefix="seahinf-") as tmp:
-            folder = write_design(result, Path(tmp), force=True, plots=plots)
-            files = {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.name != MARKER}
+        with tempfile.TemporaryDirectory(prefix="seahinf-") as tmp:  # no staging: it is ours
+            write_design_files(result, Path(tmp), plots)
+            files = {p.name: p.read_bytes() for p in sorted(Path(tmp).iterdir())}
     except SeahinfError as exc:
         status = Status.INVALID if isinstance(exc, SpecError | OutputError) else Status.FAILED
         return Computed(status, str(exc), seconds=time.perf_counter() - started)
@@ -273,10 +275,10 @@ def compute_design(spec: Spec, plots: bool = True) -> Computed:
 def run_isolated(
     spec: Spec, plots: bool, timeout: float | None, stop_event: str | None = None
 ) -> Computed:
-    """Run :func:`compute_design` in a forked child, killed after ``timeout`` seconds.
+    """Run :func:`compute_design` in a forked worker, killed after ``timeout`` seconds.
 
     The unit of work of a Dask task: a crash or a hang of the design ends as a
-    ``crashed`` or ``timeout`` verdict instead of taking the worker down. The child is
+    ``crashed`` or ``timeout`` verdict instead of taking the worker down. The forked worker is
     killed too once the Dask event named ``stop_event`` is set (the batch was interrupted:
     cancelling a task does not stop a running one).
     """
@@ -285,27 +287,27 @@ def run_isolated(
         from distributed import Event
 
         stop = Event(stop_event)
-    child = Child(compute_design, (spec, plots))
+    worker = Worker([(0, compute_design, (spec, plots))])
+    worker.start(0)
     checked = time.monotonic()
     try:
-        while not child.poll():
-            if child.overdue(timeout):
-                return child.kill_for_timeout(timeout)
+        while not worker.ready(POLL_SECONDS):
+            if worker.overdue(timeout):
+                return worker.kill_for_timeout(timeout)
             if stop is not None and time.monotonic() - checked > STOP_CHECK_SECONDS:
                 checked = time.monotonic()
                 if stop.is_set():
                     return Computed(Status.NOT_RUN, "interrupted")
-            time.sleep(POLL_SECONDS)
-        return child.result()
+        return worker.result()
     finally:
-        child.kill()
+        worker.kill()
 
 
 def _run_locally(
     jobs: list[Job], options: BatchOptions, finish: Callable, stop: StopRequest
 ) -> None:
-    """Design the jobs in up to ``options.jobs`` forked children at a time."""
-    if options.plots:  # import matplotlib once here, not in every child (about 1 s each)
+    """Design the jobs in up to ``options.jobs`` forked workers at a time."""
+    if options.plots:  # import matplotlib once here, not in every worker (about 1 s each)
         importlib.import_module("sea_hinf.outputs.plots")
     by_index = {job.index: job for job in jobs}
     tasks = [(job.index, compute_design, (job.spec, options.plots)) for job in jobs]

@@ -1,8 +1,9 @@
 """Work in forked, killable children: crash isolation, timeouts and clean interrupts.
 
-What ``seahinf batch`` runs each spec in, locally or inside a Dask task. A child that
-segfaults, hangs past its timeout or is killed by a signal ends as one :class:`Status`
-verdict instead of taking the batch down, and leaves no temporary file behind.
+What ``seahinf batch`` runs each spec in, locally or inside a Dask task. A task whose
+worker segfaults, hangs past its timeout or is killed by a signal ends as one
+:class:`Status` verdict instead of taking the batch down, and leaves no temporary file
+behind.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import os
 import pickle
+import select
 import shutil
 import signal
 import tempfile
@@ -22,7 +24,8 @@ from enum import Enum
 from pathlib import Path
 
 POLL_SECONDS = 0.02
-"""How often the local scheduler looks at its workers; small against a design (~0.5 s)."""
+"""Longest wait for a worker's result before timeouts and stop requests are looked at (a
+result itself is read as soon as it is ready); small against a design (~0.2 s)."""
 STOP_CHECK_SECONDS = 0.25
 """How often a Dask task asks the scheduler whether the batch was interrupted."""
 
@@ -100,42 +103,64 @@ class StopRequest:
             raise KeyboardInterrupt
 
 
-class Child:
-    """A forked process computing ``func(*args)``; the result arrives through a file.
+class Worker:
+    """A forked process that runs the tasks it is sent, one at a time, until it is killed.
 
-    ``os.fork`` rather than :mod:`multiprocessing`: the child inherits the imported
-    numerics (no start-up cost per spec), it works inside daemonic Dask workers (which
-    multiprocessing refuses to give children), and a file instead of a pipe needs no
-    reader while the child writes a large result. The child ignores SIGINT: Ctrl-C is
-    for the batch's process, which kills the children. The child's temporary files go
-    into a scratch folder that :meth:`kill` and :meth:`result` remove, so that nothing is
-    left however the child ended (killed at a timeout, by an interrupt, or crashed).
+    ``os.fork`` rather than :mod:`multiprocessing`: the worker inherits the imported
+    numerics and the task list (nothing is imported or pickled to start a task: the parent
+    sends the task's position), and it works inside daemonic Dask workers (which
+    multiprocessing refuses to give children). One worker runs many tasks because what a
+    fresh process pays once is large against a design: a forked OpenBLAS re-creates its
+    thread pool at the first call that sets its thread count, and the new threads
+    busy-wait (measured: 150 to 250 ms CPU per forked child, more than the design's own
+    compute on two cores). A task that crashes its worker (even a segfault) or overruns its
+    timeout still ends as one verdict: the worker is killed and the next task gets a new
+    one. Results come back pickled through a pipe, read as soon as they are ready (no
+    polling delay). The worker ignores SIGINT: Ctrl-C is for the batch's process, which
+    kills the workers. Its temporary files go into a scratch folder that :meth:`kill`
+    removes, so that nothing is left however it ended.
     """
 
-    def __init__(self, func: Callable, args: tuple) -> None:
+    def __init__(self, tasks: list[tuple[int, Callable, tuple]]) -> None:
         self.scratch = Path(tempfile.mkdtemp(prefix="seahinf-"))
-        self.path = self.scratch / "result.pkl"
-        self.started = time.monotonic()
         self.status: int | None = None
+        self.position: int | None = None
+        self.started = time.monotonic()
+        orders, self._orders = os.pipe()
+        self._results, results = os.pipe()
         pid = os.fork()
         if pid == 0:  # pragma: no cover - the child; coverage does not follow a fork
-            _child_main(func, args, self.scratch)
+            os.close(self._orders)
+            os.close(self._results)
+            _worker_main(tasks, orders, results, self.scratch)
+        os.close(orders)
+        os.close(results)
         self.pid = pid
 
-    def poll(self) -> bool:
-        """Return True once the child has exited."""
-        if self.status is None:
-            pid, status = os.waitpid(self.pid, os.WNOHANG)
-            if pid:
-                self.status = status
-        return self.status is not None
+    def start(self, position: int) -> None:
+        """Run ``tasks[position]`` next (the worker is idle)."""
+        self.position, self.started = position, time.monotonic()
+        with contextlib.suppress(BrokenPipeError):  # it died: result() says so
+            os.write(self._orders, position.to_bytes(_HEADER, "little"))
+
+    def fileno(self) -> int:
+        """The pipe that becomes readable when the running task ends (for ``select``)."""
+        return self._results
+
+    def ready(self, seconds: float = 0.0) -> bool:
+        """Return True once the running task has ended, waiting up to ``seconds``."""
+        return bool(select.select([self._results], [], [], seconds)[0])
 
     def overdue(self, timeout: float | None) -> bool:
-        """Return True when the child has run longer than ``timeout`` seconds."""
-        return timeout is not None and time.monotonic() - self.started > timeout
+        """Return True when the running task has run longer than ``timeout`` seconds."""
+        return timeout is not None and self.elapsed() > timeout
+
+    def elapsed(self) -> float:
+        """Return the seconds since the running task started."""
+        return time.monotonic() - self.started
 
     def stopped_by_signal(self) -> bool:
-        """True when the child died of SIGTERM or SIGINT (sent to the whole group, say)."""
+        """True when the worker died of SIGTERM or SIGINT (sent to the whole group, say)."""
         status = self.status
         return (
             status is not None
@@ -143,59 +168,95 @@ class Child:
             and os.WTERMSIG(status) in (signal.SIGTERM, signal.SIGINT)
         )
 
-    def elapsed(self) -> float:
-        """Return the seconds since the child started."""
-        return time.monotonic() - self.started
-
     def kill(self) -> None:
-        """Kill the child if it still runs, reap it and remove its result file."""
+        """Kill the worker if it still runs, reap it and remove its scratch folder."""
         if self.status is None:
             with contextlib.suppress(ProcessLookupError):
                 os.kill(self.pid, signal.SIGKILL)
             _, self.status = os.waitpid(self.pid, 0)
+            os.close(self._orders)
+            os.close(self._results)
         shutil.rmtree(self.scratch, ignore_errors=True)
 
     def kill_for_timeout(self, timeout: float | None) -> Computed:
-        """Kill the child and return the timeout verdict."""
+        """Kill the worker and return the timeout verdict of its task."""
         self.kill()
         return Computed(
             Status.TIMEOUT, f"killed after the timeout of {timeout:g} s", seconds=timeout
         )
 
-    def result(self) -> Computed:
-        """Return what the exited child computed, or a crash verdict if it left nothing."""
+    def result(self) -> object:
+        """Return what the ended task computed, or a crash verdict if the worker died.
+
+        Call it once :meth:`ready`; a dead worker is reaped (its :attr:`status` is set).
+        """
         seconds = self.elapsed()
-        try:
-            kind, value = pickle.loads(self.path.read_bytes())
-        except (OSError, EOFError, pickle.UnpicklingError):
+        message = _read_message(self._results)
+        if message is None:
+            self.kill()
             how = _exit_description(self.status or 0)
             return Computed(
                 Status.CRASHED, f"worker died ({how}) without a result", seconds=seconds
             )
-        finally:
-            shutil.rmtree(self.scratch, ignore_errors=True)
+        kind, value = pickle.loads(message)
         if kind == "error":
             return Computed(Status.CRASHED, value, seconds=seconds)
         return value
 
 
-def _child_main(func: Callable, args: tuple, scratch: Path) -> None:  # pragma: no cover
-    """Body of a forked child: compute, write the pickled result, exit without cleanup."""
+_HEADER = 8
+"""Bytes of a task's position (parent to worker) and of a result's length (worker to parent)."""
+_CHUNK = 1 << 20
+"""Largest single read from a worker's pipe, bytes."""
+
+
+def _worker_main(
+    tasks: list[tuple[int, Callable, tuple]], orders: int, results: int, scratch: Path
+) -> None:  # pragma: no cover - runs in the forked worker
+    """Body of a worker: run each task it is sent, send back its pickled result, never return."""
     code = 0
-    path = scratch / "result.pkl"
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         tempfile.tempdir = str(scratch)  # this process's temporary files: removed by the parent
-        try:
-            payload = ("ok", func(*args))
-        except BaseException as exc:
-            payload = ("error", describe(exc))
-        path.write_bytes(pickle.dumps(payload, protocol=pickle.HIGHEST_PROTOCOL))
+        while order := _read_exactly(orders, _HEADER):
+            _, func, args = tasks[int.from_bytes(order, "little")]
+            try:
+                payload = ("ok", func(*args))
+            except BaseException as exc:
+                payload = ("error", describe(exc))
+            data = pickle.dumps(payload, protocol=pickle.HIGHEST_PROTOCOL)
+            _write_all(results, len(data).to_bytes(_HEADER, "little") + data)
     except BaseException:
         code = 1
     finally:
         os._exit(code)
+
+
+def _read_exactly(fd: int, size: int) -> bytes:
+    """Read ``size`` bytes from ``fd``; fewer (maybe none) if the writer closed it first."""
+    chunks, left = [], size
+    while left:
+        chunk = os.read(fd, min(left, _CHUNK))
+        if not chunk:
+            break
+        chunks.append(chunk)
+        left -= len(chunk)
+    return b"".join(chunks)
+
+
+def _read_message(fd: int) -> bytes | None:
+    """Read one length-prefixed message; None when the worker died before sending it whole."""
+    header = _read_exactly(fd, _HEADER)
+    size = int.from_bytes(header, "little")
+    message = _read_exactly(fd, size) if len(header) == _HEADER else b""
+    return message if len(header) == _HEADER and len(message) == size else None
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view) :]
 
 
 def run_children(
@@ -205,34 +266,41 @@ def run_children(
     stop: StopRequest,
     on_result: Callable[[int, object], None],
 ) -> None:
-    """Run ``(index, func, args)`` tasks in up to ``jobs`` forked children at a time.
+    """Run ``(index, func, args)`` tasks in up to ``jobs`` forked :class:`Worker` processes.
 
-    Calls ``on_result(index, value)`` with what ``func`` returned, or a crash or timeout
-    :class:`Computed`. A child that died of the SIGTERM or SIGINT that stops the batch
-    (sent to the whole process group) did not crash: it gets no result and ends ``not_run``.
+    Tasks start in their order, ``jobs`` at a time; a worker takes the next task when its
+    last one ends, and a worker that died or was killed is replaced by a new one. Calls
+    ``on_result(index, value)`` with what ``func`` returned, or a crash or timeout
+    :class:`Computed`. A worker that died of the SIGTERM or SIGINT that stops the batch
+    (sent to the whole process group) did not crash: its task gets no result and ends
+    ``not_run``.
     """
-    waiting = list(reversed(tasks))
-    running: dict[int, Child] = {}
+    waiting = list(reversed(range(len(tasks))))
+    idle: list[Worker] = []
+    running: list[Worker] = []
     try:
         while waiting or running:
             stop.check()
             while waiting and len(running) < max(1, jobs):
-                index, func, args = waiting.pop()
-                running[index] = Child(func, args)
-            ended = []
-            for index, child in running.items():
-                if child.poll():
-                    ended.append((index, child.result()))
-                elif child.overdue(timeout):
-                    ended.append((index, child.kill_for_timeout(timeout)))
-            for index, value in ended:
-                if not (running.pop(index).stopped_by_signal() and stop.requested):
-                    on_result(index, value)
-            if not ended:
-                time.sleep(POLL_SECONDS)
+                worker = idle.pop() if idle else Worker(tasks)
+                worker.start(waiting.pop())
+                running.append(worker)
+            ready = select.select(running, [], [], POLL_SECONDS)[0]
+            ended = [(worker, worker.result()) for worker in ready]
+            ended += [
+                (worker, worker.kill_for_timeout(timeout))
+                for worker in running
+                if worker not in ready and worker.overdue(timeout)
+            ]
+            for worker, value in ended:
+                running.remove(worker)
+                if worker.status is None:
+                    idle.append(worker)
+                if not (worker.stopped_by_signal() and stop.requested):
+                    on_result(tasks[worker.position][0], value)
     finally:
-        for child in running.values():
-            child.kill()
+        for worker in idle + running:
+            worker.kill()
 
 
 def describe(exc: BaseException) -> str:

@@ -343,14 +343,14 @@ def test_a_worker_killed_while_writing_leaves_no_scratch_files(monkeypatch, tmp_
     scratch.mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(scratch))
     misbehave(monkeypatch)
-    real = batch_module.write_design
+    real = batch_module.write_design_files
 
-    def write_design(design, out_root, *args, **kwargs):
-        (Path(out_root) / "half-written.png").write_bytes(b"png")
+    def write_design_files(design, folder, *args, **kwargs):
+        (Path(folder) / "half-written.png").write_bytes(b"png")
         time.sleep(60)
-        return real(design, out_root, *args, **kwargs)
+        return real(design, folder, *args, **kwargs)
 
-    monkeypatch.setattr(batch_module, "write_design", write_design)
+    monkeypatch.setattr(batch_module, "write_design_files", write_design_files)
     options = BatchOptions(out=tmp_path / "out", jobs=1, timeout=1.0, plots=False)
     result = run_batch([SPECS / "paper-k300.yaml"], options)
     assert [o.status for o in result.outcomes] == ["timeout"]
@@ -363,20 +363,12 @@ def test_a_worker_killed_by_the_group_sigterm_is_not_run_not_crashed(monkeypatch
     real = batch_module.design
 
     def design(spec):
-        if spec.name == "victim":
-            os.kill(os.getpid(), signal.SIGTERM)  # the worker's share of the group signal
+        if spec.name == "victim":  # the group signal: the batch's share, then the worker's
+            os.kill(os.getppid(), signal.SIGTERM)
+            os.kill(os.getpid(), signal.SIGTERM)
         return real(spec)
 
-    poll = batch_module.Child.poll
-
-    def poll_then_signal(child):
-        ended = poll(child)
-        if ended and os.WIFSIGNALED(child.status):  # the batch's share arrives just now
-            os.kill(os.getpid(), signal.SIGTERM)
-        return ended
-
     monkeypatch.setattr(batch_module, "design", design)
-    monkeypatch.setattr(batch_module.Child, "poll", poll_then_signal)
     specs = [write_spec(tmp_path, "victim.yaml", "victim")]
     result = run_batch(specs, BatchOptions(out=tmp_path / "out", jobs=1, plots=False))
     assert result.interrupted and [o.status for o in result.outcomes] == ["not_run"]
