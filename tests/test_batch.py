@@ -23,6 +23,7 @@ from sea_hinf.batch import BatchOptions, prepare_jobs, run_batch
 from sea_hinf.batch_outcomes import BatchResult, SpecOutcome
 from sea_hinf.cli import app
 from sea_hinf.cli.batch import LiveProgress
+from sea_hinf.isolation import Computed, Status
 from sea_hinf.outputs.summary import render_junit, render_progress
 from tests.conftest import ROOT, SPECS, paper_design
 
@@ -155,10 +156,10 @@ def test_timeout_kills_the_stuck_worker_and_the_rest_runs(monkeypatch, tmp_path)
     misbehave(monkeypatch)
     specs = [write_spec(tmp_path, "hang.yaml", "hang"), SPECS / "paper-k300.yaml"]
     started = time.monotonic()
-    result = run_batch(specs, BatchOptions(out=tmp_path / "out", jobs=2, timeout=2.0, plots=False))
+    result = run_batch(specs, BatchOptions(out=tmp_path / "out", jobs=2, timeout=1.0, plots=False))
     assert time.monotonic() - started < 30  # the sleeping worker did not run its 60 s
     assert [o.status for o in result.outcomes] == ["timeout", "passed"]
-    assert "timeout of 2 s" in result.outcomes[0].message
+    assert "timeout of 1 s" in result.outcomes[0].message
     assert result.exit_code() == 1
     assert not (tmp_path / "out" / "hang").exists()
 
@@ -236,8 +237,9 @@ def test_dask_cluster_gives_the_same_files(mixed_batch, tmp_path):
 
 def test_scheduler_without_dask_is_a_clear_error(monkeypatch, tmp_path):
     monkeypatch.setitem(sys.modules, "dask.distributed", None)
+    spec = str(SPECS / "paper-k300.yaml")
     result = runner.invoke(
-        app, ["batch", str(SPECS), "--out", str(tmp_path), "--scheduler", "tcp://nowhere:1"]
+        app, ["batch", spec, "--out", str(tmp_path), "--scheduler", "tcp://nowhere:1"]
     )
     assert result.exit_code == 2
     assert "--scheduler needs Dask" in result.output and "Traceback" not in result.output
@@ -276,8 +278,14 @@ def test_a_missing_path_is_bad_input_before_anything_runs(tmp_path, missing, lin
     assert not out.exists()  # nothing ran, no summary
 
 
-def test_batch_reports_the_specs_running_now(tmp_path):
+def test_batch_reports_the_specs_running_now(monkeypatch, tmp_path):
     """The progress line showed only the last finished spec, never the ones running."""
+
+    def compute_design(spec, plots):  # what runs is not what this test is about
+        time.sleep(0.05)
+        return Computed(Status.PASSED)
+
+    monkeypatch.setattr(batch_module, "compute_design", compute_design)
     specs = [write_spec(tmp_path, f"s{i}.yaml", f"s{i}") for i in range(3)]
     heard: list[list[str]] = []
     run_batch(specs, BatchOptions(out=tmp_path / "out", jobs=2, plots=False), None, heard.append)
