@@ -58,20 +58,24 @@ def write_grid(folder: Path, count: int) -> list[Path]:
 def timed_run(specs: list[Path], out: Path, **options) -> dict:
     """Run one batch; return its wall time, throughput, CPU time and status counts.
 
-    CPU time is that of the forked local workers (reaped children); Dask's workers are
-    not our children, so it is None there.
+    CPU time is that of the forked local workers (reaped children) plus this process's
+    (the batch's own: collecting results, writing the folders and the summary), also
+    given alone; Dask's workers are not our children, so it is None there.
     """
     shutil.rmtree(out, ignore_errors=True)
-    cpu_before = _children_cpu()
+    workers_before, own_before = _cpu(resource.RUSAGE_CHILDREN), _cpu(resource.RUSAGE_SELF)
     started = time.perf_counter()
     result = run_batch(specs, BatchOptions(out=out, **options))
     seconds = time.perf_counter() - started
-    cpu = _children_cpu() - cpu_before
+    own = _cpu(resource.RUSAGE_SELF) - own_before
+    cpu = _cpu(resource.RUSAGE_CHILDREN) - workers_before + own
+    local = not options.get("scheduler")
     return {
         "specs": len(specs),
         "seconds": round(seconds, 2),
         "specs_per_second": round(len(specs) / seconds, 3),
-        "cpu_seconds_per_spec": None if options.get("scheduler") else round(cpu / len(specs), 3),
+        "cpu_seconds_per_spec": round(cpu / len(specs), 3) if local else None,
+        "batch_process_cpu_seconds_per_spec": round(own / len(specs), 4),
         "load_average_1min_after": round(os.getloadavg()[0], 2),
         "counts": {k: v for k, v in result.counts().items() if v},
     }
@@ -82,8 +86,8 @@ def best(runs: list[dict]) -> dict:
     return {**max(runs, key=lambda r: r["specs_per_second"]), "rounds": len(runs)}
 
 
-def _children_cpu() -> float:
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+def _cpu(who: int) -> float:
+    usage = resource.getrusage(who)
     return usage.ru_utime + usage.ru_stime
 
 
@@ -168,12 +172,15 @@ def write_results(results: dict) -> None:
         "fastest round is shown (the machine is shared; 'load after' is its 1-minute load "
         "average). Rerun: `.venv/bin/python benchmarks/batch_throughput.py`.",
         "",
-        "| run | specs | wall time (s) | specs/s | CPU s per spec | load after | outcomes |",
+        "| run | specs | wall time (s) | specs/s | CPU s per spec (batch process) | load after "
+        "| outcomes |",
         "|---|---|---|---|---|---|---|",
     ]
     for name, run in results["runs"].items():
         counts = ", ".join(f"{n} {s}" for s, n in run["counts"].items())
-        cpu = "" if run["cpu_seconds_per_spec"] is None else f"{run['cpu_seconds_per_spec']:.2f}"
+        own = run["batch_process_cpu_seconds_per_spec"]
+        cpu = "" if run["cpu_seconds_per_spec"] is None else f"{run['cpu_seconds_per_spec']:.3f}"
+        cpu += f" ({own:.3f})" if cpu else ""
         lines.append(
             f"| {name} | {run['specs']} | {run['seconds']:.1f} | "
             f"{run['specs_per_second']:.2f} | {cpu} | {run['load_average_1min_after']:.1f} | "

@@ -112,13 +112,13 @@ class Worker:
     multiprocessing refuses to give children). One worker runs many tasks because what a
     fresh process pays once is large against a design: a forked OpenBLAS re-creates its
     thread pool at the first call that sets its thread count, and the new threads
-    busy-wait (measured: 150 to 250 ms CPU per forked child, more than the design's own
-    compute on two cores). A task that crashes its worker (even a segfault) or overruns its
-    timeout still ends as one verdict: the worker is killed and the next task gets a new
-    one. Results come back pickled through a pipe, read as soon as they are ready (no
-    polling delay). The worker ignores SIGINT: Ctrl-C is for the batch's process, which
-    kills the workers. Its temporary files go into a scratch folder that :meth:`kill`
-    removes, so that nothing is left however it ended.
+    busy-wait (measured on two cores with one idle: about 200 ms CPU per forked child, as
+    much as a whole design of the paper's k_des 3000 spec). A task that crashes its
+    worker (even a segfault) or overruns its timeout still ends as one verdict: the worker
+    is killed and the next task gets a new one. Results come back pickled through a pipe,
+    read as soon as they are ready (no polling delay). The worker ignores SIGINT: Ctrl-C
+    is for the batch's process, which kills the workers. Its temporary files go into a
+    scratch folder that :meth:`kill` removes, so that nothing is left however it ended.
     """
 
     def __init__(self, tasks: list[tuple[int, Callable, tuple]]) -> None:
@@ -248,9 +248,11 @@ def _read_exactly(fd: int, size: int) -> bytes:
 def _read_message(fd: int) -> bytes | None:
     """Read one length-prefixed message; None when the worker died before sending it whole."""
     header = _read_exactly(fd, _HEADER)
+    if len(header) < _HEADER:
+        return None
     size = int.from_bytes(header, "little")
-    message = _read_exactly(fd, size) if len(header) == _HEADER else b""
-    return message if len(header) == _HEADER and len(message) == size else None
+    message = _read_exactly(fd, size)
+    return message if len(message) == size else None
 
 
 def _write_all(fd: int, data: bytes) -> None:
