@@ -30,6 +30,8 @@ from tests.conftest import ROOT, SPECS, paper_design
 runner = CliRunner()
 PAPER = ("paper-k300", "paper-k3000", "paper-k4500")
 DETERMINISTIC = ("controller.json", "report.json")
+MIXED = pytest.mark.xdist_group("batch-mixed")
+"""The tests that read :func:`mixed_batch`: on one xdist worker, so that it runs once."""
 
 
 def write_spec(folder: Path, file: str, name: str, extra: str = "", source: str = "paper-k300"):
@@ -59,6 +61,7 @@ def mixed_batch(tmp_path_factory):
     return specs, out, result
 
 
+@MIXED
 def test_mixed_batch_exit_code_2_and_outputs_for_every_valid_spec(mixed_batch):
     _, out, result = mixed_batch
     assert result.exit_code == 2, result.output
@@ -70,6 +73,7 @@ def test_mixed_batch_exit_code_2_and_outputs_for_every_valid_spec(mixed_batch):
     assert not list(out.glob(".*.tmp"))
 
 
+@MIXED
 def test_junit_names_every_spec_and_why(mixed_batch):
     _, out, _ = mixed_batch
     suite = ET.parse(out / "junit.xml").getroot().find("testsuite")
@@ -85,6 +89,7 @@ def test_junit_names_every_spec_and_why(mixed_batch):
         assert len(cases[name]) == 0  # passed: no failure, error or skipped element
 
 
+@MIXED
 def test_summary_files_and_terminal_output(mixed_batch):
     specs, out, result = mixed_batch
     summary = json.loads((out / "summary.json").read_text())
@@ -106,6 +111,7 @@ def test_summary_files_and_terminal_output(mixed_batch):
     assert "6 specs: 4 passed, 1 missed, 1 invalid; exit code 2" in result.output
 
 
+@MIXED
 def test_same_spec_same_bytes_whatever_the_job_count(mixed_batch, tmp_path):
     specs, parallel, _ = mixed_batch
     options = BatchOptions(out=tmp_path, jobs=1, plots=False)
@@ -114,18 +120,6 @@ def test_same_spec_same_bytes_whatever_the_job_count(mixed_batch, tmp_path):
     for name in ("paper-k3000", "paper-k4500"):
         for file in DETERMINISTIC:
             assert (tmp_path / name / file).read_bytes() == (parallel / name / file).read_bytes()
-
-
-def test_batch_writes_what_synth_writes(tmp_path):
-    runner.invoke(app, ["synth", str(SPECS / "paper-k300.yaml"), "--out", str(tmp_path / "s")])
-    result = runner.invoke(
-        app, ["batch", str(SPECS / "paper-k300.yaml"), "--out", str(tmp_path / "b")]
-    )
-    assert result.exit_code == 0, result.output
-    synth, batch = tmp_path / "s" / "paper-k300", tmp_path / "b" / "paper-k300"
-    assert sorted(p.name for p in batch.iterdir()) == sorted(p.name for p in synth.iterdir())
-    for file in DETERMINISTIC:
-        assert (batch / file).read_bytes() == (synth / file).read_bytes()
 
 
 def misbehave(monkeypatch):
@@ -213,6 +207,7 @@ def test_sigint_mid_batch_keeps_finished_outputs_and_lists_the_rest(tmp_path):
     assert len(skipped) == len(not_run)
 
 
+@MIXED
 def test_dask_cluster_gives_the_same_files(mixed_batch, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     specs, local, _ = mixed_batch

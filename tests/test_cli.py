@@ -13,6 +13,8 @@ from sea_hinf.cli import app
 from tests.conftest import SPECS
 
 runner = CliRunner()
+SYNTH = pytest.mark.xdist_group("cli-synth")
+"""The tests that read :func:`synth_out`: on one xdist worker, so that it runs once."""
 
 
 def invoke(*args: str):
@@ -27,6 +29,7 @@ def synth_out(tmp_path_factory):
     return out / "paper-k3000", result
 
 
+@SYNTH
 def test_synth_writes_every_file(synth_out):
     folder, result = synth_out
     names = {p.name for p in folder.iterdir()}
@@ -39,6 +42,7 @@ def test_synth_writes_every_file(synth_out):
     assert "paper-k3000: gamma" in result.output
 
 
+@SYNTH
 def test_report_says_what_was_verified(synth_out):
     folder, _ = synth_out
     report = json.loads((folder / "report.json").read_text())
@@ -53,6 +57,7 @@ def test_report_says_what_was_verified(synth_out):
     assert "![" in md and "(step.png)" in md and "Verdict: **verified**" in md
 
 
+@SYNTH
 def test_controller_files_agree(synth_out):
     folder, _ = synth_out
     doc = json.loads((folder / "controller.json").read_text())
@@ -64,11 +69,23 @@ def test_controller_files_agree(synth_out):
     assert "u = K y" in doc["sign_convention"]
 
 
+@SYNTH
 def test_reports_are_deterministic(synth_out, tmp_path):
     folder, _ = synth_out
     assert invoke("synth", str(SPECS / "paper-k3000.yaml"), "--out", str(tmp_path)).exit_code == 0
     for name in ("report.json", "controller.json"):
         assert (tmp_path / "paper-k3000" / name).read_bytes() == (folder / name).read_bytes()
+
+
+@SYNTH
+def test_batch_writes_what_synth_writes(synth_out, tmp_path):
+    folder, _ = synth_out
+    result = invoke("batch", str(SPECS / "paper-k3000.yaml"), "--out", str(tmp_path))
+    assert result.exit_code == 0, result.output
+    batch = tmp_path / "paper-k3000"
+    assert sorted(p.name for p in batch.iterdir()) == sorted(p.name for p in folder.iterdir())
+    for name in ("controller.json", "report.json"):
+        assert (batch / name).read_bytes() == (folder / name).read_bytes()
 
 
 def test_bad_spec_exit_2_no_traceback_nothing_written(tmp_path):
