@@ -10,7 +10,7 @@ from sea_hinf.outputs.analysis_files import write_analysis_files
 from sea_hinf.outputs.controller_files import write_controller
 from sea_hinf.outputs.html import write_html_report
 from sea_hinf.outputs.passive_report import delivered_name, delivered_role
-from sea_hinf.outputs.report import build_report, render_markdown, write_report
+from sea_hinf.outputs.report import build_report, write_report
 from sea_hinf.results import Design
 
 
@@ -22,10 +22,10 @@ def write_design_files(design: Design, folder: Path, plots: bool = True) -> dict
     report = build_report(design, plots)
     write_controller(design.controller, design.spec, folder)
     write_analysis_files(design, folder, plots)
-    write_report(report, folder)
+    markdown = write_report(report, folder)
     if plots:
         write_design_plots(design, folder)
-    write_html_report(render_markdown(report), folder)  # last: it embeds the plots
+    write_html_report(markdown, folder)  # last: it embeds the plots
     return report
 
 

@@ -205,11 +205,16 @@ def _check_value(amount: float | bool | None, check: dict) -> str:
     return duration(amount) if check["unit"] == "s" else f"{number(amount)} {check['unit']}"
 
 
-def write_report(report: dict, folder: Path) -> None:
-    """Write ``report.json`` and ``report.md`` into ``folder`` (timings: markdown only)."""
+def write_report(report: dict, folder: Path) -> str:
+    """Write ``report.json`` and ``report.md`` into ``folder`` (timings: markdown only).
+
+    Returns the markdown, which the HTML report is made of (rendered once).
+    """
     document = {key: item for key, item in report.items() if key not in VOLATILE}
     (folder / "report.json").write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
-    (folder / "report.md").write_text(render_markdown(report), encoding="utf-8")
+    markdown = render_markdown(report)
+    (folder / "report.md").write_text(markdown, encoding="utf-8")
+    return markdown
 
 
 def _cross_check_row(check: dict | None) -> list[str]:
