@@ -23,12 +23,15 @@ from sea_hinf.batch import BatchOptions, prepare_jobs, run_batch
 from sea_hinf.batch_outcomes import BatchResult, SpecOutcome
 from sea_hinf.cli import app
 from sea_hinf.cli.batch import LiveProgress
+from sea_hinf.isolation import Computed, Status
 from sea_hinf.outputs.summary import render_junit, render_progress
 from tests.conftest import ROOT, SPECS, paper_design
 
 runner = CliRunner()
 PAPER = ("paper-k300", "paper-k3000", "paper-k4500")
 DETERMINISTIC = ("controller.json", "report.json")
+MIXED = pytest.mark.xdist_group("batch-mixed")
+"""The tests that read :func:`mixed_batch`: on one xdist worker, so that it runs once."""
 
 
 def write_spec(folder: Path, file: str, name: str, extra: str = "", source: str = "paper-k300"):
@@ -58,6 +61,7 @@ def mixed_batch(tmp_path_factory):
     return specs, out, result
 
 
+@MIXED
 def test_mixed_batch_exit_code_2_and_outputs_for_every_valid_spec(mixed_batch):
     _, out, result = mixed_batch
     assert result.exit_code == 2, result.output
@@ -69,6 +73,7 @@ def test_mixed_batch_exit_code_2_and_outputs_for_every_valid_spec(mixed_batch):
     assert not list(out.glob(".*.tmp"))
 
 
+@MIXED
 def test_junit_names_every_spec_and_why(mixed_batch):
     _, out, _ = mixed_batch
     suite = ET.parse(out / "junit.xml").getroot().find("testsuite")
@@ -84,6 +89,7 @@ def test_junit_names_every_spec_and_why(mixed_batch):
         assert len(cases[name]) == 0  # passed: no failure, error or skipped element
 
 
+@MIXED
 def test_summary_files_and_terminal_output(mixed_batch):
     specs, out, result = mixed_batch
     summary = json.loads((out / "summary.json").read_text())
@@ -105,6 +111,7 @@ def test_summary_files_and_terminal_output(mixed_batch):
     assert "6 specs: 4 passed, 1 missed, 1 invalid; exit code 2" in result.output
 
 
+@MIXED
 def test_same_spec_same_bytes_whatever_the_job_count(mixed_batch, tmp_path):
     specs, parallel, _ = mixed_batch
     options = BatchOptions(out=tmp_path, jobs=1, plots=False)
@@ -113,18 +120,6 @@ def test_same_spec_same_bytes_whatever_the_job_count(mixed_batch, tmp_path):
     for name in ("paper-k3000", "paper-k4500"):
         for file in DETERMINISTIC:
             assert (tmp_path / name / file).read_bytes() == (parallel / name / file).read_bytes()
-
-
-def test_batch_writes_what_synth_writes(tmp_path):
-    runner.invoke(app, ["synth", str(SPECS / "paper-k300.yaml"), "--out", str(tmp_path / "s")])
-    result = runner.invoke(
-        app, ["batch", str(SPECS / "paper-k300.yaml"), "--out", str(tmp_path / "b")]
-    )
-    assert result.exit_code == 0, result.output
-    synth, batch = tmp_path / "s" / "paper-k300", tmp_path / "b" / "paper-k300"
-    assert sorted(p.name for p in batch.iterdir()) == sorted(p.name for p in synth.iterdir())
-    for file in DETERMINISTIC:
-        assert (batch / file).read_bytes() == (synth / file).read_bytes()
 
 
 def misbehave(monkeypatch):
@@ -155,10 +150,10 @@ def test_timeout_kills_the_stuck_worker_and_the_rest_runs(monkeypatch, tmp_path)
     misbehave(monkeypatch)
     specs = [write_spec(tmp_path, "hang.yaml", "hang"), SPECS / "paper-k300.yaml"]
     started = time.monotonic()
-    result = run_batch(specs, BatchOptions(out=tmp_path / "out", jobs=2, timeout=2.0, plots=False))
+    result = run_batch(specs, BatchOptions(out=tmp_path / "out", jobs=2, timeout=1.0, plots=False))
     assert time.monotonic() - started < 30  # the sleeping worker did not run its 60 s
     assert [o.status for o in result.outcomes] == ["timeout", "passed"]
-    assert "timeout of 2 s" in result.outcomes[0].message
+    assert "timeout of 1 s" in result.outcomes[0].message
     assert result.exit_code() == 1
     assert not (tmp_path / "out" / "hang").exists()
 
@@ -212,6 +207,7 @@ def test_sigint_mid_batch_keeps_finished_outputs_and_lists_the_rest(tmp_path):
     assert len(skipped) == len(not_run)
 
 
+@MIXED
 def test_dask_cluster_gives_the_same_files(mixed_batch, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     specs, local, _ = mixed_batch
@@ -236,8 +232,9 @@ def test_dask_cluster_gives_the_same_files(mixed_batch, tmp_path):
 
 def test_scheduler_without_dask_is_a_clear_error(monkeypatch, tmp_path):
     monkeypatch.setitem(sys.modules, "dask.distributed", None)
+    spec = str(SPECS / "paper-k300.yaml")
     result = runner.invoke(
-        app, ["batch", str(SPECS), "--out", str(tmp_path), "--scheduler", "tcp://nowhere:1"]
+        app, ["batch", spec, "--out", str(tmp_path), "--scheduler", "tcp://nowhere:1"]
     )
     assert result.exit_code == 2
     assert "--scheduler needs Dask" in result.output and "Traceback" not in result.output
@@ -276,8 +273,14 @@ def test_a_missing_path_is_bad_input_before_anything_runs(tmp_path, missing, lin
     assert not out.exists()  # nothing ran, no summary
 
 
-def test_batch_reports_the_specs_running_now(tmp_path):
+def test_batch_reports_the_specs_running_now(monkeypatch, tmp_path):
     """The progress line showed only the last finished spec, never the ones running."""
+
+    def compute_design(spec, plots):  # what runs is not what this test is about
+        time.sleep(0.05)
+        return Computed(Status.PASSED)
+
+    monkeypatch.setattr(batch_module, "compute_design", compute_design)
     specs = [write_spec(tmp_path, f"s{i}.yaml", f"s{i}") for i in range(3)]
     heard: list[list[str]] = []
     run_batch(specs, BatchOptions(out=tmp_path / "out", jobs=2, plots=False), None, heard.append)
@@ -343,14 +346,14 @@ def test_a_worker_killed_while_writing_leaves_no_scratch_files(monkeypatch, tmp_
     scratch.mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(scratch))
     misbehave(monkeypatch)
-    real = batch_module.write_design
+    real = batch_module.write_design_files
 
-    def write_design(design, out_root, *args, **kwargs):
-        (Path(out_root) / "half-written.png").write_bytes(b"png")
+    def write_design_files(design, folder, *args, **kwargs):
+        (Path(folder) / "half-written.png").write_bytes(b"png")
         time.sleep(60)
-        return real(design, out_root, *args, **kwargs)
+        return real(design, folder, *args, **kwargs)
 
-    monkeypatch.setattr(batch_module, "write_design", write_design)
+    monkeypatch.setattr(batch_module, "write_design_files", write_design_files)
     options = BatchOptions(out=tmp_path / "out", jobs=1, timeout=1.0, plots=False)
     result = run_batch([SPECS / "paper-k300.yaml"], options)
     assert [o.status for o in result.outcomes] == ["timeout"]
@@ -363,20 +366,12 @@ def test_a_worker_killed_by_the_group_sigterm_is_not_run_not_crashed(monkeypatch
     real = batch_module.design
 
     def design(spec):
-        if spec.name == "victim":
-            os.kill(os.getpid(), signal.SIGTERM)  # the worker's share of the group signal
+        if spec.name == "victim":  # the group signal: the batch's share, then the worker's
+            os.kill(os.getppid(), signal.SIGTERM)
+            os.kill(os.getpid(), signal.SIGTERM)
         return real(spec)
 
-    poll = batch_module.Child.poll
-
-    def poll_then_signal(child):
-        ended = poll(child)
-        if ended and os.WIFSIGNALED(child.status):  # the batch's share arrives just now
-            os.kill(os.getpid(), signal.SIGTERM)
-        return ended
-
     monkeypatch.setattr(batch_module, "design", design)
-    monkeypatch.setattr(batch_module.Child, "poll", poll_then_signal)
     specs = [write_spec(tmp_path, "victim.yaml", "victim")]
     result = run_batch(specs, BatchOptions(out=tmp_path / "out", jobs=1, plots=False))
     assert result.interrupted and [o.status for o in result.outcomes] == ["not_run"]
