@@ -186,3 +186,21 @@ def test_compare_jobs_forks_and_reports_each_case(tmp_path):
     serial = tmp_path / "s"
     assert invoke("compare", *specs, "--no-plots", "--out", str(serial)).exit_code == 0
     assert (out / "comparison.json").read_bytes() == (serial / "comparison.json").read_bytes()
+
+
+@pytest.mark.parametrize(("asked", "threads"), [(None, 1), ("2", 2)])
+def test_the_command_starts_openblas_on_one_thread_unless_told(asked, threads):
+    """BLAS runs on one thread in every design; a pool of idle threads only spins."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import sea_hinf.cli, numpy, threadpoolctl; "
+        "print(max(i['num_threads'] for i in threadpoolctl.threadpool_info()))"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if asked:
+        env["OPENBLAS_NUM_THREADS"] = asked
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert done.stdout.strip() == str(threads), done.stderr
