@@ -8,6 +8,7 @@ lower linear fractional transformation of the paper's Fig. 3; no minus sign).
 from __future__ import annotations
 
 import json
+from io import BytesIO
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,9 @@ from sea_hinf.sampled_plant import SampledLti, as_sampled
 from sea_hinf.spec import Spec
 
 FORMATS = ("controller.json", "controller.npz", "controller.mat")
+MAT_DESCRIPTION = b"MATLAB 5.0 MAT-file, written by seahinf"
+"""The .mat header's text (116 bytes, space-padded): scipy's carries the time of writing,
+which made equal controllers give different files."""
 
 
 def sign_convention(spec: Spec, discrete: bool = False) -> str:
@@ -107,12 +111,14 @@ def write_controller(controller: Lti, spec: Spec, folder: Path) -> list[Path]:
         arrays["sample_time"] = np.array(controller.sample_time)
     names = {"inputs": np.array(document["inputs"]), "outputs": np.array(["u"])}
     np.savez(folder / "controller.npz", **arrays, **names)
+    mat = BytesIO()
     io.savemat(
-        folder / "controller.mat",
+        mat,
         {**arrays, "inputs": np.array(document["inputs"], dtype=object), "outputs": "u"},
         do_compression=False,
         oned_as="column",
     )
+    (folder / "controller.mat").write_bytes(MAT_DESCRIPTION.ljust(116) + mat.getvalue()[116:])
     return [folder / name for name in FORMATS]
 
 
