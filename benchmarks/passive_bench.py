@@ -1,7 +1,8 @@
 """Time the passive design (issue 17) on the paper's three cases, as the wiring calls it.
 
-``design_passive(spec, mode, objective)`` with its defaults, per case, mode and objective:
-wall and CPU seconds (the machine is shared, so CPU time is the steadier figure), seconds
+``design_passive(spec, mode, objective)`` with its defaults and BLAS on one thread (as
+``synth`` runs it: the rounds, hence the design, depend on the last bits), per case, mode
+and objective: wall and CPU seconds (the machine is shared, so CPU time is the steadier figure), seconds
 in the cone solver, rounds, and the figures of the kept design. A case the defaults cannot
 design is recorded with its error, not dropped.
 """
@@ -13,12 +14,14 @@ import time
 from sea_hinf.errors import DesignError
 from sea_hinf.loading import load_spec, packaged_spec_paths
 from sea_hinf.passive_design import MODES, OBJECTIVES, design_passive
+from sea_hinf.reproducible import single_threaded_blas
 
 CASES = ("paper-k300", "paper-k3000", "paper-k4500")
 GOAL_SECONDS = 2.0
 """The issue's aim per case."""
 
 
+@single_threaded_blas
 def measure(cases: tuple[str, ...] = CASES) -> dict:
     """Return ``{case: {"mode/objective": figures}}`` for the passive design of each case."""
     paths = {p.stem: p for p in packaged_spec_paths()}
