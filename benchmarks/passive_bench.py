@@ -2,9 +2,9 @@
 
 ``design_passive(spec, mode, objective)`` with its defaults and BLAS on one thread (as
 ``synth`` runs it: the rounds, hence the design, depend on the last bits), per case, mode
-and objective: wall and CPU seconds (the machine is shared, so CPU time is the steadier figure), seconds
-in the cone solver, rounds, and the figures of the kept design. A case the defaults cannot
-design is recorded with its error, not dropped.
+and objective: wall and CPU seconds (the machine is shared, so CPU time is the steadier
+figure), seconds in the cone solver, rounds, and the figures of the kept design. A case the
+defaults cannot design is recorded with its error, not dropped.
 """
 
 from __future__ import annotations
