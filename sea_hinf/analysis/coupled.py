@@ -297,15 +297,12 @@ class _Coupling:
     def mass_free(self) -> bool:
         """True when the crossing frequencies of a line do not depend on its mass.
 
-        When the velocity row is the position row's derivative (``c_v = c_q A``,
-        ``c_q b = 0``: the link's position and velocity are states of the loop, as in every
-        loop seahinf closes), ``G_v = s G_q`` and the coupled compliance is
-        ``1/G(jw) = 1/G_q(jw) - m_e w^2 + j b_e w`` (Sherman-Morrison on the rank-one
-        coupling): the mass shifts only its real part. So ``G(jw)`` is real at the same
-        frequencies for every mass of a damping, and one pencil per damping (the first
-        mass's) finds the candidate crossings of all its lines; the stiffness at each is
-        still computed on its own line. The pencils were most of the analysis' time; the
-        limits agree with one pencil per line to 2e-11, relative, on the paper's designs.
+        When ``c_v = c_q A`` and ``c_q b = 0`` (the link's position and velocity are states,
+        as in every loop seahinf closes), ``1/G(jw) = 1/G_q(jw) - m_e w^2 + j b_e w``
+        (Sherman-Morrison on the rank-one coupling): the mass moves only the real part, so
+        one pencil per damping finds the candidate crossings of all its lines (the
+        stiffness at each is still computed on its line). The pencils were most of the
+        analysis' time; the limits agree with one pencil per line to 2e-11, relative.
         """
         return bool(self.c_q @ self.b == 0 and np.array_equal(self.c_q @ self.A, self.c_v))
 
