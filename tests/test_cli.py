@@ -204,3 +204,12 @@ def test_the_command_starts_openblas_on_one_thread_unless_told(asked, threads):
         env["OPENBLAS_NUM_THREADS"] = asked
     done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert done.stdout.strip() == str(threads), done.stderr
+
+
+def test_a_command_leaves_the_garbage_collector_as_it_found_it():
+    """The command freezes the imports' objects while it runs, and unfreezes them after."""
+    import gc
+
+    result = runner.invoke(app, ["validate", str(SPECS / "paper-k3000.yaml")])
+    assert result.exit_code == 0, result.output
+    assert gc.get_freeze_count() == 0

@@ -9,6 +9,7 @@ importer of typer.
 
 from __future__ import annotations
 
+import gc
 import inspect
 import traceback
 from collections.abc import Callable
@@ -161,7 +162,15 @@ def _main(
 
 
 def run_guarded(body: Callable[[], int], debug: bool) -> None:
-    """Run a command body, mapping seahinf errors to messages and exit codes."""
+    """Run a command body, mapping seahinf errors to messages and exit codes.
+
+    While it runs, the objects that exist already (the imported modules' hundreds of
+    thousands) are kept out of the garbage collector's passes (``gc.freeze``): they live as
+    long as the process, and walking them again cost about 5 % of a synth's plotting time
+    (benchmarks/process_bench.py). Unfrozen afterwards, so that a caller's garbage (a test
+    session's, say) is collected as usual.
+    """
+    gc.freeze()
     try:
         code = body()
     except SeahinfError as exc:
@@ -180,6 +189,8 @@ def run_guarded(body: Callable[[], int], debug: bool) -> None:
             err=True,
         )
         code = EXIT_INTERNAL
+    finally:
+        gc.unfreeze()
     raise typer.Exit(code)
 
 
