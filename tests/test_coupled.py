@@ -14,9 +14,9 @@ from sea_hinf.analysis.coupled import (
     ISSUE_MASSES,
     ISSUE_STIFFNESSES,
     EnvironmentClass,
-    _Coupling,
     assess_coupled_stability,
 )
+from sea_hinf.analysis.coupling import Coupling
 from sea_hinf.baseline import BASELINE_SENSORS
 from sea_hinf.loop import close_physical_loop
 from sea_hinf.lti import Lti
@@ -135,7 +135,7 @@ def test_one_pencil_per_damping_agrees_with_one_per_line(cases, results):
     loop = cases["hinf3000"][3]
     T = np.eye(loop.order) + 0.1 * np.random.default_rng(0).normal(size=(loop.order,) * 2)
     other = assess_coupled_stability(loop.similar(T), SMALL)
-    assert _Coupling.of(loop).mass_free and not _Coupling.of(loop.similar(T)).mass_free
+    assert Coupling.of(loop).mass_free and not Coupling.of(loop.similar(T)).mass_free
     for mine, theirs in zip(results["hinf3000"].lines, other.lines, strict=True):
         assert mine.limit == pytest.approx(theirs.limit, rel=1e-8)
         assert len(mine.stable_intervals) == len(theirs.stable_intervals)
