@@ -79,7 +79,7 @@ class Lti:
         shifted = 1j * omega[:, None, None] * np.eye(self.order) - A
         # numpy's solve: scipy's would warn (LinAlgWarning) near a lightly damped pole,
         # where the response is large but still what the system does.
-        solved = np.linalg.solve(shifted, np.broadcast_to(B, (len(omega), *B.shape)))
+        solved = np.linalg.solve(shifted, B)  # B broadcast over the frequencies
         return C @ solved + self.D
 
     def scan_response(self, omega: np.ndarray) -> np.ndarray:

@@ -148,10 +148,11 @@ class Coupling:
             frequencies = candidates[key]
             at_lines.append(frequencies)
             shifted.append(1j * frequencies[:, None, None] * eye[None] - A0[None])
-            rhs.append(np.broadcast_to(g[:, None], (len(frequencies), len(g), 1)))
+            rhs.append(g)
         # One LAPACK batch for every line's solves (the same routine per matrix: the same bits).
-        counts = np.cumsum([len(stack) for stack in shifted])[:-1]
-        solved = np.split(np.linalg.solve(np.concatenate(shifted), np.concatenate(rhs)), counts)
+        sizes = [len(at) for at in at_lines]
+        inputs = np.repeat(np.array(rhs)[:, :, None], sizes, axis=0)
+        solved = np.split(np.linalg.solve(np.concatenate(shifted), inputs), np.cumsum(sizes)[:-1])
         found = []
         for (mass, damping), frequencies, line_solved in zip(pairs, at_lines, solved, strict=True):
             values = line_solved[:, :, 0] @ self.c_q

@@ -155,6 +155,7 @@ class _Search:
         self.formulations = _formulations(plant)
         self.attempts: list[Attempt] = []
         self.certificates: list[Candidate] = []
+        self._best: Candidate | None = None  # the first of least norm in ``certificates``
         self.probes: list[float] = []  # gammas SB10FD did not achieve
         self.refusals: list[Attempt] = []
         self.tried: list[str] = []  # certificates tried before calling it infeasible
@@ -162,7 +163,7 @@ class _Search:
     @property
     def best(self) -> Candidate | None:
         """The stabilizing controller of least verified norm found (None before any)."""
-        return min(self.certificates, key=lambda c: c.norm, default=None)
+        return self._best
 
     @property
     def upper(self) -> float:
@@ -338,6 +339,8 @@ class _Search:
         candidate = replace(candidate, closed_loop=closed_loop, norm=self.norm(closed_loop))
         if np.isfinite(candidate.norm):
             self.certificates.append(candidate)
+            if self._best is None or candidate.norm < self._best.norm:
+                self._best = candidate
         return candidate
 
     def lower_evidence(self) -> str:
