@@ -89,9 +89,10 @@ class Lti:
         then one back substitution per frequency, vectorized over the frequencies: O(n^2)
         per frequency where :meth:`freqresp`'s LU is O(n^3), 0.02 s against 1.4 s for
         4,001 frequencies of a 56-state passive design. Backward stable, but the unitary
-        ``Z`` mixes the scales that balancing separated: about 1e-8 relative where
-        :meth:`freqresp` reaches 1e-10. For scans that look for signs and minima well above
-        that (the passive design's guard against dips of ``Re Y``, dense test oracles).
+        ``Z`` mixes the scales that balancing separated: errors of about 2e-8 of the value
+        (where it is above a millionth of its peak) and 1e-8 of the peak, where
+        :meth:`freqresp` reaches 1e-10 (tests/test_lti.py). For scans that look for signs
+        and minima well above that (the passive design's guard against dips of ``Re Y``).
         """
         omega = np.asarray(omega, dtype=float).reshape(-1)
         if not self.order:

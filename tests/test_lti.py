@@ -86,6 +86,24 @@ def test_freqresp_of_a_badly_scaled_admittance_matches_30_digits():
     np.testing.assert_array_equal(np.sign(got.real), np.sign(exact.real))
 
 
+@pytest.mark.parametrize("system", ["paper weighted loop", "badly scaled admittance"])
+def test_scan_response_agrees_with_freqresp(system):
+    """The Schur route of dense scans, against the balanced direct solve (1e-10 or better)."""
+    from tests.conftest import paper_design
+    from tests.test_passivity import load_admittance
+
+    if system == "paper weighted loop":
+        lti = paper_design(3000).synthesis.closed_loop.select(["z_error"], ["w_ext"])
+    else:
+        lti = load_admittance("badly_scaled_admittance.npz")
+    omega = np.geomspace(1e-1, 1e6, 301)
+    exact, got = lti.freqresp(omega), lti.scan_response(omega)
+    peak = np.abs(exact).max()
+    assert np.abs(got - exact).max() <= 1e-7 * peak  # 1.5e-8 measured
+    shown = np.abs(exact) > 1e-6 * peak  # relative, where the response is not negligible
+    np.testing.assert_allclose(got[shown], exact[shown], rtol=1e-7)  # 2e-8 measured
+
+
 def test_freqresp_of_a_static_gain_is_its_gain():
     system = Lti(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), np.array([[2.0, -1.0]]))
     np.testing.assert_array_equal(system.freqresp(np.array([0.0, 1.0]))[:, 0], [[2, -1], [2, -1]])
