@@ -45,9 +45,19 @@ class Lti:
         return self.A.shape[0]
 
     def poles(self) -> np.ndarray:
-        """Eigenvalues of A, sorted by real part."""
-        poles = np.linalg.eigvals(self.A) if self.order else np.array([])
-        return poles[np.argsort(poles.real)]
+        """Eigenvalues of A, sorted by real part (computed once, kept with the system, read-only).
+
+        Kept because a closed loop's stability is asked twice on the synthesis's every
+        candidate: by the search, then by the norm that verifies it.
+        """
+        return self._poles
+
+    @cached_property
+    def _poles(self) -> np.ndarray:
+        poles = np.linalg.eigvals(self.A) if self.order else np.array([], dtype=complex)
+        poles = poles[np.argsort(poles.real)]
+        poles.flags.writeable = False
+        return poles
 
     def is_stable(self) -> bool:
         """True when every pole has a negative real part."""
@@ -204,23 +214,26 @@ def lower_lft(plant: Lti, controller: Lti) -> Lti:
                if n not in plant.inputs + plant.outputs]  # fmt: skip
     if missing:
         raise ValueError(f"the plant has no signal named {', '.join(missing)}")
-    plant = plant.select(
-        outputs=[n for n in plant.outputs if n not in controller.inputs] + list(controller.inputs),
-        inputs=[n for n in plant.inputs if n not in controller.outputs] + list(controller.outputs),
-    )
+    outputs = [n for n in plant.outputs if n not in controller.inputs] + list(controller.inputs)
+    inputs = [n for n in plant.inputs if n not in controller.outputs] + list(controller.outputs)
+    if (tuple(outputs), tuple(inputs)) != (plant.outputs, plant.inputs):
+        plant = plant.select(outputs=outputs, inputs=inputs)
     n_u, n_y = len(controller.outputs), len(controller.inputs)
     A, B, C, D = plant.A, plant.B, plant.C, plant.D
-    n_w, n_z = B.shape[1] - n_u, C.shape[0] - n_y
+    n, n_w, n_z = A.shape[0], B.shape[1] - n_u, C.shape[0] - n_y
     B1, B2 = B[:, :n_w], B[:, n_w:]
     C1, C2 = C[:n_z], C[n_z:]
     D11, D12, D21, D22 = D[:n_z, :n_w], D[:n_z, n_w:], D[n_z:, :n_w], D[n_z:, n_w:]
     if np.any(D22):
         raise ValueError("lower_lft needs a plant without feedthrough from u to y")
     Ak, Bk, Ck, Dk = controller.A, controller.B, controller.C, controller.D
-    Acl = np.block([[A + B2 @ Dk @ C2, B2 @ Ck], [Bk @ C2, Ak]])
-    Bcl = np.vstack([B1 + B2 @ Dk @ D21, Bk @ D21])
-    Ccl = np.hstack([C1 + D12 @ Dk @ C2, D12 @ Ck])
-    Dcl = D11 + D12 @ Dk @ D21
+    B2Dk, D12Dk = B2 @ Dk, D12 @ Dk
+    Acl = np.empty((n + Ak.shape[0],) * 2)
+    Acl[:n, :n], Acl[:n, n:] = A + B2Dk @ C2, B2 @ Ck
+    Acl[n:, :n], Acl[n:, n:] = Bk @ C2, Ak
+    Bcl = np.concatenate([B1 + B2Dk @ D21, Bk @ D21])
+    Ccl = np.concatenate([C1 + D12Dk @ C2, D12 @ Ck], axis=1)
+    Dcl = D11 + D12Dk @ D21
     return Lti(
         Acl,
         Bcl,

@@ -149,3 +149,38 @@ def test_lower_lft_closes_by_signal_name():
     loop = lower_lft(plant, controller)
     assert loop.inputs == ("w",) and loop.outputs == ("z",)
     assert loop.poles()[0].real == pytest.approx(-0.5)
+
+
+@pytest.mark.parametrize("reordered", [False, True])
+def test_lower_lft_matches_the_transfer_function_formula(reordered):
+    """The closed loop's response is ``P11 + P12 K (I - P22 K)^-1 P21`` at every frequency,
+    whether the plant lists u and y last (closed in place) or elsewhere (reordered first)."""
+    rng = np.random.default_rng(5)
+    n, nk = 4, 3
+    A = rng.normal(size=(n, n)) - 3 * np.eye(n)
+    B, C, D = rng.normal(size=(n, 3)), rng.normal(size=(3, n)), rng.normal(size=(3, 3))
+    D[1:, 1:] = 0.0  # no feedthrough from u = inputs 1, 2 to y = outputs 1, 2
+    inputs, outputs = ("w", "u1", "u2"), ("z", "y1", "y2")
+    order = [1, 0, 2] if reordered else [0, 1, 2]
+    plant = Lti(A, B[:, order], C[order], D[np.ix_(order, order)],
+                tuple(inputs[i] for i in order), tuple(outputs[i] for i in order))  # fmt: skip
+    Ak, Bk = rng.normal(size=(nk, nk)) - 2 * np.eye(nk), rng.normal(size=(nk, 2))
+    K = Lti(Ak, Bk, rng.normal(size=(2, nk)), rng.normal(size=(2, 2)), ("y1", "y2"), ("u1", "u2"))
+    loop = lower_lft(plant, K)
+    assert loop.inputs == ("w",) and loop.outputs == ("z",)
+    omega = np.array([0.1, 1.0, 10.0])
+    P = Lti(A, B, C, D).freqresp(omega)
+    Kw = K.freqresp(omega)
+    for k in range(len(omega)):
+        P11, P12, P21, P22 = P[k, :1, :1], P[k, :1, 1:], P[k, 1:, :1], P[k, 1:, 1:]
+        expected = P11 + P12 @ Kw[k] @ np.linalg.solve(np.eye(2) - P22 @ Kw[k], P21)
+        np.testing.assert_allclose(loop.freqresp(omega[k : k + 1])[0], expected, rtol=1e-10)
+
+
+def test_poles_are_kept_read_only():
+    """The poles are computed once per system: a caller cannot change them for the others."""
+    system = Lti(np.diag([-2.0, -1.0]), np.ones((2, 1)), np.ones((1, 2)), np.zeros((1, 1)))
+    poles = system.poles()
+    np.testing.assert_array_equal(poles, [-2.0, -1.0])
+    with pytest.raises(ValueError, match="read-only"):
+        poles[0] = 1.0

@@ -9,6 +9,8 @@ scaled systems (docs/design-note.md, section "Verification").
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import slycot
 
@@ -75,27 +77,57 @@ def balance_states(system: Lti, sweeps: int = 50) -> np.ndarray:
     (in A and C) are within a factor of about two, as in MATLAB's ``ssbal``. This matters:
     the SEA's positions are 1e-3 m while the error weight's state is of order 1e2, and
     SB10FD returned unstable controllers at achievable gammas on the unscaled plant.
+
+    Sweeps over the states in order, each state's scaling set from the others' (diagonal
+    excluded). A state is evaluated again only when a state it is coupled to (through A)
+    has changed since: otherwise its norms, hence its verdict "no change", are the same
+    bits. On the synthesis's closed loops (14 states, 8 sweeps) that skips about half the
+    evaluations, with the same result.
     """
     A2 = system.A**2
     np.fill_diagonal(A2, 0.0)
     columns, rows = list(A2.T), list(A2)  # views: the very vectors A2[:, i] and A2[i, :]
+    coupled = [np.flatnonzero(line).tolist() for line in A2 + A2.T]  # through A, per state
     b2 = np.sum(system.B**2, axis=1).tolist()
     c2 = np.sum(system.C**2, axis=0).tolist()
     s = [1.0] * system.order  # Python floats: the same IEEE arithmetic, without numpy's
     square, inverse = np.ones(system.order), np.ones(system.order)  # per-scalar overhead
+    stale = [True] * system.order  # may have changed since the state's last "no change"
+    dot = np.dot  # a local name: the loop runs about a hundred times per call
     for _ in range(sweeps):
         changed = False
         for i in range(system.order):
-            scale = s[i] * s[i]  # squared norms in the new coordinates (powers of two: exact)
-            col = scale * (float(columns[i] @ inverse) + c2[i])
-            row = (float(rows[i] @ square) + b2[i]) / scale
-            if col == 0 or row == 0:
+            if not stale[i]:
                 continue
-            exponent = round(0.25 * float(np.log2(row / col)))  # half to even, as np.round
+            scale = s[i] * s[i]  # squared norms in the new coordinates (powers of two: exact)
+            col = scale * (float(dot(columns[i], inverse)) + c2[i])
+            row = (float(dot(rows[i], square)) + b2[i]) / scale
+            exponent = _quarter_log2(row / col) if col and row else 0
             if exponent:
                 s[i] *= 2.0**exponent
                 square[i], inverse[i] = s[i] ** 2, s[i] ** -2.0
+                for j in coupled[i]:
+                    stale[j] = True
                 changed = True
+            else:
+                stale[i] = False
         if not changed:
             break
     return np.array(s)
+
+
+def _quarter_log2(ratio: float) -> int:
+    """Return ``round(log2(ratio) / 4)``, ties to even, from the binary exponent (no log).
+
+    With ``ratio = m 2^e``, ``0.5 <= m < 1``: ``log2(ratio) = (e - 1) + t``, ``0 <= t < 1``,
+    so a quarter of it is ``q + (rho + t) / 4`` with ``e - 1 = 4 q + rho``. Exact, where
+    ``round(0.25 * log2(ratio))`` could round a ratio within a few ulps of ``2^(4q+2)``
+    either way.
+    """
+    m, e = math.frexp(ratio)
+    q, rho = divmod(e - 1, 4)
+    if rho < 2:
+        return q
+    if rho == 3 or m != 0.5:
+        return q + 1
+    return q + (q & 1)  # exactly q + 1/2: to even
