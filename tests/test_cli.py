@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+import yaml
 from typer.testing import CliRunner
 
 from sea_hinf.cli import app
@@ -213,3 +214,27 @@ def test_a_command_leaves_the_garbage_collector_as_it_found_it():
     result = runner.invoke(app, ["validate", str(SPECS / "paper-k3000.yaml")])
     assert result.exit_code == 0, result.output
     assert gc.get_freeze_count() == 0
+
+
+@pytest.mark.parametrize(
+    ("args", "code", "stream", "text"),
+    [
+        (["--version"], 0, "stdout", "seahinf "),
+        (["validate", "BAD"], 2, "stderr", "spring_stifness"),
+    ],
+)
+def test_the_console_entry_point_keeps_exit_codes_and_output(tmp_path, args, code, stream, text):
+    """``main`` (the installed ``seahinf``) freezes what is left for a cheap teardown: the
+    exit code and every line written must come through unchanged."""
+    import subprocess
+    import sys
+
+    bad = tmp_path / "bad.yaml"
+    data = yaml.safe_load((SPECS / "paper-k3000.yaml").read_text())
+    data["actuator"]["spring_stifness"] = data["actuator"].pop("spring_stiffness")
+    bad.write_text(yaml.safe_dump(data))
+    argv = [str(bad) if a == "BAD" else a for a in args]
+    script = f"import sys; from sea_hinf.cli import main; sys.argv = ['seahinf', *{argv!r}]; main()"
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert done.returncode == code, done.stderr
+    assert text in getattr(done, stream)

@@ -233,5 +233,15 @@ def run_per_spec(paths: list[Path] | None, act: Callable[[Spec], bool]) -> int:
 
 
 def main() -> None:
-    """Console-script entry point."""
-    app(prog_name="seahinf")
+    """Console-script entry point.
+
+    Everything left when the command ends is frozen for the garbage collector
+    (``gc.freeze``): the interpreter's teardown then frees what it must without walking
+    the imports' hundreds of thousands of objects in its collections, 0.1 to 0.2 s of every
+    ``seahinf synth`` (benchmarks/process_bench.py). Files are closed and atexit handlers
+    run as usual.
+    """
+    try:
+        app(prog_name="seahinf")
+    finally:
+        gc.freeze()
