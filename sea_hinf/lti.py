@@ -151,6 +151,17 @@ class Lti:
             Ti @ self.A @ T, Ti @ self.B, self.C @ T, self.D, self.inputs, self.outputs, self.states
         )
 
+    def rescaled(self, scales: np.ndarray) -> Lti:
+        """Return the system in coordinates ``x = diag(scales) xt`` (state scaling).
+
+        ``similar(np.diag(scales))`` without its inverse and products: for powers of two
+        (:func:`sea_hinf.synthesis.balance_states`) both are exact, hence equal (up to the
+        sign of zeros), and this runs on every candidate loop of a synthesis.
+        """
+        s = np.asarray(scales, dtype=float)
+        return Lti(self.A / s[:, None] * s[None, :], self.B / s[:, None], self.C * s[None, :],
+                   self.D, self.inputs, self.outputs, self.states)  # fmt: skip
+
     def to_control(self):  # -> control.StateSpace, imported lazily (slow import)
         """Return a ``control.StateSpace`` with the same matrices and signal names."""
         import control
@@ -276,10 +287,7 @@ def connect(blocks: list[Lti], inputs: tuple[str, ...], outputs: tuple[str, ...]
     unknown = sorted({n for n in (*internal, *outputs) if n not in sources and n not in inputs})
     if unknown:
         raise ValueError(f"signals without a source: {', '.join(unknown)}")
-    A = linalg.block_diag(*(b.A for b in blocks))
-    B = linalg.block_diag(*(b.B for b in blocks))
-    C = linalg.block_diag(*(b.C for b in blocks))
-    D = linalg.block_diag(*(b.D for b in blocks))
+    A, B, C, D = (_block_diagonal([getattr(b, m) for b in blocks]) for m in "ABCD")
     # internal inputs v = M o + N w, block outputs o = C x + D v
     M = np.zeros((len(internal), len(names)))
     N = np.zeros((len(internal), len(inputs)))
@@ -302,6 +310,16 @@ def connect(blocks: list[Lti], inputs: tuple[str, ...], outputs: tuple[str, ...]
             rows_w[row, inputs.index(name)] = 1.0
     states = tuple(s for b in blocks for s in b.states)
     return Lti(A + B @ Vx, B @ Vw, rows_x, rows_w, tuple(inputs), tuple(outputs), states)
+
+
+def _block_diagonal(blocks: list[np.ndarray]) -> np.ndarray:
+    """``scipy.linalg.block_diag`` of 2-D float blocks, without its per-call overhead (0.14 ms
+    a call, four calls per :func:`connect`, and analyses connect a few hundred times)."""
+    rows, cols = (np.cumsum([0, *(b.shape[k] for b in blocks)]) for k in (0, 1))
+    out = np.zeros((rows[-1], cols[-1]))
+    for block, r, c in zip(blocks, rows, cols, strict=False):
+        out[r : r + block.shape[0], c : c + block.shape[1]] = block
+    return out
 
 
 @cache

@@ -184,3 +184,31 @@ def test_poles_are_kept_read_only():
     np.testing.assert_array_equal(poles, [-2.0, -1.0])
     with pytest.raises(ValueError, match="read-only"):
         poles[0] = 1.0
+
+
+def test_block_diagonal_is_scipys():
+    """Blocks with no rows or no columns (static gains' A, B, C) included."""
+    from scipy import linalg
+
+    from sea_hinf.lti import _block_diagonal
+
+    rng = np.random.default_rng(2)
+    shapes = [(2, 3), (0, 0), (0, 2), (3, 0), (1, 1), (4, 2)]
+    blocks = [rng.normal(size=shape) for shape in shapes]
+    for start in range(len(blocks)):
+        chosen = blocks[start:] + blocks[:start]
+        np.testing.assert_array_equal(_block_diagonal(chosen), linalg.block_diag(*chosen))
+
+
+def test_rescaled_is_the_diagonal_similarity():
+    """Exactly ``similar(diag(s))`` for powers of two; the same response for any scales."""
+    rng = np.random.default_rng(4)
+    system = Lti(rng.normal(size=(5, 5)) * 1e3, rng.normal(size=(5, 2)), rng.normal(size=(3, 5)),
+                 rng.normal(size=(3, 2)))  # fmt: skip
+    powers = 2.0 ** rng.integers(-20, 20, 5)
+    exact, reference = system.rescaled(powers), system.similar(np.diag(powers))
+    for name in "ABCD":
+        np.testing.assert_array_equal(getattr(exact, name), getattr(reference, name))
+    omega = np.array([0.3, 3.0, 30.0])
+    any_scales = system.rescaled(10 ** rng.uniform(-3, 3, 5))
+    np.testing.assert_allclose(any_scales.freqresp(omega), system.freqresp(omega), rtol=1e-9)

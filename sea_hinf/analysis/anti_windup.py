@@ -46,7 +46,7 @@ def anti_windup_gain(controller: Lti) -> np.ndarray:
         ``(C, A)`` is not detectable (a controller mode its output does not see).
     """
     scale = balance_states(controller)
-    balanced = controller.similar(np.diag(scale))
+    balanced = controller.rescaled(scale)
     try:
         P = linalg.solve_continuous_are(
             balanced.A.T, balanced.C.T, np.eye(controller.order), np.eye(balanced.C.shape[0])

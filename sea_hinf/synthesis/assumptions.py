@@ -58,7 +58,7 @@ def check_assumptions(plant: GeneralizedPlant) -> None:
         )
     with np.errstate(all="ignore"):  # overflow is checked right below
         scales = balance_states(sys)
-        balanced = sys.similar(np.diag(scales))
+        balanced = sys.rescaled(scales)
     _check_finite(balanced)
     poles, left, right = linalg.eig(balanced.A, left=True, right=True)
     B2, C2 = balanced.B[:, n_w:], balanced.C[n_z:]

@@ -56,7 +56,7 @@ def peak_gain(system: Lti, sample_time: float | None = None) -> tuple[float, flo
     n, m, p = system.order, system.B.shape[1], system.C.shape[0]
     if n == 0:
         return float(np.linalg.norm(system.D, 2)), 0.0
-    eq = system.similar(np.diag(balance_states(system)))
+    eq = system.rescaled(balance_states(system))
     b, c = (2.0 ** np.round(np.log2(max(np.linalg.norm(x), 1e-300))) for x in (eq.B, eq.C))
     gpeak, fpeak = slycot.ab13dd(
         "D" if discrete else "C", "I", "N", "D", n, m, p, eq.A, np.eye(n), eq.B / b, eq.C / c,

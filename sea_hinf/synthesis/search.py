@@ -400,7 +400,7 @@ def _formulations(plant: GeneralizedPlant) -> list[tuple[str, Lti, np.ndarray]]:
         rows = np.concatenate([np.ones(plant.n_performance), scale])[:, None]
         sys = plant.system
         scaled = replace(sys, C=sys.C * rows, D=sys.D * rows)
-        forms.append((label, scaled.similar(np.diag(balance_states(scaled))), scale))
+        forms.append((label, scaled.rescaled(balance_states(scaled)), scale))
     return forms
 
 
