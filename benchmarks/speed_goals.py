@@ -11,6 +11,7 @@ figure, if any, is shown instead).
 from __future__ import annotations
 
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -97,10 +98,13 @@ def synthesis_per_case(runs: int) -> dict:
 def process_ratio(runs: int) -> dict:
     """Wall time of ``seahinf synth SPEC`` against the bare import of its dependencies.
 
-    Both in new processes, interleaved, in the same run; medians.
+    Both in new processes, interleaved, in the same run; medians. Both with OpenBLAS on one
+    thread, as ``seahinf`` starts it: with its default pool, the bare import alone took
+    0.15 s longer while another job ran (0.75 s against 0.60 s), which flattered the ratio.
     """
     seahinf = str(Path(sys.executable).parent / "seahinf")
     synth_times, import_times = [], []
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
     with tempfile.TemporaryDirectory(prefix="seahinf-goal-") as out:
         for _ in range(runs):
             for command, times in (
@@ -108,14 +112,15 @@ def process_ratio(runs: int) -> dict:
                 ([sys.executable, "-c", DEPENDENCIES], import_times),
             ):
                 started = time.perf_counter()
-                subprocess.run(command, check=True, capture_output=True)
+                subprocess.run(command, check=True, capture_output=True, env=env)
                 times.append(time.perf_counter() - started)
     synth, imports = statistics.median(synth_times), statistics.median(import_times)
     ratio = synth / imports
     return _goal(
         "whole-process synth <= 2x the bare import of its dependencies",
         ratio <= LIMITS["process"],
-        f"{ratio:.2f}x (synth {synth:.2f} s, imports {imports:.2f} s, wall medians)",
+        f"{ratio:.2f}x (synth {synth:.2f} s, imports {imports:.2f} s, wall medians, "
+        "OpenBLAS on one thread in both)",
         ratio=ratio,
         synth_s=synth,
         imports_s=imports,

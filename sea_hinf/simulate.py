@@ -112,14 +112,24 @@ def simulate_step(system: Lti, settings: Simulation) -> StepResponse:
     """Simulate a step of ``settings.step`` in the first input from rest (exact ZOH)."""
     time = np.linspace(0.0, settings.duration, settings.samples)
     b = system.B[:, 0] * settings.step
-    phi, gamma = _flow(system.A, b, time[1] - time[0])
-    states = np.empty((len(time), system.order))
-    x = np.zeros(system.order)
-    for k in range(len(time)):
-        states[k] = x
-        x = phi @ x + gamma
+    states = iterate_states(*_flow(system.A, b, time[1] - time[0]), len(time))
     outputs = states @ system.C.T + system.D[:, 0] * settings.step
     return StepResponse(time, outputs, system.outputs, settings.step, system, states)
+
+
+def iterate_states(phi: np.ndarray, gamma: np.ndarray, count: int) -> np.ndarray:
+    """Return ``x[0..count-1]`` (rows) of ``x[k] = Phi x[k-1] + Gamma`` from ``x[0] = 0``.
+
+    One matrix-vector product per step, written into the rows in place: the loop runs
+    3,001 times per step response by default, and its temporaries were half its time.
+    """
+    states = np.zeros((count, len(gamma)))
+    rows, dot = list(states), np.dot  # row views, and a local name for the loop
+    for k in range(1, count):
+        x = dot(phi, rows[k - 1])
+        x += gamma
+        rows[k][:] = x
+    return states
 
 
 @single_threaded_blas  # one small expm per refinement step: threads only slow it down

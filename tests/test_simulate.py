@@ -9,7 +9,7 @@ from scipy import linalg
 from sea_hinf.lti import Lti
 from sea_hinf.pipeline import design_baseline
 from sea_hinf.settings import Simulation
-from sea_hinf.simulate import measure_step, simulate_step
+from sea_hinf.simulate import iterate_states, measure_step, simulate_step
 from tests.conftest import paper_design, spec_with
 
 
@@ -213,3 +213,17 @@ def test_ringing_baseline_cut_short_is_not_settled():
     spec = spec_with(4500, simulation={"duration": 0.2559, "samples": 2560})
     metrics = design_baseline(spec).evaluation.metrics
     assert metrics.settling_time is None
+
+
+def test_iterated_states_follow_the_closed_form():
+    """``x[k] = (I - Phi)^-1 (I - Phi^k) Gamma`` for ``x[k] = Phi x[k-1] + Gamma``, x[0] = 0."""
+    rng = np.random.default_rng(3)
+    phi = rng.normal(size=(5, 5))
+    phi *= 0.9 / np.max(np.abs(np.linalg.eigvals(phi)))
+    gamma = rng.normal(size=5)
+    states = iterate_states(phi, gamma, 40)
+    assert states.shape == (40, 5) and not states[0].any()
+    inverse = np.linalg.inv(np.eye(5) - phi)
+    for k in (1, 2, 7, 39):
+        expected = inverse @ (np.eye(5) - np.linalg.matrix_power(phi, k)) @ gamma
+        np.testing.assert_allclose(states[k], expected, rtol=1e-10, atol=1e-12)
