@@ -6,8 +6,8 @@ of ``seahinf synth`` (benchmarks/process_bench.py). Here a margin is the lines o
 and titles plus the widest tick label counted in characters; only the titles, which may be
 wider than their axes, are measured. Then :func:`draw_ticks` draws every axis's ticks, tick
 labels and grid as a few artists, where matplotlib would place them. Called by
-:mod:`sea_hinf.outputs.plots` (with it, the only importer of matplotlib) on figures made of
-one grid of axes.
+:mod:`sea_hinf.outputs.plots` (with it and :mod:`~sea_hinf.outputs.text_cache`, the only
+importers of matplotlib) on figures made of one grid of axes.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""PNG plots; with :mod:`~sea_hinf.outputs.plot_layout`, the only importer of matplotlib.
+"""PNG plots; with :mod:`~sea_hinf.outputs.plot_layout` and :mod:`~sea_hinf.outputs.text_cache`,
+the only importers of matplotlib.
 
 Colours and line styles are fixed per role (desired model, H-infinity, baseline) so the
 same curve looks the same in every command's output.
@@ -17,11 +18,11 @@ import numpy as np
 matplotlib.use("Agg")
 from matplotlib import ticker
 from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from sea_hinf.outputs.plot_layout import draw_ticks, place_axes
 from sea_hinf.outputs.png import write_png
+from sea_hinf.outputs.text_cache import CachingCanvas
 
 STYLES = {
     "desired": {"color": "black", "linestyle": "--", "linewidth": 1.6},
@@ -341,11 +342,13 @@ def _save(fig: Figure, path: Path, legend_width: float = 0.0) -> Path:
     ``legend_width`` (inches) is kept free right of the axes for legends placed outside.
     Why not ``savefig``: it writes RGBA through Pillow; the figures are opaque, so RGB
     (:func:`~sea_hinf.outputs.png.write_png`) looks the same and encodes several times faster.
+    The canvas draws text from the process's caches
+    (:class:`~sea_hinf.outputs.text_cache.CachingCanvas`): the figures share most strings.
     """
     for ax in fig.axes:
         _plain_log_axis(ax.xaxis, ax.get_xlim())
         _plain_log_axis(ax.yaxis, ax.get_ylim())
-    canvas = FigureCanvasAgg(fig)
+    canvas = CachingCanvas(fig)
     place_axes(fig, canvas.get_renderer(), legend_width)
     draw_ticks(fig, canvas.get_renderer(), GRID_ALPHA)
     canvas.draw()
