@@ -14,6 +14,8 @@ PICTURES = [  # (pixels, dpi)
     (np.full((5, 3, 3), 255, dtype=np.uint8), 120.0),
     (RNG.integers(0, 256, size=(37, 61, 3), dtype=np.uint8), 120.0),  # noise: every byte value
     (np.repeat(np.arange(256, dtype=np.uint8)[:, None, None], 3, axis=2)[:, [0] * 9], 300.0),
+    (RNG.integers(0, 256, size=(23, 41, 4), dtype=np.uint8)[..., :3], 120.0),  # RGBA's RGB view
+    (RNG.integers(0, 256, size=(30, 50, 3), dtype=np.uint8)[::3, 1::2], 96.0),  # strided rows
 ]
 
 

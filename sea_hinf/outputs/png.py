@@ -22,23 +22,31 @@ COMPRESSION = 3
 """zlib level: 1 is as fast and 5 % larger, 6 twice as slow and 15 % smaller."""
 SIGNATURE = b"\x89PNG\r\n\x1a\n"
 INCHES_PER_METRE = 1 / 0.0254
+PIXEL = np.dtype((np.void, 3))
+"""One RGB pixel as a single item of 3 bytes."""
 
 
 def write_png(path: Path, pixels: np.ndarray, dpi: float) -> Path:
     """Write ``pixels`` (rows x columns x RGB, uint8) to ``path`` as a PNG of ``dpi``.
 
+    ``pixels`` may be a view with a row or pixel stride of its own (e.g. the RGB of an RGBA
+    buffer), as long as each pixel's 3 bytes are adjacent.
+
     The resolution goes into the pHYs chunk (pixels per metre), as Pillow writes it.
     """
     height, width, _ = pixels.shape
-    rows = np.zeros((height, 1 + 3 * width), dtype=np.uint8)  # a 0 byte per row: no filter
-    rows[:, 1:] = pixels.reshape(height, 3 * width)
+    rows = np.empty((height, 1 + 3 * width), dtype=np.uint8)
+    rows[:, 0] = 0  # a 0 byte per row: no filter
+    # Each pixel's 3 bytes copied as one item (a view of RGBA drops the alpha in the copy):
+    # 3 to 4 times faster than byte by byte.
+    rows[:, 1:].view(PIXEL)[...] = pixels.view(PIXEL)[..., 0]
     per_metre = round(dpi * INCHES_PER_METRE)
     header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)  # 8-bit RGB, not interlaced
     Path(path).write_bytes(
         SIGNATURE
         + _chunk(b"IHDR", header)
         + _chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1))
-        + _chunk(b"IDAT", zlib.compress(rows.tobytes(), COMPRESSION))
+        + _chunk(b"IDAT", zlib.compress(rows, COMPRESSION))
         + _chunk(b"IEND", b"")
     )
     return path
