@@ -7,6 +7,8 @@ repeat at whole-pixel shifts (a cached glyph moved) and at other fractions of a 
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -90,6 +92,19 @@ def test_a_plot_drawn_again_rasterizes_no_glyph():
     sizes = [len(text_cache._glyphs), len(text_cache._layouts), len(text_cache._metrics)]
     _pixels(fig, CachingCanvas)
     assert [len(text_cache._glyphs), len(text_cache._layouts), len(text_cache._metrics)] == sizes
+
+
+def test_another_thread_lays_out_with_its_own_fonts():
+    """matplotlib gives each thread its own font objects: no layout is shared across threads."""
+    fig = _figure(_texts(np.random.default_rng(8), 4))
+    here = _pixels(fig, CachingCanvas)
+    before = len(text_cache._layouts)
+    there = []
+    worker = threading.Thread(target=lambda: there.append(_pixels(fig, CachingCanvas)))
+    worker.start()
+    worker.join()
+    assert len(text_cache._layouts) > before
+    np.testing.assert_array_equal(there[0], here)
 
 
 @pytest.mark.parametrize("s", STRINGS)

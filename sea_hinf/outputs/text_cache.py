@@ -16,14 +16,17 @@ coordinates are integers in 1/64 pixel: a whole-pixel shift shifts every cell al
 a third of the glyphs of a synth are repeats at the same fraction. The caches are emptied
 when they reach :data:`MAX_ENTRIES`, so that a long batch does not grow them without bound.
 
-The glyph loop follows matplotlib 3.11's ``RendererAgg.draw_text`` (``FT2Font._layout``,
-``_set_transform``, ``_render_glyph``, ``draw_text_image``); with a matplotlib without that
-interface, text is drawn by ``RendererAgg`` itself and only the metrics are cached.
+A layout holds the thread's own font objects (matplotlib's ``get_font`` gives each thread
+its own): it is kept per thread. The glyph loop follows matplotlib 3.11's
+``RendererAgg.draw_text`` (``FT2Font._layout``, ``_set_transform``, ``_render_glyph``,
+``draw_text_image``); with a matplotlib without that interface, text is drawn by
+``RendererAgg`` itself and only the measures are cached.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg, get_hinting_flag
@@ -80,8 +83,8 @@ class CachingRenderer(RendererAgg):
         flags = get_hinting_flag()
         features = mtext.get_fontfeatures() if mtext is not None else None
         language = mtext.get_language() if mtext is not None else None
-        font_key = self._font_key(prop)
-        key = (s, *font_key, features, language)
+        # Its glyphs name the thread's font objects: each thread lays out for itself.
+        key = (s, *self._font_key(prop), features, language, threading.get_ident())
         items = _layouts.get(key)
         if items is None:
             laid = self._prepare_font(prop)._layout(
