@@ -85,6 +85,7 @@ def test_cached_text_has_matplotlibs_pixels_many(seed):
     _check_identical(seed, 30)
 
 
+@pytest.mark.skipif(not text_cache.ACTIVE, reason="caches off: matplotlib not verified")
 def test_a_plot_drawn_again_rasterizes_no_glyph():
     """The caches pay: the same figure drawn again lays out and rasterizes nothing new."""
     fig = _figure(_texts(np.random.default_rng(7), 8))
@@ -94,6 +95,7 @@ def test_a_plot_drawn_again_rasterizes_no_glyph():
     assert [len(text_cache._glyphs), len(text_cache._layouts), len(text_cache._metrics)] == sizes
 
 
+@pytest.mark.skipif(not text_cache.ACTIVE, reason="caches off: matplotlib not verified")
 def test_another_thread_lays_out_with_its_own_fonts():
     """matplotlib gives each thread its own font objects: no layout is shared across threads."""
     fig = _figure(_texts(np.random.default_rng(8), 4))

@@ -19,8 +19,8 @@ when they reach :data:`MAX_ENTRIES`, so that a long batch does not grow them wit
 A layout holds the thread's own font objects (matplotlib's ``get_font`` gives each thread
 its own): it is kept per thread. The glyph loop follows matplotlib 3.11's
 ``RendererAgg.draw_text`` (``FT2Font._layout``, ``_set_transform``, ``_render_glyph``,
-``draw_text_image``); with a matplotlib without that interface, text is drawn by
-``RendererAgg`` itself and only the measures are cached.
+``draw_text_image``): with any matplotlib but the versions in :data:`VERIFIED`, the canvas
+is matplotlib's own.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import threading
 
+import matplotlib
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg, get_hinting_flag
 from matplotlib.font_manager import fontManager, get_font
@@ -35,8 +36,18 @@ from matplotlib.ft2font import FT2Font, RenderMode
 
 MAX_ENTRIES = 50_000
 """Entries per cache before it is emptied: about 15 MB of glyphs; a synth makes about 1,300."""
-GLYPH_API = hasattr(FT2Font, "_layout") and hasattr(FT2Font, "_render_glyph")
-"""Whether matplotlib draws text glyph by glyph as :meth:`CachingRenderer.draw_text` does."""
+VERIFIED = ((3, 11),)
+"""matplotlib versions (major, minor) whose private text interface the caches were checked
+against (tests/test_text_cache.py compares every pixel with matplotlib's own renderer). On
+any other, :class:`CachingCanvas` is matplotlib's ``FigureCanvasAgg`` unchanged: a release
+may keep those private names and change what they do. Add a version here once the tests
+pass on it."""
+ACTIVE = (
+    tuple(int(part) for part in matplotlib.__version__.split(".")[:2]) in VERIFIED
+    and hasattr(FT2Font, "_layout")
+    and hasattr(FT2Font, "_render_glyph")
+)
+"""Whether the caches are used (a verified matplotlib, drawing text glyph by glyph)."""
 HEIGHT_TABLES = (  # matplotlib's Text._get_layout, in its order
     ("OS/2", "sTypoLineGap", "sTypoAscender", "sTypoDescender"),
     ("hhea", "lineGap", "ascent", "descent"),
@@ -78,7 +89,7 @@ class CachingRenderer(RendererAgg):
 
     def draw_text(self, gc, x, y, s, prop, angle, ismath=False, mtext=None):
         """Draw ``s`` as ``RendererAgg.draw_text`` does, from the cached layout and glyphs."""
-        if ismath or not GLYPH_API:
+        if ismath:
             return super().draw_text(gc, x, y, s, prop, angle, ismath, mtext)
         flags = get_hinting_flag()
         features = mtext.get_fontfeatures() if mtext is not None else None
@@ -130,8 +141,10 @@ class CachingRenderer(RendererAgg):
 class CachingCanvas(FigureCanvasAgg):
     """``FigureCanvasAgg`` drawing with a :class:`CachingRenderer`."""
 
-    def get_renderer(self) -> CachingRenderer:
+    def get_renderer(self) -> RendererAgg:
         """The canvas's renderer, made anew when the figure's pixel size or dpi changed."""
+        if not ACTIVE:
+            return super().get_renderer()
         key = (*self.get_width_height(physical=True), self.figure.dpi)
         if self._lastKey != key:
             self.renderer = CachingRenderer(*key)
