@@ -18,7 +18,7 @@ import tempfile
 import threading
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -208,6 +208,8 @@ _HEADER = 8
 """Bytes of a task's position (parent to worker) and of a result's length (worker to parent)."""
 _CHUNK = 1 << 20
 """Largest single read from a worker's pipe, bytes."""
+_UNTIL_CLOSED = 1 << 62
+"""A read size no pipe reaches: read until the writer closes it."""
 
 
 def _worker_main(
@@ -303,6 +305,61 @@ def run_children(
     finally:
         for worker in idle + running:
             worker.kill()
+
+
+def run_split(tasks: Sequence[Callable[[], object]]) -> None:
+    """Run independent ``tasks``, every other one in a forked child, the rest here.
+
+    How ``seahinf synth`` draws its plots: each writes its own file and takes 30 to 80 ms,
+    so a second core halves the wait (0.19 s of a synth's 0.38 s of plots on an idle
+    2-core machine). Returns when both halves have ended. An exception in the child is
+    raised here (pickled back; its type and message when it cannot be pickled), after both
+    ended; one here kills the child first, so that nothing is left writing. Only for a
+    process without threads of its own (a command line, not a library caller): a fork
+    copies only the thread that calls it.
+    """
+    if len(tasks) < 2 or not hasattr(os, "fork"):
+        for task in tasks:
+            task()
+        return
+    theirs, mine = tasks[1::2], tasks[0::2]
+    readable, writable = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child; coverage does not follow a fork
+        code = 0
+        try:
+            os.close(readable)
+            for task in theirs:
+                task()
+        except BaseException as exc:
+            code = 1
+            _write_all(writable, _pickled(exc))
+        finally:
+            os._exit(code)
+    os.close(writable)
+    try:
+        for task in mine:
+            task()
+    except BaseException:
+        os.kill(pid, signal.SIGKILL)
+        raise
+    finally:
+        message = _read_exactly(readable, _UNTIL_CLOSED)
+        os.close(readable)
+        _, status = os.waitpid(pid, 0)
+    if message:
+        raise pickle.loads(message)
+    if status:
+        raise RuntimeError(
+            f"the forked half of the tasks ended without a result ({_exit_description(status)})"
+        )
+
+
+def _pickled(exc: BaseException) -> bytes:
+    try:
+        return pickle.dumps(exc, protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception:  # an exception that carries something unpicklable
+        return pickle.dumps(RuntimeError(f"{type(exc).__name__}: {exc}"))
 
 
 def describe(exc: BaseException) -> str:

@@ -318,14 +318,23 @@ def check_spec(spec: Spec) -> None:
     check_assumptions(build_generalized_plant(spec))
 
 
-def write_design(design: Design, out_root: Path, force: bool = False, plots: bool = True) -> Path:
+def write_design(
+    design: Design,
+    out_root: Path,
+    force: bool = False,
+    plots: bool = True,
+    split_plots: bool = False,
+) -> Path:
     """Write the design's folder ``out_root/<spec name>`` atomically; return its path.
 
     ``plots=False`` leaves out the PNG plots, which take most of the time of a design.
+    ``split_plots`` draws half of them in a forked child (see
+    :func:`~sea_hinf.outputs.design_files.write_design_files`): only from a process without
+    threads of its own.
     """
     folder = Path(out_root) / design.spec.name
     write_folder_atomically(
-        folder, lambda tmp: write_design_files(design, tmp, plots), "design", force
+        folder, lambda tmp: write_design_files(design, tmp, plots, split_plots), "design", force
     )
     return folder
 

@@ -128,3 +128,30 @@ def test_a_full_cache_is_emptied(monkeypatch):
     widths = [renderer.get_text_width_height_descent(s, prop, False)[0] for s in "abcab"]
     assert len(text_cache._metrics) <= 2
     assert widths[3:] == widths[:2]
+
+
+def test_a_forked_child_draws_with_fonts_of_its_own(tmp_path):
+    """``seahinf synth`` draws half its plots in a forked child (``isolation.run_split``), and
+    a second spec's plots come after the first's filled the caches: font objects cannot
+    cross a fork, so the child lays the cached strings out again with its own fonts, and
+    both halves, drawing the same strings at new pixel fractions at once, get matplotlib's
+    pixels."""
+    from sea_hinf.isolation import run_split
+
+    _pixels(_figure([(40.0, 40.0 + 9 * i, s, 10.0, 0.0, {}) for i, s in enumerate(STRINGS)]),
+            CachingCanvas)  # fmt: skip
+
+    def texts(index: int) -> list[tuple]:
+        rng = np.random.default_rng(index)
+        return [(rng.uniform(10, 300), rng.uniform(10, 300), s, 10.0, 0.0, {})
+                for _ in range(25) for s in STRINGS]  # fmt: skip
+
+    def draw(index: int):
+        return lambda: np.save(
+            tmp_path / f"{index}.npy", _pixels(_figure(texts(index)), CachingCanvas)
+        )
+
+    run_split([draw(i) for i in range(4)])
+    for i in range(4):
+        theirs = _pixels(_figure(texts(i)), FigureCanvasAgg)
+        np.testing.assert_array_equal(np.load(tmp_path / f"{i}.npy"), theirs)

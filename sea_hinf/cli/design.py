@@ -42,12 +42,15 @@ def synth(
 
     Example: seahinf synth specs/paper-k3000.yaml
     """
+    from sea_hinf.batch import usable_cores
     from sea_hinf.pipeline import design, write_design
     from sea_hinf.requirements import missed_requirements
 
+    split = usable_cores() > 1  # the plots on two cores: this process has no other threads
+
     def act(spec: Spec) -> bool:
         result = design(spec)
-        folder = write_design(result, out, force, plots=not no_plots)
+        folder = write_design(result, out, force, plots=not no_plots, split_plots=split)
         typer.echo(summary_line(result) + f" -> {folder}")
         missed = missed_requirements(result.checks)
         for check in missed:

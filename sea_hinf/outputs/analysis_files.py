@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -20,8 +22,8 @@ from sea_hinf.outputs.passive_report import delivered_name, delivered_role
 from sea_hinf.results import Design
 
 
-def write_analysis_files(design: Design, folder: Path, plots: bool = True) -> list[Path]:
-    """Write the controller files and plots of ``design.analysis``; return the paths.
+def write_analysis_files(design: Design, folder: Path) -> list[Path]:
+    """Write the controller files of ``design.analysis``; return the paths.
 
     The files are those :func:`~sea_hinf.outputs.analysis_report.analysis_files` lists.
     """
@@ -44,13 +46,12 @@ def write_analysis_files(design: Design, folder: Path, plots: bool = True) -> li
         discrete = aw.discrete if aw is not None else analysis.sampling.controller
         path = folder / HEADER_FILE
         written.append(write_c_header(discrete, spec, path, delivered_name(design)))
-    if plots:
-        written += write_analysis_plots(design, folder)
     return written
 
 
-def write_analysis_plots(design: Design, folder: Path) -> list[Path]:
-    """Write passivity.png, saturation.png and (with a control rate) sampled.png.
+def plan_analysis_plots(design: Design, folder: Path) -> list[Callable[[], Path]]:
+    """Return the drawing of passivity.png, saturation.png and (with a control rate)
+    sampled.png, each a call that writes its file (so that they can run in parallel).
 
     The curves of the delivered controller carry its name and style (passive or H-infinity).
     """
@@ -76,8 +77,9 @@ def write_analysis_plots(design: Design, folder: Path) -> list[Path]:
         traces.append(Trace(base.omega, base.real_part, "passivity-based baseline", "baseline"))
     peak = max(float(np.max(np.abs(t.y))) for t in traces)
     dip = abs(min(hinf.min_real, 0.0))
-    paths = [
-        plot_signed_frequency(
+    plans = [
+        partial(
+            plot_signed_frequency,
             traces,
             f"Re Y(jw), {units.admittance.unit}",
             f"{name}: admittance F_ext -> link velocity "
@@ -113,8 +115,9 @@ def write_analysis_plots(design: Design, folder: Path) -> list[Path]:
     forces = Panel(
         f"motor {units.force_word} u ({force.unit})", force_traces, (sat.max_force, -sat.max_force)
     )
-    paths.append(
-        plot_time(
+    plans.append(
+        partial(
+            plot_time,
             link_traces,
             link_label,
             f"{name}: {force.show(sat.response.amplitude, 3)} step, motor {units.force_word} "
@@ -131,8 +134,9 @@ def write_analysis_plots(design: Design, folder: Path) -> list[Path]:
     )
     sampling = analysis.sampling
     if sampling is not None and sampling.response is not None:
-        paths.append(
-            plot_time(
+        plans.append(
+            partial(
+                plot_time,
                 [
                     link(sampling.desired_response, "desired model", "desired", 0),
                     link(sat.linear_response, "continuous, full order", "extra"),
@@ -143,7 +147,7 @@ def write_analysis_plots(design: Design, folder: Path) -> list[Path]:
                 folder / "sampled.png",
             )
         )
-    return paths
+    return plans
 
 
 def _write_json(document: dict, path: Path) -> Path:

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-from sea_hinf.outputs.analysis_files import write_analysis_files
+from sea_hinf.isolation import run_split
+from sea_hinf.outputs.analysis_files import plan_analysis_plots, write_analysis_files
 from sea_hinf.outputs.controller_files import write_controller
 from sea_hinf.outputs.html import write_html_report
 from sea_hinf.outputs.passive_report import delivered_name, delivered_role
@@ -14,23 +17,35 @@ from sea_hinf.outputs.report import build_report, write_report
 from sea_hinf.results import Design
 
 
-def write_design_files(design: Design, folder: Path, plots: bool = True) -> dict:
+def write_design_files(
+    design: Design, folder: Path, plots: bool = True, split_plots: bool = False
+) -> dict:
     """Write everything about ``design`` into the existing empty ``folder``; return the report.
 
     ``plots=False`` skips the PNG plots (most of the time of a design; batch sweeps).
+    ``split_plots`` draws every other plot in a forked child
+    (:func:`~sea_hinf.isolation.run_split`): for a command a user waits for, on a machine
+    with a core to spare, not inside a batch, whose jobs take the cores already.
     """
     report = build_report(design, plots)
     write_controller(design.controller, design.spec, folder)
-    write_analysis_files(design, folder, plots)
+    write_analysis_files(design, folder)
     markdown = write_report(report, folder)
     if plots:
-        write_design_plots(design, folder)
+        # in this order, every other plan makes two halves of about equal cost (k_des 3000)
+        plans = plan_analysis_plots(design, folder) + plan_design_plots(design, folder)
+        if split_plots:
+            run_split(plans)
+        else:
+            for plan in plans:
+                plan()
     write_html_report(markdown, folder)  # last: it embeds the plots
     return report
 
 
-def write_design_plots(design: Design, folder: Path) -> None:
-    """Write step.png, force.png, impedance.png and sigma.png for one design."""
+def plan_design_plots(design: Design, folder: Path) -> list[Callable[[], Path]]:
+    """Return the drawing of step.png, force.png, impedance.png, coupled.png and sigma.png,
+    each a call that writes its file (so that they can run in parallel)."""
     from sea_hinf.outputs.plots import FORCE_ZOOM, Panel, Trace, plot_frequency, plot_time
 
     spec, ev, syn, fr = design.spec, design.evaluation, design.synthesis, design.responses
@@ -48,57 +63,71 @@ def write_design_plots(design: Design, folder: Path) -> None:
         shown.append((response.signal(matched) * position.scale, response.signal("u"),
                       "H-infinity (unconstrained)", "hinf"))  # fmt: skip
     shown.append((q, ev.response.signal("u"), label, role))  # last: drawn on top
-    plot_time(
-        [Trace(t, q_des, "desired model", "desired")]
-        + [Trace(t, y, name, kind) for y, _, name, kind in shown],
-        f"{matched.replace('_', ' ')} ({position.display_unit})",
-        f"{force.show(spec.simulation.step, 3)} step in F_ext, {title}",
-        folder / "step.png",
-        lower=Panel(
-            f"error {matched.replace('_', ' ')} - desired ({position.display_unit})",
-            [Trace(t, y - q_des, name, kind) for y, _, name, kind in shown],
-        ),
+    plans = []
+    plans.append(
+        partial(
+            plot_time,
+            [Trace(t, q_des, "desired model", "desired")]
+            + [Trace(t, y, name, kind) for y, _, name, kind in shown],
+            f"{matched.replace('_', ' ')} ({position.display_unit})",
+            f"{force.show(spec.simulation.step, 3)} step in F_ext, {title}",
+            folder / "step.png",
+            lower=Panel(
+                f"error {matched.replace('_', ' ')} - desired ({position.display_unit})",
+                [Trace(t, y - q_des, name, kind) for y, _, name, kind in shown],
+            ),
+        )
     )
-    plot_time(
-        [Trace(t, u, name, kind) for _, u, name, kind in shown],
-        f"motor {units.force_word} u ({force.unit})",
-        f"Motor {units.force_word}, {title}",
-        folder / "force.png",
-        limits=(spec.sea.max_force, -spec.sea.max_force),
-        zoom=FORCE_ZOOM,
+    plans.append(
+        partial(
+            plot_time,
+            [Trace(t, u, name, kind) for _, u, name, kind in shown],
+            f"motor {units.force_word} u ({force.unit})",
+            f"Motor {units.force_word}, {title}",
+            folder / "force.png",
+            limits=(spec.sea.max_force, -spec.sea.max_force),
+            zoom=FORCE_ZOOM,
+        )
     )
-    plot_frequency(
-        [
-            Trace(fr.omega, 1 / np.abs(fr.desired), "desired", "desired"),
-            Trace(fr.omega, 1 / np.abs(fr.rendered), f"rendered ({label})", role),
-        ],
-        f"|F_ext / q| ({units.stiffness.unit})",
-        f"Dynamic stiffness, {title}",
-        folder / "impedance.png",
-        hlines=[(spec.sea.spring_stiffness, "passive spring k")],
-        phase=[
-            Trace(fr.omega, -np.degrees(np.unwrap(np.angle(fr.desired))), "desired", "desired"),
-            Trace(fr.omega, -np.degrees(np.unwrap(np.angle(fr.rendered))), "rendered", role),
-        ],
+    plans.append(
+        partial(
+            plot_frequency,
+            [
+                Trace(fr.omega, 1 / np.abs(fr.desired), "desired", "desired"),
+                Trace(fr.omega, 1 / np.abs(fr.rendered), f"rendered ({label})", role),
+            ],
+            f"|F_ext / q| ({units.stiffness.unit})",
+            f"Dynamic stiffness, {title}",
+            folder / "impedance.png",
+            hlines=[(spec.sea.spring_stiffness, "passive spring k")],
+            phase=[
+                Trace(fr.omega, -np.degrees(np.unwrap(np.angle(fr.desired))), "desired", "desired"),
+                Trace(fr.omega, -np.degrees(np.unwrap(np.angle(fr.rendered))), "rendered", role),
+            ],
+        )
     )
     if design.analysis is not None:
-        write_coupled_plot(design, folder / "coupled.png")
-    plot_frequency(
-        [
-            Trace(fr.sigma_omega, fr.sigma, "all inputs w -> z", "hinf"),
-            Trace(fr.sigma_omega, fr.sigma_noise_free, "F_ext -> z only", "extra"),
-        ],
-        "largest singular value (weighted, dimensionless)",
-        f"Weighted closed loop, {title}",
-        folder / "sigma.png",
-        hlines=[
-            (
-                syn.gamma_design,
-                ("unconstrained " if design.passive else "")
-                + f"design gamma = {syn.gamma_design:.4g}",
-            )
-        ],
+        plans.append(partial(write_coupled_plot, design, folder / "coupled.png"))
+    plans.append(
+        partial(
+            plot_frequency,
+            [
+                Trace(fr.sigma_omega, fr.sigma, "all inputs w -> z", "hinf"),
+                Trace(fr.sigma_omega, fr.sigma_noise_free, "F_ext -> z only", "extra"),
+            ],
+            "largest singular value (weighted, dimensionless)",
+            f"Weighted closed loop, {title}",
+            folder / "sigma.png",
+            hlines=[
+                (
+                    syn.gamma_design,
+                    ("unconstrained " if design.passive else "")
+                    + f"design gamma = {syn.gamma_design:.4g}",
+                )
+            ],
+        )
     )
+    return plans
 
 
 def write_coupled_plot(design: Design, path: Path) -> Path:

@@ -26,6 +26,7 @@ is matplotlib's own.
 from __future__ import annotations
 
 import math
+import os
 import threading
 
 import matplotlib
@@ -161,6 +162,22 @@ def _height_metrics(prop, dpi: float) -> tuple[float | None, float | None, float
             scale = 1 / units_per_em * prop.get_size_in_points() * dpi / 72
             return table[ascent] * scale, -table[descent] * scale, table[gap] * scale
     return None, None, None
+
+
+def _forget_fonts() -> None:
+    """Drop what holds font objects, in a forked child, as matplotlib drops its own.
+
+    Font objects cannot be used across a fork: they share FreeType's library object with
+    the parent (matplotlib's font_manager says so where it empties its font cache at a
+    fork); a child drawing from the parent's layouts while the parent drew too failed with
+    FreeType's "too many hints". Measures are numbers: they stay.
+    """
+    _layouts.clear()
+    _glyphs.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_fonts)
 
 
 def _remember(cache: dict, key: tuple, value):
