@@ -10,7 +10,8 @@ the first run, as it is for a user running the tool twice):
 - phases, from in-process timers that this harness wraps around the product's functions
   (the product carries no instrumentation): imports, spec loading, synthesis, simulation,
   analyses, plots (every ``plot_*`` function, with matplotlib's layout, PNG rendering and
-  mathtext parsing inside them; also in CPU time), the other files.
+  mathtext parsing inside them; also in CPU time; all drawn in the one process, where the
+  real command draws half of them in a forked child), the other files.
 
 Run as a script with ``--phases SPEC OUT RESULT``, this module is the child of the phase
 profile.
@@ -191,6 +192,11 @@ def _child(spec: str, out: str, result: str) -> None:
     timed(FigureCanvasAgg, "draw", PLOT_PARTS[0])
     timed(png, "write_png", PLOT_PARTS[1])
     timed(matplotlib.mathtext.MathTextParser, "parse", PLOT_PARTS[2])
+    # Every plot in this process, where the timers are: synth would draw half of them in a
+    # forked child (isolation.run_split), whose time these timers would not see.
+    import sea_hinf.outputs.design_files as design_files
+
+    design_files.run_split = lambda plans: [plan() for plan in plans]
     t = time.perf_counter()
     cli.app(["synth", spec, "--out", out, "--force"], standalone_mode=False)
     run = time.perf_counter() - t
