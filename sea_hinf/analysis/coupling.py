@@ -109,12 +109,27 @@ class Coupling:
         return self._base(mass, damping)[:2]
 
     def _base(self, mass: float, damping: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        if (mass, damping) not in self._bases:
-            cv_b, cv_A = self._link
-            g = self.b / (1.0 + mass * cv_b)
-            A0 = self.A - np.outer(g, mass * cv_A + damping * self.c_v)
-            self._bases[mass, damping] = (A0, g, np.outer(g, self.c_q))
+        self._prepare([(mass, damping)])
         return self._bases[mass, damping]
+
+    def _prepare(self, pairs: Sequence[tuple[float, float]]) -> None:
+        """Build the bases of every pair not built yet, all in one broadcast.
+
+        ``g = b / (1 + m c_v b)``, ``A_0 = A - g (m c_v A + b_e c_v)`` and the direction
+        ``g c_q``: per pair the same elementwise operations (hence bits) as one pair at a
+        time, without a Python round trip for each of a class's hundred lines.
+        """
+        new = [pair for pair in dict.fromkeys(pairs) if pair not in self._bases]
+        if not new:
+            return
+        cv_b, cv_A = self._link
+        masses, dampings = (np.array(column, dtype=float)[:, None] for column in np.transpose(new))
+        g = self.b[None] / (1.0 + masses * cv_b)
+        feedback = masses * cv_A[None] + dampings * self.c_v[None]
+        bases = self.A[None] - g[:, :, None] * feedback[:, None, :]
+        directions = g[:, :, None] * self.c_q[None, None, :]
+        for pair, A0, line_g, direction in zip(new, bases, g, directions, strict=True):
+            self._bases[pair] = (A0, line_g, direction)
 
     def growth_rates(self, mass: float, damping: float, stiffness: np.ndarray) -> np.ndarray:
         """Largest real part of the coupled poles for each stiffness, 1/s."""
@@ -126,6 +141,7 @@ class Coupling:
         One ``eigvals`` call for every matrix of every line (the same eigenvalue routine per
         matrix as line by line, so the same values), without a Python round trip per line.
         """
+        self._prepare([(mass, damping) for mass, damping, _ in lines])
         stacks = []
         for mass, damping, stiffness in lines:
             A0, _, direction = self._base(mass, damping)
@@ -139,6 +155,7 @@ class Coupling:
         """The exact stable stiffness set at each (mass, damping), crossings up to ``cap``."""
         candidates, at_lines, shifted, rhs = {}, [], [], []
         eye = np.eye(len(self.b))
+        self._prepare(pairs)
         for mass, damping in pairs:
             A0, g = self.base(mass, damping)
             key = damping if self.mass_free else (mass, damping)
