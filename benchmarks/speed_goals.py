@@ -40,15 +40,21 @@ LIMITS = {
 LAST_TEST_RUN = HERE / "results" / "test_suite.json"
 
 
-def cpu_median(function, runs: int) -> float:
-    """Median CPU time of ``function()`` over ``runs`` calls (after one warm-up), s."""
-    function()
-    times = []
-    for _ in range(runs):
-        started = time.process_time()
+def cpu_medians(functions: list, runs: int) -> list[float]:
+    """Median CPU times of several functions, their runs interleaved (after one warm-up each).
+
+    Interleaved, so that a change of the machine's load during the measurement weighs on
+    every function alike (the ratios of the goals are then steadier).
+    """
+    for function in functions:
         function()
-        times.append(time.process_time() - started)
-    return statistics.median(times)
+    times: list[list[float]] = [[] for _ in functions]
+    for _ in range(runs):
+        for function, spent in zip(functions, times, strict=True):
+            started = time.process_time()
+            function()
+            spent.append(time.process_time() - started)
+    return [statistics.median(spent) for spent in times]
 
 
 def analyses_ratio(runs: int) -> dict:
@@ -57,8 +63,7 @@ def analyses_ratio(runs: int) -> dict:
     from sea_hinf.pipeline import design
 
     spec = load_spec(SPEC)
-    full = cpu_median(lambda: design(spec), runs)
-    bare = cpu_median(lambda: design(spec, analyze=False), runs)
+    full, bare = cpu_medians([lambda: design(spec), lambda: design(spec, analyze=False)], runs)
     ratio = full / bare
     return _goal(
         "design with all default analyses <= 2x without",
@@ -81,10 +86,9 @@ def synthesis_per_case(runs: int) -> dict:
     def synthesize_spec(spec):
         return synthesize(build_generalized_plant(spec), spec.synthesis)
 
-    medians = {}
-    for path in PAPER:
-        spec = load_spec(path)
-        medians[spec.name] = cpu_median(lambda spec=spec: synthesize_spec(spec), runs)
+    specs = [load_spec(path) for path in PAPER]
+    times = cpu_medians([lambda spec=spec: synthesize_spec(spec) for spec in specs], runs)
+    medians = {spec.name: seconds for spec, seconds in zip(specs, times, strict=True)}
     slowest = max(medians.values())
     figures = ", ".join(f"{name} {s * 1e3:.1f} ms" for name, s in medians.items())
     return _goal(
