@@ -292,14 +292,22 @@ def _with_synthesis(spec: Spec, **fields: object) -> Spec:
 
 
 def write_comparison(
-    comparisons: Sequence[Comparison], out: Path, force: bool = False, plots: bool = True
+    comparisons: Sequence[Comparison],
+    out: Path,
+    force: bool = False,
+    plots: bool = True,
+    split_plots: bool = False,
 ) -> Path:
     """Write the folder ``out`` atomically (layout: :mod:`sea_hinf.outputs.comparison`).
 
-    ``plots=False`` leaves out the PNG plots, which take most of the time.
+    ``plots=False`` leaves out the PNG plots, which take most of the time; ``split_plots``
+    draws half of each case's design plots in a forked child (as :func:`write_design`).
     """
     write_folder_atomically(
-        Path(out), lambda tmp: write_comparison_files(comparisons, tmp, plots), "comparison", force
+        Path(out),
+        lambda tmp: write_comparison_files(comparisons, tmp, plots, split_plots),
+        "comparison",
+        force,
     )
     return Path(out)
 

@@ -77,10 +77,11 @@ def compare(
             elapsed = time.monotonic() - started
             typer.echo(f"[{done}/{len(loaded)}, {elapsed:.0f} s] {comparison_line(comparison)}")
 
-        comparisons = compare_all(loaded, jobs or usable_jobs(), report, passive)
+        cores = jobs or usable_jobs()
+        comparisons = compare_all(loaded, cores, report, passive)
         what = "files" if no_plots else "files and plots"
         typer.echo(f"writing {what} of {len(loaded)} cases into {out} ...")
-        folder = write_comparison(comparisons, out, force, plots=not no_plots)
+        folder = write_comparison(comparisons, out, force, not no_plots, split_plots=cores > 1)
         typer.echo(f"comparison -> {folder / 'comparison.md'}, {folder / 'comparison.html'}")
         return EXIT_DESIGN_FAILED if any(c.hinf_error for c in comparisons) else EXIT_OK
 

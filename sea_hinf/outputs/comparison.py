@@ -63,11 +63,12 @@ CSV_FIELDS = (
 
 
 def write_comparison_files(
-    comparisons: Sequence[Comparison], folder: Path, plots: bool = True
+    comparisons: Sequence[Comparison], folder: Path, plots: bool = True, split_plots: bool = False
 ) -> dict:
     """Write the whole comparison (layout above) into the empty ``folder``; return the JSON.
 
-    ``plots=False`` leaves out every PNG (and the Markdown links to them).
+    ``plots=False`` leaves out every PNG (and the Markdown links to them); ``split_plots``
+    as in :func:`~sea_hinf.outputs.design_files.write_design_files`.
     """
     from sea_hinf.outputs.html import write_html_report
 
@@ -76,7 +77,7 @@ def write_comparison_files(
         case = folder / comparison.spec.name
         case.mkdir()
         if comparison.design is not None:
-            write_design_files(comparison.design, case, plots)
+            write_design_files(comparison.design, case, plots, split_plots)
         if plots:
             write_case_plots(comparison, case)
     if plots:
