@@ -25,7 +25,6 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from threadpoolctl import threadpool_limits
 
 from sea_hinf.batch import BatchOptions, run_batch
 from sea_hinf.loading import packaged_spec_paths
@@ -59,10 +58,6 @@ def write_grid(folder: Path, count: int) -> list[Path]:
 def timed_run(specs: list[Path], out: Path, **options) -> dict:
     """Run one batch; return its wall time, throughput, CPU time and status counts.
 
-    With BLAS on one thread in this process, as the command line starts it: the forked
-    workers inherit that, where a pool of threads would be re-created in each and spin
-    after every design (the CPU time per spec then measured the benchmark's set-up).
-
     CPU time is that of the forked local workers (reaped children) plus this process's
     (the batch's own: collecting results, writing the folders and the summary), also
     given alone; Dask's workers are not our children, so it is None there.
@@ -70,8 +65,7 @@ def timed_run(specs: list[Path], out: Path, **options) -> dict:
     shutil.rmtree(out, ignore_errors=True)
     workers_before, own_before = _cpu(resource.RUSAGE_CHILDREN), _cpu(resource.RUSAGE_SELF)
     started = time.perf_counter()
-    with threadpool_limits(limits=1, user_api="blas"):  # as `seahinf batch` starts OpenBLAS
-        result = run_batch(specs, BatchOptions(out=out, **options))
+    result = run_batch(specs, BatchOptions(out=out, **options))
     seconds = time.perf_counter() - started
     own = _cpu(resource.RUSAGE_SELF) - own_before
     cpu = _cpu(resource.RUSAGE_CHILDREN) - workers_before + own
