@@ -291,13 +291,8 @@ def _with_synthesis(spec: Spec, **fields: object) -> Spec:
     return spec.model_copy(update={"synthesis": synthesis})
 
 
-def write_comparison(
-    comparisons: Sequence[Comparison],
-    out: Path,
-    force: bool = False,
-    plots: bool = True,
-    split_plots: bool = False,
-) -> Path:
+def write_comparison(comparisons: Sequence[Comparison], out: Path, force: bool = False,
+                     plots: bool = True, split_plots: bool = False) -> Path:  # fmt: skip
     """Write the folder ``out`` atomically (layout: :mod:`sea_hinf.outputs.comparison`).
 
     ``plots=False`` leaves out the PNG plots, which take most of the time; ``split_plots``
@@ -326,13 +321,8 @@ def check_spec(spec: Spec) -> None:
     check_assumptions(build_generalized_plant(spec))
 
 
-def write_design(
-    design: Design,
-    out_root: Path,
-    force: bool = False,
-    plots: bool = True,
-    split_plots: bool = False,
-) -> Path:
+def write_design(design: Design, out_root: Path, force: bool = False, plots: bool = True,
+                 split_plots: bool = False) -> Path:  # fmt: skip
     """Write the design's folder ``out_root/<spec name>`` atomically; return its path.
 
     ``plots=False`` leaves out the PNG plots, which take most of the time of a design.

@@ -84,7 +84,8 @@ def test_balanced_states_have_row_and_column_norms_within_two(paper_systems):
     [
         (1.0, 0), (3.99, 0), (4.0, 0), (4.01, 1), (16.0, 1), (63.9, 1), (64.0, 2),
         (2.0**10, 2), (2.0**14, 4), (0.25, 0), (0.2499, -1), (2.0**-6, -2), (2.0**-10, -2),
-        (2.0**-14, -4), (1e300, 249), (1e-300, -249),
+        (2.0**-14, -4), (1e300, 249), (1e-300, -249), (5e-324, -268), (float("inf"), 0),
+        (0.0, 0), (float("nan"), 0),
     ],
 )  # fmt: skip
 def test_quarter_log2_rounds_half_to_even(ratio, exponent):

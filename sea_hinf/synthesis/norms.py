@@ -122,8 +122,11 @@ def _quarter_log2(ratio: float) -> int:
     With ``ratio = m 2^e``, ``0.5 <= m < 1``: ``log2(ratio) = (e - 1) + t``, ``0 <= t < 1``,
     so a quarter of it is ``q + (rho + t) / 4`` with ``e - 1 = 4 q + rho``. Exact, where
     ``round(0.25 * log2(ratio))`` could round a ratio within a few ulps of ``2^(4q+2)``
-    either way.
+    either way. An infinite or zero ratio (norms past the float range) gives 0, the state
+    left as it is: no power of two balances it, and the callers check what stays finite.
     """
+    if not 0.0 < ratio < math.inf:
+        return 0
     m, e = math.frexp(ratio)
     q, rho = divmod(e - 1, 4)
     if rho < 2:
