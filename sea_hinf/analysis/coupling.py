@@ -109,7 +109,8 @@ class Coupling:
         return self._base(mass, damping)[:2]
 
     def _base(self, mass: float, damping: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        self._prepare([(mass, damping)])
+        if (mass, damping) not in self._bases:
+            self._prepare([(mass, damping)])
         return self._bases[mass, damping]
 
     def _prepare(self, pairs: Sequence[tuple[float, float]]) -> None:
