@@ -63,8 +63,7 @@ def plan_design_plots(design: Design, folder: Path) -> list[Callable[[], Path]]:
         shown.append((response.signal(matched) * position.scale, response.signal("u"),
                       "H-infinity (unconstrained)", "hinf"))  # fmt: skip
     shown.append((q, ev.response.signal("u"), label, role))  # last: drawn on top
-    plans = []
-    plans.append(
+    plans = [
         partial(
             plot_time,
             [Trace(t, q_des, "desired model", "desired")]
@@ -76,9 +75,7 @@ def plan_design_plots(design: Design, folder: Path) -> list[Callable[[], Path]]:
                 f"error {matched.replace('_', ' ')} - desired ({position.display_unit})",
                 [Trace(t, y - q_des, name, kind) for y, _, name, kind in shown],
             ),
-        )
-    )
-    plans.append(
+        ),
         partial(
             plot_time,
             [Trace(t, u, name, kind) for _, u, name, kind in shown],
@@ -87,9 +84,7 @@ def plan_design_plots(design: Design, folder: Path) -> list[Callable[[], Path]]:
             folder / "force.png",
             limits=(spec.sea.max_force, -spec.sea.max_force),
             zoom=FORCE_ZOOM,
-        )
-    )
-    plans.append(
+        ),
         partial(
             plot_frequency,
             [
@@ -104,8 +99,8 @@ def plan_design_plots(design: Design, folder: Path) -> list[Callable[[], Path]]:
                 Trace(fr.omega, -np.degrees(np.unwrap(np.angle(fr.desired))), "desired", "desired"),
                 Trace(fr.omega, -np.degrees(np.unwrap(np.angle(fr.rendered))), "rendered", role),
             ],
-        )
-    )
+        ),
+    ]
     if design.analysis is not None:
         plans.append(partial(write_coupled_plot, design, folder / "coupled.png"))
     plans.append(

@@ -32,7 +32,7 @@ import threading
 import matplotlib
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg, get_hinting_flag
-from matplotlib.font_manager import fontManager, get_font
+from matplotlib.font_manager import FontProperties, fontManager, get_font
 from matplotlib.ft2font import FT2Font, RenderMode
 
 MAX_ENTRIES = 50_000
@@ -54,6 +54,7 @@ HEIGHT_TABLES = (  # matplotlib's Text._get_layout, in its order
     ("hhea", "lineGap", "ascent", "descent"),
 )
 
+_fonts: dict[FontProperties, tuple[str, ...]] = {}
 _metrics: dict[tuple, tuple[float, float, float]] = {}
 _heights: dict[tuple, tuple[float | None, float | None, float | None]] = {}
 _layouts: dict[tuple, list[tuple[FT2Font, int, float, float]]] = {}
@@ -134,8 +135,15 @@ class CachingRenderer(RendererAgg):
         return None
 
     def _font_key(self, prop) -> tuple:
-        """What a text's metrics and glyphs depend on besides the string: fonts, size, dpi."""
-        fonts = tuple(fontManager._find_fonts_by_props(prop))
+        """What a text's metrics and glyphs depend on besides the string: fonts, size, dpi.
+
+        The font files are looked up once per font properties (about 800 lookups a synth
+        asked for a handful), keyed on a copy of them as matplotlib keys its own text
+        metrics: rcParams changed while drawing are not seen, there as here.
+        """
+        fonts = _fonts.get(prop)
+        if fonts is None:
+            fonts = _remember(_fonts, prop.copy(), tuple(fontManager._find_fonts_by_props(prop)))
         return fonts, prop.get_size_in_points(), self.dpi, get_hinting_flag()
 
 
