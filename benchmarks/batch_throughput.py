@@ -20,7 +20,8 @@ import resource
 import shutil
 import tempfile
 import time
-from contextlib import ExitStack
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -106,35 +107,32 @@ def main(count: int = 200, rounds: int = 2, dask: bool = True) -> dict:
 
     The set-ups run ``rounds`` times, interleaved, and the fastest round of each is
     reported: on a shared machine the other load varies from one minute to the next.
+    The Dask cluster lives only while its own set-up runs: idle, its scheduler and two
+    workers took 9 % of a core (heartbeats), which the local runs would have paid for.
     ``dask=False`` (the quick bench) skips the Dask cluster and the run with plots.
     """
-    with tempfile.TemporaryDirectory(prefix="seahinf-bench-") as tmp, ExitStack() as stack:
+    with tempfile.TemporaryDirectory(prefix="seahinf-bench-") as tmp:
         root = Path(tmp)
         (root / "specs").mkdir()
         specs = write_grid(root / "specs", count)
         setups: dict[str, dict] = {"jobs 1": {"jobs": 1}, "jobs 2": {"jobs": 2}}
         if dask:
-            from dask.distributed import LocalCluster
-
-            started = time.perf_counter()
-            cluster = stack.enter_context(
-                LocalCluster(
-                    n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
-                )
-            )
-            startup = time.perf_counter() - started
-            setups["dask, 2 workers"] = {"scheduler": cluster.scheduler_address}
+            setups["dask, 2 workers"] = {}
         measured: dict[str, list[dict]] = {name: [] for name in setups}
+        startups = []
         for _ in range(rounds):
             for name, options in setups.items():
                 out = root / name.replace(" ", "_").replace(",", "")
-                measured[name].append(timed_run(specs, out, plots=False, **options))
+                if name.startswith("dask"):
+                    with _local_cluster(startups) as address:
+                        measured[name].append(timed_run(specs, out, plots=False, scheduler=address))
+                else:
+                    measured[name].append(timed_run(specs, out, plots=False, **options))
         others = ("jobs_2", "dask_2_workers") if dask else ("jobs_2",)
         identical = all(same_files(root / "jobs_1", root / other) for other in others)
         runs = {name: best(values) for name, values in measured.items()}
         if dask:
-            stack.close()
-            runs["dask, 2 workers"]["cluster_startup_seconds"] = round(startup, 2)
+            runs["dask, 2 workers"]["cluster_startup_seconds"] = round(min(startups), 2)
             runs["jobs 2, with plots"] = timed_run(
                 specs[:PLOTTED], root / "plots", jobs=2, plots=True
             )
@@ -155,6 +153,19 @@ def main(count: int = 200, rounds: int = 2, dask: bool = True) -> dict:
     }
     write_results(results)
     return results
+
+
+@contextmanager
+def _local_cluster(startups: list[float]) -> Iterator[str]:
+    """A local Dask cluster of two single-threaded worker processes; its start-up is noted."""
+    from dask.distributed import LocalCluster
+
+    started = time.perf_counter()
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        startups.append(time.perf_counter() - started)
+        yield cluster.scheduler_address
 
 
 def write_results(results: dict) -> None:
