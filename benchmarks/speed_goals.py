@@ -76,7 +76,12 @@ def analyses_ratio(runs: int) -> dict:
 
 
 def synthesis_per_case(runs: int) -> dict:
-    """Median of ``build_generalized_plant`` + ``synthesize`` per paper case, CPU time."""
+    """Median of ``build_generalized_plant`` + ``synthesize`` per paper case, CPU time.
+
+    Also the part of it spent inside SLICOT's compiled SB10FD and AB13DD (their count is
+    fixed by the search's path, which the goal keeps): the floor no Python change can go
+    below, measured in the same run on separate, instrumented runs.
+    """
     from sea_hinf.loading import load_spec
     from sea_hinf.plant import build_generalized_plant
     from sea_hinf.reproducible import single_threaded_blas
@@ -89,14 +94,50 @@ def synthesis_per_case(runs: int) -> dict:
     specs = [load_spec(path) for path in PAPER]
     times = cpu_medians([lambda spec=spec: synthesize_spec(spec) for spec in specs], runs)
     medians = {spec.name: seconds for spec, seconds in zip(specs, times, strict=True)}
+    floors = {spec.name: slicot_seconds(lambda spec=spec: synthesize_spec(spec), runs)
+              for spec in specs}  # fmt: skip
     slowest = max(medians.values())
-    figures = ", ".join(f"{name} {s * 1e3:.1f} ms" for name, s in medians.items())
+    figures = ", ".join(
+        f"{name} {s * 1e3:.1f} ms (SLICOT {floors[name] * 1e3:.1f})" for name, s in medians.items()
+    )
     return _goal(
         "synthesis <= 20 ms per paper case (median)",
         slowest <= LIMITS["synthesis"],
         figures,
         per_case_s=medians,
+        slicot_per_case_s=floors,
     )
+
+
+def slicot_seconds(function, runs: int) -> float:
+    """Median CPU time of one ``function()`` spent inside slycot's compiled SB10FD and AB13DD."""
+    from slycot import _wrapper
+
+    spent = [0.0]
+
+    def timed(routine):
+        def call(*args):
+            started = time.process_time()
+            try:
+                return routine(*args)
+            finally:
+                spent[0] += time.process_time() - started
+
+        return call
+
+    originals = {name: getattr(_wrapper, name) for name in ("sb10fd", "ab13dd")}
+    per_run = []
+    try:
+        for name, routine in originals.items():
+            setattr(_wrapper, name, timed(routine))
+        for _ in range(runs):
+            spent[0] = 0.0
+            function()
+            per_run.append(spent[0])
+    finally:
+        for name, routine in originals.items():
+            setattr(_wrapper, name, routine)
+    return statistics.median(per_run)
 
 
 def process_ratio(runs: int) -> dict:

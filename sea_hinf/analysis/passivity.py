@@ -119,8 +119,9 @@ def assess_passivity(loop: Lti) -> PassivityResult:
     crossings = _sign_changes(admittance, _on_axis(zeros))
     grid = frequency_grid(admittance, points=600)
     omega = np.union1d(grid, crossings)
-    real_part = _real_part(admittance, omega)
-    scale = float(np.max(np.abs(admittance.freqresp(omega)))) or 1.0
+    response = admittance.freqresp(omega)[:, 0, 0]  # once, for Re Y and its scale
+    real_part = response.real
+    scale = float(np.max(np.abs(response))) or 1.0
     top = 10.0 * max(omega[-1], *crossings, 1.0)
     edges = np.concatenate([[0.0], crossings, [top]])
     bands: list[tuple[float, float]] = []
