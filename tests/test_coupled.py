@@ -4,6 +4,7 @@ and the wall's spring fed back, with eigenvalues on a dense stiffness grid."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -16,7 +17,7 @@ from sea_hinf.analysis.coupled import (
     EnvironmentClass,
     assess_coupled_stability,
 )
-from sea_hinf.analysis.coupling import Coupling
+from sea_hinf.analysis.coupling import Coupling, _probes_between, probe_between
 from sea_hinf.baseline import BASELINE_SENSORS
 from sea_hinf.loop import close_physical_loop
 from sea_hinf.lti import Lti
@@ -139,6 +140,33 @@ def test_one_pencil_per_damping_agrees_with_one_per_line(cases, results):
     for mine, theirs in zip(results["hinf3000"].lines, other.lines, strict=True):
         assert mine.limit == pytest.approx(theirs.limit, rel=1e-8)
         assert len(mine.stable_intervals) == len(theirs.stable_intervals)
+
+
+@pytest.mark.parametrize("name", ["hinf300", "hinf4500"])
+def test_all_lines_at_once_equal_one_line_at_a_time(cases, name):
+    """The batched lines (one solve, whole-array crossings and probes) are line by line's bits.
+
+    A damping's candidate crossings come from its first line (the mass moves only the real
+    part, see ``Coupling.mass_free``): each line alone is computed after that first line.
+    """
+    pairs = [(m, b) for m in (0.0, 0.3, 20.0) for b in (0.0, 7.0, 100.0)]
+    together = Coupling.of(cases[name][3]).stiffness_lines(pairs, cap=1e8)
+    first = {b: (m, b) for m, b in reversed(pairs)}
+    alone = [
+        Coupling.of(cases[name][3]).stiffness_lines([first[b], (m, b)], cap=1e8)[-1]
+        for m, b in pairs
+    ]
+    assert repr(together) == repr(alone)  # repr: exact floats, and nan (no limit) equal to nan
+    assert any(len(line.stable_intervals) > 1 for line in together)
+
+
+@pytest.mark.parametrize(
+    ("low", "high"),
+    [(0.0, math.inf), (0.0, 5.0), (3.0, math.inf), (2.0, 8.0), (1e-300, 1e300), (0.0, 0.0)],
+)
+def test_probes_between_arrays_equal_the_scalar_rule(low, high):
+    probe = _probes_between(np.array([low]), np.array([high]))[0]
+    assert probe == probe_between(low, high)
 
 
 def test_a_softer_class_is_survived(cases):

@@ -139,69 +139,79 @@ class Coupling:
     def growth_rates_of(self, lines: Sequence[tuple[float, float, np.ndarray]]) -> list[np.ndarray]:
         """:meth:`growth_rates` of several ``(mass, damping, stiffnesses)`` in one LAPACK batch.
 
-        One ``eigvals`` call for every matrix of every line (the same eigenvalue routine per
-        matrix as line by line, so the same values), without a Python round trip per line.
+        Every matrix of every line built in one broadcast and one ``eigvals`` call for all
+        (the same elementwise operations and eigenvalue routine per matrix as line by line,
+        so the same values), without a Python round trip per line.
         """
         self._prepare([(mass, damping) for mass, damping, _ in lines])
-        stacks = []
-        for mass, damping, stiffness in lines:
-            A0, _, direction = self._base(mass, damping)
-            stacks.append(A0[None] - stiffness[:, None, None] * direction[None])
-        rates = np.max(np.linalg.eigvals(np.concatenate(stacks)).real, axis=1)
-        return np.split(rates, np.cumsum([len(stack) for stack in stacks])[:-1])
+        sizes = [len(stiffness) for *_, stiffness in lines]
+        line = np.repeat(np.arange(len(lines)), sizes)
+        built = [self._bases[mass, damping] for mass, damping, _ in lines]
+        bases, directions = np.array([b[0] for b in built]), np.array([b[2] for b in built])
+        stiffness = np.concatenate([stiffness for *_, stiffness in lines])
+        matrices = bases[line] - stiffness[:, None, None] * directions[line]
+        return _segments(np.max(np.linalg.eigvals(matrices).real, axis=1), sizes)
 
     def stiffness_lines(
         self, pairs: Sequence[tuple[float, float]], cap: float
     ) -> list[StiffnessLine]:
-        """The exact stable stiffness set at each (mass, damping), crossings up to ``cap``."""
-        candidates, at_lines, shifted, rhs = {}, [], [], []
-        eye = np.eye(len(self.b))
+        """The exact stable stiffness set at each (mass, damping), crossings up to ``cap``.
+
+        Every line's candidate crossings are handled together: one batched solve, then the
+        crossing stiffnesses, their order per line and a probe inside every interval between
+        them as whole-array operations (elementwise, hence the same values as line by line).
+        """
         self._prepare(pairs)
+        candidates: dict = {}
+        at_lines = []
         for mass, damping in pairs:
-            A0, g = self.base(mass, damping)
             key = damping if self.mass_free else (mass, damping)
             if key not in candidates:
+                A0, g = self.base(mass, damping)
                 compliance = Lti(A0, g[:, None], self.c_q[None], np.zeros((1, 1)))
                 candidates[key] = np.concatenate([[0.0], real_axis_crossings(compliance)])
-            frequencies = candidates[key]
-            at_lines.append(frequencies)
-            shifted.append(1j * frequencies[:, None, None] * eye[None] - A0[None])
-            rhs.append(g)
-        # One LAPACK batch for every line's solves (the same routine per matrix: the same bits).
+            at_lines.append(candidates[key])
         sizes = [len(at) for at in at_lines]
-        inputs = np.repeat(np.array(rhs)[:, :, None], sizes, axis=0)
-        solved = np.split(np.linalg.solve(np.concatenate(shifted), inputs), np.cumsum(sizes)[:-1])
-        found = []
-        for (mass, damping), frequencies, line_solved in zip(pairs, at_lines, solved, strict=True):
-            values = line_solved[:, :, 0] @ self.c_q
-            with np.errstate(divide="ignore"):
-                stiffness = -np.real(1.0 / values)
-            keep = np.isfinite(stiffness) & (stiffness > 0) & (stiffness <= cap)
-            order = np.argsort(stiffness[keep])
-            crossings, at = stiffness[keep][order], frequencies[keep][order]
-            edges = np.concatenate([[0.0], crossings, [math.inf]])
-            probes = np.array(
-                [probe_between(lo, hi) for lo, hi in itertools.pairwise(edges.tolist())]
-            )
-            found.append((mass, damping, crossings, at, edges, probes))
-        rates = self.growth_rates_of([(m, b, probes) for m, b, *_, probes in found])
-        return [
-            _line(mass, damping, crossings, at, edges, line_rates < 0)
-            for (mass, damping, crossings, at, edges, _), line_rates in zip(
-                found, rates, strict=True
-            )
-        ]
+        line = np.repeat(np.arange(len(pairs)), sizes)
+        frequencies = np.concatenate(at_lines)
+        built = [self._bases[pair] for pair in pairs]
+        bases, gains = np.array([b[0] for b in built]), np.array([b[1] for b in built])
+        shifted = 1j * frequencies[:, None, None] * np.eye(len(self.b))[None] - bases[line]
+        solved = np.linalg.solve(shifted, gains[line][:, :, None])[:, :, 0]
+        # One product per line, as before: a BLAS product's rounding can depend on its shape.
+        values = np.concatenate([part @ self.c_q for part in _segments(solved, sizes)])
+        with np.errstate(divide="ignore"):
+            stiffness = -np.real(1.0 / values)
+        keep = np.isfinite(stiffness) & (stiffness > 0) & (stiffness <= cap)
+        order = np.lexsort((stiffness[keep], line[keep]))  # by line, then stiffness (stable)
+        crossings, at, owner = stiffness[keep][order], frequencies[keep][order], line[keep][order]
+        counts = np.bincount(owner, minlength=len(pairs))
+        ends = np.cumsum(counts)
+        starts = ends - counts
+        # Each line's intervals (0, c_1), (c_1, c_2), ..., (c_last, inf), lines one after another.
+        lows = np.insert(crossings, starts, 0.0)
+        highs = np.insert(crossings, ends, math.inf)
+        probes = _segments(_probes_between(lows, highs), (counts + 1).tolist())
+        rates = self.growth_rates_of([(m, b, p) for (m, b), p in zip(pairs, probes, strict=True)])
+        sizes = counts.tolist()
+        found = zip(pairs, _segments(crossings, sizes), _segments(at, sizes), rates, strict=True)
+        return [_line(m, b, c, w, line_rates < 0) for (m, b), c, w, line_rates in found]
+
+
+def _segments(array: np.ndarray, sizes: Sequence[int]) -> list[np.ndarray]:
+    """Consecutive pieces of ``array`` of the given sizes, as views.
+
+    ``np.split`` without its per-piece overhead: a class has a hundred lines.
+    """
+    ends = list(itertools.accumulate(sizes))
+    return [array[end - size : end] for size, end in zip(sizes, ends, strict=True)]
 
 
 def _line(
-    mass: float,
-    damping: float,
-    crossings: np.ndarray,
-    at: np.ndarray,
-    edges: np.ndarray,
-    stable: np.ndarray,
+    mass: float, damping: float, crossings: np.ndarray, at: np.ndarray, stable: np.ndarray
 ) -> StiffnessLine:
     """The line's result from its crossings and the stability of each interval between them."""
+    edges = [0.0, *crossings.tolist(), math.inf]  # Python floats: the same values, faster
     intervals = _merge(edges, stable)
     if stable[0]:
         limit = intervals[0][1]
@@ -218,11 +228,20 @@ def probe_between(low: float, high: float) -> float:
     return math.sqrt(low * high) if low > 0 else high / 2.0
 
 
-def _merge(edges: np.ndarray, stable: np.ndarray) -> tuple[tuple[float, float], ...]:
+def _probes_between(low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """:func:`probe_between` of every interval ``(low[i], high[i])``, elementwise."""
+    with np.errstate(invalid="ignore"):  # inf * 0 in the branches not taken
+        return np.where(
+            np.isinf(high),
+            np.where(low > 0, 2.0 * low, 1.0),
+            np.where(low > 0, np.sqrt(low * high), high / 2.0),
+        )
+
+
+def _merge(edges: list[float], stable: np.ndarray) -> tuple[tuple[float, float], ...]:
     """The stable intervals between ``edges``, adjacent ones joined (spurious crossings)."""
     intervals: list[tuple[float, float]] = []
-    pairs = itertools.pairwise(edges.tolist())  # Python floats: the same values, faster
-    for (low, high), ok in zip(pairs, stable.tolist(), strict=True):
+    for (low, high), ok in zip(itertools.pairwise(edges), stable.tolist(), strict=True):
         if not ok:
             continue
         if intervals and intervals[-1][1] == low:
