@@ -10,6 +10,7 @@ from the loop's modes rather than read off the last samples (:func:`measure_step
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -120,15 +121,15 @@ def simulate_step(system: Lti, settings: Simulation) -> StepResponse:
 def iterate_states(phi: np.ndarray, gamma: np.ndarray, count: int) -> np.ndarray:
     """Return ``x[0..count-1]`` (rows) of ``x[k] = Phi x[k-1] + Gamma`` from ``x[0] = 0``.
 
-    One matrix-vector product per step, written into the rows in place: the loop runs
-    3,001 times per step response by default, and its temporaries were half its time.
+    One matrix-vector product per step, written straight into its row (``out=``), then
+    ``Gamma`` added there: the loop runs 3,001 times per step response by default, and its
+    temporaries and copies were half its time. The same BLAS product, hence the same bits.
     """
     states = np.zeros((count, len(gamma)))
-    rows, dot = list(states), np.dot  # row views, and a local name for the loop
-    for k in range(1, count):
-        x = dot(phi, rows[k - 1])
-        x += gamma
-        rows[k][:] = x
+    rows, dot, add = list(states), np.dot, np.add  # row views, and local names for the loop
+    for previous, row in itertools.pairwise(rows):
+        dot(phi, previous, out=row)
+        add(row, gamma, out=row)
     return states
 
 

@@ -227,3 +227,18 @@ def test_iterated_states_follow_the_closed_form():
     for k in (1, 2, 7, 39):
         expected = inverse @ (np.eye(5) - np.linalg.matrix_power(phi, k)) @ gamma
         np.testing.assert_allclose(states[k], expected, rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("order", [1, 2, 11, 14])
+def test_iterated_states_are_the_plain_recurrence_bit_for_bit(order):
+    """Written into the rows in place, the product is still ``np.dot(Phi, x) + Gamma``'s bits."""
+    rng = np.random.default_rng(order)
+    phi = rng.normal(size=(order, order))
+    phi *= 0.99 / np.max(np.abs(np.linalg.eigvals(phi)))
+    gamma = rng.normal(size=order)
+    x, plain = np.zeros(order), [np.zeros(order)]
+    for _ in range(299):
+        x = np.dot(phi, x) + gamma
+        plain.append(x)
+    assert iterate_states(phi, gamma, 300).tobytes() == np.array(plain).tobytes()
+    assert iterate_states(phi, gamma, 0).shape == (0, order)
