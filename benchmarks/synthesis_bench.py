@@ -27,6 +27,7 @@ from sea_hinf.errors import DesignError
 from sea_hinf.loading import load_spec, packaged_spec_paths, spec_from_data
 from sea_hinf.lti import Lti
 from sea_hinf.plant import GeneralizedPlant, build_generalized_plant
+from sea_hinf.reproducible import single_threaded_blas
 from sea_hinf.spec import Spec
 from sea_hinf.synthesis import SynthesisResult, balance_states, hinf_norm, synthesize
 
@@ -48,8 +49,14 @@ def with_noise(spec: Spec, noise: float) -> Spec:
     return spec_from_data(data)
 
 
+@single_threaded_blas
 def time_seahinf(spec: Spec, repeats: int) -> tuple[list[float], SynthesisResult, GeneralizedPlant]:
-    """Time ``build_generalized_plant`` + ``synthesize`` ``repeats`` times, in process."""
+    """Time ``build_generalized_plant`` + ``synthesize`` ``repeats`` times, in process.
+
+    With BLAS on one thread, as ``seahinf`` and ``design`` run it: on OpenBLAS's default
+    pool the threads only spin on these small matrices. With the other core busy, paper
+    k300 at 1e-7 m took 98 to 159 ms on the default pool, 35 to 37 ms on one thread.
+    """
     times = []
     for _ in range(repeats):
         started = time.perf_counter()
