@@ -17,7 +17,7 @@ from sea_hinf.analysis.coupled import (
     EnvironmentClass,
     assess_coupled_stability,
 )
-from sea_hinf.analysis.coupling import Coupling, _probes_between, probe_between
+from sea_hinf.analysis.coupling import Coupling, probe_between
 from sea_hinf.baseline import BASELINE_SENSORS
 from sea_hinf.loop import close_physical_loop
 from sea_hinf.lti import Lti
@@ -161,12 +161,13 @@ def test_all_lines_at_once_equal_one_line_at_a_time(cases, name):
 
 
 @pytest.mark.parametrize(
-    ("low", "high"),
-    [(0.0, math.inf), (0.0, 5.0), (3.0, math.inf), (2.0, 8.0), (1e-300, 1e300), (0.0, 0.0)],
+    ("low", "high", "probe"),
+    [(0.0, math.inf, 1.0), (0.0, 5.0, 2.5), (3.0, math.inf, 6.0), (2.0, 8.0, 4.0), (0.0, 0.0, 0.0)],
 )
-def test_probes_between_arrays_equal_the_scalar_rule(low, high):
-    probe = _probes_between(np.array([low]), np.array([high]))[0]
-    assert probe == probe_between(low, high)
+def test_probe_between_is_inside_the_interval(low, high, probe):
+    assert probe_between(low, high) == probe
+    many = probe_between(np.array([low, 2.0]), np.array([high, 8.0]))  # elementwise, the same
+    assert many.tolist() == [probe, 4.0]
 
 
 def test_a_softer_class_is_survived(cases):

@@ -255,9 +255,10 @@ def _unstable_probes(line: StiffnessLine, low: float, high: float) -> np.ndarray
     The stiffness grid may miss a narrow unstable band; these probes make the worst case
     unstable whenever the verdict is.
     """
-    bounds = [0.0, *itertools.chain.from_iterable(line.stable_intervals), math.inf]
-    gaps = [(max(a, low), min(b, high)) for a, b in zip(bounds[::2], bounds[1::2], strict=True)]
-    return np.array([probe_between(a, b) if a < b else a for a, b in gaps if a <= b])
+    bounds = np.array([0.0, *itertools.chain.from_iterable(line.stable_intervals), math.inf])
+    a, b = np.maximum(bounds[::2], low), np.minimum(bounds[1::2], high)
+    a, b = a[a <= b], b[a <= b]
+    return np.where(a < b, probe_between(a, b), a)
 
 
 def _outside(intervals: tuple[tuple[float, float], ...], stiffness: np.ndarray) -> np.ndarray:

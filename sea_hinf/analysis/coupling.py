@@ -191,10 +191,10 @@ class Coupling:
         # Each line's intervals (0, c_1), (c_1, c_2), ..., (c_last, inf), lines one after another.
         lows = np.insert(crossings, starts, 0.0)
         highs = np.insert(crossings, ends, math.inf)
-        probes = _segments(_probes_between(lows, highs), (counts + 1).tolist())
+        probes = _segments(probe_between(lows, highs), (counts + 1).tolist())
         rates = self.growth_rates_of([(m, b, p) for (m, b), p in zip(pairs, probes, strict=True)])
-        sizes = counts.tolist()
-        found = zip(pairs, _segments(crossings, sizes), _segments(at, sizes), rates, strict=True)
+        kept = counts.tolist()  # crossings per line
+        found = zip(pairs, _segments(crossings, kept), _segments(at, kept), rates, strict=True)
         return [_line(m, b, c, w, line_rates < 0) for (m, b), c, w, line_rates in found]
 
 
@@ -221,15 +221,13 @@ def _line(
     return StiffnessLine(mass, damping, float(limit), frequency, intervals)
 
 
-def probe_between(low: float, high: float) -> float:
-    """A stiffness inside ``(low, high)``: geometric middle, or a step off an open end."""
-    if math.isinf(high):
-        return 2.0 * low if low > 0 else 1.0
-    return math.sqrt(low * high) if low > 0 else high / 2.0
+def probe_between(low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """A stiffness inside each ``(low, high)``: geometric middle, or a step off an open end.
 
-
-def _probes_between(low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """:func:`probe_between` of every interval ``(low[i], high[i])``, elementwise."""
+    Elementwise over arrays (or scalars): ``2 low`` (1 from 0) when ``high`` is infinite,
+    else ``sqrt(low high)`` (``high / 2`` from 0).
+    """
+    low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
     with np.errstate(invalid="ignore"):  # inf * 0 in the branches not taken
         return np.where(
             np.isinf(high),
