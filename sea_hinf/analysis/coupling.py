@@ -106,12 +106,14 @@ class Coupling:
 
     def base(self, mass: float, damping: float) -> tuple[np.ndarray, np.ndarray]:
         """``(A_0, g)``: the loop coupled to mass and damping, and its stiffness input."""
-        return self._base(mass, damping)[:2]
+        self._prepare([(mass, damping)])
+        return self._bases[mass, damping][:2]
 
-    def _base(self, mass: float, damping: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        if (mass, damping) not in self._bases:
-            self._prepare([(mass, damping)])
-        return self._bases[mass, damping]
+    def _stacked(self, pairs: Sequence[tuple[float, float]], *parts: int) -> tuple[np.ndarray, ...]:
+        """The bases' ``parts`` (0: ``A_0``, 1: ``g``, 2: ``g c_q``) of ``pairs``, stacked."""
+        self._prepare(pairs)
+        built = [self._bases[pair] for pair in pairs]
+        return tuple(np.array([base[part] for base in built]) for part in parts)
 
     def _prepare(self, pairs: Sequence[tuple[float, float]]) -> None:
         """Build the bases of every pair not built yet, all in one broadcast.
@@ -143,11 +145,9 @@ class Coupling:
         (the same elementwise operations and eigenvalue routine per matrix as line by line,
         so the same values), without a Python round trip per line.
         """
-        self._prepare([(mass, damping) for mass, damping, _ in lines])
         sizes = [len(stiffness) for *_, stiffness in lines]
         line = np.repeat(np.arange(len(lines)), sizes)
-        built = [self._bases[mass, damping] for mass, damping, _ in lines]
-        bases, directions = np.array([b[0] for b in built]), np.array([b[2] for b in built])
+        bases, directions = self._stacked([(mass, damping) for mass, damping, _ in lines], 0, 2)
         stiffness = np.concatenate([stiffness for *_, stiffness in lines])
         matrices = bases[line] - stiffness[:, None, None] * directions[line]
         return _segments(np.max(np.linalg.eigvals(matrices).real, axis=1), sizes)
@@ -174,8 +174,7 @@ class Coupling:
         sizes = [len(at) for at in at_lines]
         line = np.repeat(np.arange(len(pairs)), sizes)
         frequencies = np.concatenate(at_lines)
-        built = [self._bases[pair] for pair in pairs]
-        bases, gains = np.array([b[0] for b in built]), np.array([b[1] for b in built])
+        bases, gains = self._stacked(pairs, 0, 1)
         shifted = 1j * frequencies[:, None, None] * np.eye(len(self.b))[None] - bases[line]
         solved = np.linalg.solve(shifted, gains[line][:, :, None])[:, :, 0]
         # One product per line, as before: a BLAS product's rounding can depend on its shape.
