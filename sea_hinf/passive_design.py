@@ -376,10 +376,15 @@ def _cuts(
     if coupled is not None:  # not run while the positive-real test fails
         stiffest = coupled.environment.stiffness[1]
         lines = [ln.frequency for ln in coupled.lines if ln.limit <= stiffest and ln.frequency > 0]
+        if coupled.crossing is not None:  # the box sweep's pole on the axis
+            lines.append(coupled.crossing_frequency)
     points = [np.array(lines) * f for f in (0.97, 1.0, 1.03)]
     if not passivity.passive and (not lines or np.isinf(top)):
         admittance = driving_point_admittance(loop)
         points.append(np.array([passivity.at_frequency]))
+        for low, high in passivity.negative_bands:  # a band narrower than the neighbours' 1 %
+            if 0 < low < high <= top:
+                points.append(np.geomspace(low, high, 5))
         for low, high in passivity.negative_bands:
             low, high = max(low, CUT_FLOOR), min(10.0 * high, CUT_CEILING, top)
             if low >= high:

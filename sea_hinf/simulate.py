@@ -37,6 +37,11 @@ MAX_CANDIDATES = 64
 """Cap on the grid maxima refined per metric (the largest ones), for responses that ring."""
 TAIL_POINTS = 200_000
 """Cap on the points of the modal tail check beyond the run; past it settling is not proven."""
+TAIL_HORIZON = 30.0
+"""Time constants of the slowest mode the error is followed for after the run (a cluster
+of poles near the slowest one, as a Youla basis has, decays like ``t^k exp(-t / tau)``)."""
+TAIL_STEPS = 32
+"""Steps of each length in that follow-up (the length then doubles)."""
 TAIL_MARGIN = 1e-3
 """Share of the settling band reserved for what the tail grid can miss between its points."""
 
@@ -83,7 +88,8 @@ class StepMetrics:
         ``(y_final - y_des_final) / y_des_final`` from the exact DC gains; for an
         admittance target ``(y - y_des) / y_des_final`` at the end of the run, 1.
     max_tracking_error
-        ``max |y - y_des|`` over the run divided by ``|y_des_final|``, 1.
+        ``max |y - y_des|`` over all time (the run, and after it :attr:`error_after_run`)
+        divided by ``|y_des_final|``, 1: a slow mode cannot hide behind a short run.
     overshoot
         Peak above the final value, relative to the final value, 1 (0 if none).
     settling_time
@@ -96,6 +102,13 @@ class StepMetrics:
         ``peak_force / max_force``, 1.
     matched
         The loop signal y compared: ``link_position`` or ``link_velocity``.
+    error_after_run
+        ``max |y - y_des| / |y_des_final|`` after the run, up to ``TAIL_HORIZON`` time
+        constants of the slowest mode (sampled on doubling steps) and in the limit, 1; None
+        where the response is known at its samples only, or not held (an admittance target).
+    slowest_time_constant
+        ``1 / min |Re p|`` over the poles of the loop and the model, s (None as above):
+        longer than the run means the run ends before the slowest mode has settled.
     """
 
     desired_deflection: float
@@ -106,6 +119,8 @@ class StepMetrics:
     peak_force: float
     force_ratio: float
     matched: str = "link_position"
+    error_after_run: float | None = None
+    slowest_time_constant: float | None = None
 
 
 @single_threaded_blas
@@ -175,16 +190,53 @@ def measure_step(
     sign = float(np.sign(y_final))
     peak_y = _Signal.of(response, matched, grid, sign).maximum(absolute=False)
     peak = _Signal.of(response, "u", grid).maximum()
+    within = float(error.maximum() / abs(y_des_final))
+    after, slowest = None, None
+    if held and _exact(response) and _exact(desired_response) and loop.is_stable():
+        after, slowest = _error_after_run(response, desired_response, matched, final_error)
+        after /= abs(y_des_final)
     return StepMetrics(
         desired_deflection=y_des_final,
         steady_state_error=final_error / y_des_final,
-        max_tracking_error=float(error.maximum() / abs(y_des_final)),
+        max_tracking_error=max(within, after or 0.0),
+        error_after_run=after,
+        slowest_time_constant=slowest,
         overshoot=float(max(0.0, (peak_y - abs(y_final)) / abs(y_final))),
         settling_time=_settling_time(y, y_final, band * abs(y_final), held),
         peak_force=peak,
         force_ratio=peak / max_force,
         matched=matched,
     )
+
+
+def _error_after_run(
+    response: StepResponse, desired: StepResponse, matched: str, final_error: float
+) -> tuple[float, float]:
+    """``(max |y - y_des| after the run, slowest time constant)``, units of y and s.
+
+    The loop and the model run on from their states at the end, as one system: the error's
+    deviation from its final value ``c (x - x_inf)`` on steps that double every
+    ``TAIL_STEPS`` steps (from the run's own sample step), until ``TAIL_HORIZON`` time
+    constants of the slowest mode have passed. Sampled, not bounded between points: the
+    steps are short against the modes that are still there when they are taken.
+    """
+    loop, model = response.system, desired.system
+    A = linalg.block_diag(loop.A, model.A)
+    b = np.concatenate([loop.B[:, 0], model.B[:, 0]]) * response.amplitude
+    c = np.concatenate([loop.C[loop.outputs.index(matched)], -model.C[0]])
+    x = np.concatenate([response.states[-1], desired.states[-1]]) + np.linalg.solve(A, b)
+    slowest = 1.0 / float(np.min(-np.linalg.eigvals(A).real))
+    horizon = TAIL_HORIZON * slowest
+    phi = _flow(A, np.zeros(len(b)), response.time[1] - response.time[0])[0]
+    largest = max(abs(final_error), abs(final_error + c @ x))  # the limit is approached too
+    elapsed, step = 0.0, response.time[1] - response.time[0]
+    while elapsed < horizon:
+        for _ in range(TAIL_STEPS):
+            x = phi @ x
+            largest = max(largest, abs(final_error + c @ x))
+        elapsed += TAIL_STEPS * step
+        phi, step = phi @ phi, 2.0 * step
+    return float(largest), slowest
 
 
 def _flow(A: np.ndarray, b: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 from functools import cache
@@ -121,3 +122,29 @@ def compile_and_run(source: Path) -> str:
     command = [COMPILER, "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-o", str(exe)]
     subprocess.run([*command, str(source)], check=True, capture_output=True)
     return subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
+
+
+ACROSS_MACHINES = 3e-3
+"""Relative tolerance of a reported figure across machines (BLAS kernels). The gamma search
+takes another path where a kernel rounds differently: measured with OPENBLAS_CORETYPE
+Haswell against Prescott on the paper's cases, gamma moved by 3.2e-4, tracking errors by
+3.7e-4, the peak force by 2.2e-4, the margins by up to 1.1e-3; on one machine the bits are
+the same (tests/test_reproducible.py)."""
+
+
+NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
+
+
+def numbers_in(text: str) -> list[float]:
+    """Every decimal number in ``text`` (signs and exponents included), in order."""
+    return [float(x) for x in NUMBER.findall(text)]
+
+
+def assert_same_table(measured: str, quoted: str, rel: float = ACROSS_MACHINES) -> None:
+    """Two markdown tables hold the same rows: equal words, numbers within ``rel``."""
+    rows, lines = measured.strip().splitlines(), quoted.strip().splitlines()
+    assert len(rows) == len(lines), (rows, lines)
+    for row, line in zip(rows, lines, strict=True):
+        assert NUMBER.sub("#", row) == NUMBER.sub("#", line), (row, line)
+        for mine, theirs in zip(numbers_in(row), numbers_in(line), strict=True):
+            assert mine == pytest.approx(theirs, rel=rel, abs=1e-12), (row, line)

@@ -14,7 +14,14 @@ from sea_hinf.cli import app
 from sea_hinf.outputs.comparison import build_comparison_document, render_metrics_table
 from sea_hinf.pipeline import design_baseline
 from sea_hinf.results import Comparison
-from tests.conftest import PAPER_STIFFNESS, ROOT, SPECS, paper_design, paper_spec
+from tests.conftest import (
+    PAPER_STIFFNESS,
+    ROOT,
+    SPECS,
+    assert_same_table,
+    paper_design,
+    paper_spec,
+)
 
 runner = CliRunner()
 
@@ -144,10 +151,14 @@ def test_compare_refuses_a_foreign_folder(tmp_path):
 
 
 def test_readme_headline_table_is_what_compare_measures(compare_out):
-    """The README's numbers are the command's own (rerun compare and copy if this fails)."""
+    """The README's numbers are the command's own, within what differs across machines
+    (rerun compare and copy if this fails)."""
     out, _ = compare_out
     table = render_metrics_table(json.loads((out / "comparison.json").read_text()))
-    assert table in (ROOT / "README.md").read_text(encoding="utf-8")
+    header = table.splitlines()[0]
+    readme = (ROOT / "README.md").read_text(encoding="utf-8").splitlines()
+    start = readme.index(header)
+    assert_same_table(table, "\n".join(readme[start : start + len(table.splitlines())]))
 
 
 def passive_comparisons() -> list[Comparison]:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -204,3 +205,86 @@ def test_bad_loops(outputs, message):
                np.zeros((2, 1)), ("F_ext",), outputs)  # fmt: skip
     with pytest.raises(ValueError, match=message):
         assess_coupled_stability(loop, SMALL)
+
+
+def stored_loop(name: str) -> Lti:
+    """A closed loop kept in ``tests/data/`` (F_ext -> link position, velocity, u)."""
+    data = np.load(Path(__file__).parent / "data" / name)
+    outputs = ("link_position", "link_velocity", "u")
+    return Lti(data["A"], data["B"], data["C"], data["D"], ("F_ext",), outputs)
+
+
+def coupled_abscissa(loop: Lti, mass: float, damping: float, stiffness: float) -> float:
+    """Oracle: the loop with F_ext = -(m q'' + b q' + k q) closed by hand, its largest real part."""
+    b, c_q, c_v = loop.B[:, 0], loop.C[0], loop.C[1]
+    g = b / (1.0 + mass * (c_v @ b))
+    feedback = mass * c_v @ loop.A + damping * c_v + stiffness * c_q
+    return float(np.max(np.linalg.eigvals(loop.A - np.outer(g, feedback)).real))
+
+
+def test_an_environment_between_the_sampled_masses_is_found():
+    """Issue 26: paper k3000 with ``passive: environment`` was called stable against the
+    default class (growth rate +0.072 1/s beside the verdict); it is unstable at 20 kg with
+    356 to 710 N/m undamped and at 0 kg with 4.63e5 to 5.20e5 N/m."""
+    loop = stored_loop("false_class_stable_loop.npz")
+    result = assess_coupled_stability(loop)
+    assert not result.stable and result.growth_rate > 0
+    assert coupled_abscissa(loop, 20.0, 0.0, 500.0) > 0  # the oracle agrees it is unsafe
+    crossing = result.crossing
+    assert crossing is not None and result.environment.contains(
+        crossing.mass, crossing.damping, crossing.stiffness
+    )
+    # the sweep's environment has a pole on the axis at the frequency it names
+    g = loop.B[:, 0] / (1.0 + crossing.mass * (loop.C[1] @ loop.B[:, 0]))
+    feedback = crossing.mass * loop.C[1] @ loop.A + crossing.damping * loop.C[1]
+    poles = np.linalg.eigvals(loop.A - np.outer(g, feedback + crossing.stiffness * loop.C[0]))
+    nearest = poles[np.argmin(np.abs(poles - 1j * result.crossing_frequency))]
+    assert abs(nearest - 1j * result.crossing_frequency) < 1e-4 * result.crossing_frequency
+
+
+def random_loop(rng: np.random.Generator) -> Lti | None:
+    """A random SEA (4 states) under a random stable 2-state controller on theta and q."""
+    k, mm, ml = rng.uniform(1e3, 2e4), rng.uniform(0.2, 2.0), rng.uniform(0.05, 1.0)
+    bm, bl = rng.uniform(0.0, 20.0), rng.uniform(0.0, 2.0)
+    A = np.array([[0, 1, 0, 0], [-k / mm, -bm / mm, k / mm, 0], [0, 0, 0, 1],
+                  [k / ml, 0, -k / ml, -bl / ml]])  # fmt: skip
+    bu, bf = np.array([0, 1 / mm, 0, 0]), np.array([0, 0, 0, 1 / ml])
+    Cy = np.array([[1.0, 0, 0, 0], [0, 0, 1.0, 0]])
+    Ak = -np.diag(rng.uniform(50, 5e3, 2))
+    Bk, Ck = rng.normal(size=(2, 2)) * 1e3, rng.normal(size=(1, 2)) * 10
+    Dk = -np.array([[rng.uniform(0, 5) * k, rng.uniform(-0.5, 1) * k]])
+    top = np.hstack([A + np.outer(bu, Dk @ Cy), np.outer(bu, Ck)])
+    Acl = np.vstack([top, np.hstack([Bk @ Cy, Ak])])
+    if np.max(np.linalg.eigvals(Acl).real) >= -1e-6:
+        return None
+    C = np.zeros((3, 6))
+    C[0, 2] = C[1, 3] = 1.0
+    B = np.concatenate([bf, [0, 0]])[:, None]
+    return Lti(Acl, B, C, np.zeros((3, 1)), ("F_ext",), ("link_position", "link_velocity", "u"))
+
+
+def check_class_verdicts(seed: int, count: int) -> None:
+    """No loop called stable in the class has an unstable environment on a dense 3-D grid."""
+    rng = np.random.default_rng(seed)
+    environment = EnvironmentClass(mass=(0.0, 5.0), damping=(0.0, 10.0), stiffness=(0.0, 1e5))
+    grid = [(m, b, k) for m in np.linspace(0.0, 5.0, 11) for b in (0.0, 0.5, 2.0, 10.0)
+            for k in np.concatenate([[0.0], np.geomspace(1.0, 1e5, 26)])]  # fmt: skip
+    checked = 0
+    while checked < count:
+        loop = random_loop(rng)
+        if loop is None:
+            continue
+        checked += 1
+        verdict = assess_coupled_stability(loop, environment).stable
+        unstable = [env for env in grid if coupled_abscissa(loop, *env) > 1e-9]
+        assert not (verdict and unstable), (seed, checked, unstable[:3])
+
+
+def test_class_verdicts_agree_with_a_dense_grid_of_environments():
+    check_class_verdicts(0, 12)
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("seed", range(1, 11))
+def test_class_verdicts_agree_with_a_dense_grid_of_environments_oracle(seed):
+    check_class_verdicts(seed, 20)

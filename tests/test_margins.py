@@ -3,6 +3,8 @@ closed loop itself (gain scaled across each margin, a Pade delay across the dela
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import control
 import numpy as np
 import pytest
@@ -128,3 +130,18 @@ def test_delay_margin_puts_a_pole_on_the_axis(paper_loops, k_des):
         delay = tf_to_lti(np.asarray(num), np.asarray(den))
         delayed = control.feedback(control.series(delay.to_control(), loop.to_control()), 1)
         assert bool(np.all(delayed.poles().real < 0)) == stable
+
+
+def test_a_narrow_dip_below_one_gives_two_more_crossovers():
+    """Issue 27: paper k4500 designed on OpenBLAS's Haswell kernels; |L| dips to 0.9918
+    between 118.78 and 125.53 rad/s, which the Hamiltonian's eigenvalues alone missed (they
+    came out off the axis) on every machine whose design has the dip."""
+    data = np.load(Path(__file__).parent / "data" / "narrow_dip_loop.npz")
+    loop = Lti(data["A"], data["B"], data["C"], data["D"], ("u",), ("u",))
+    plant = Lti(loop.A, loop.B, -loop.C, loop.D, ("u",), ("y_x",))  # L = -K P with K = 1
+    result = assess_margins(plant, static_gain(1.0))
+    *_, w_gc, _ = control.stability_margins(loop.to_control(), returnall=True)
+    assert result.gain_crossovers == pytest.approx(np.sort(w_gc), rel=1e-6)
+    assert len(result.gain_crossovers) == 3
+    magnitude = np.abs(loop.freqresp(np.array([120.0]))[0, 0, 0])
+    assert magnitude == pytest.approx(0.9918, abs=1e-3)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from fractions import Fraction
 from pathlib import Path
 
+import mpmath
 import numpy as np
 import pytest
 
@@ -268,3 +269,23 @@ def test_a_badly_scaled_admittance_is_judged_on_accurate_values():
     ratio = response.real / np.abs(response)
     assert -SIGN_TOLERANCE < ratio.min() < 0.0  # the dip at 1821 rad/s, within tolerance
     assert omega[np.argmin(ratio)] == pytest.approx(1821.0, abs=0.5)
+
+
+def test_a_close_pair_the_pencil_moves_off_the_axis_is_found():
+    """Issue 26: a 56-state ``passive: true`` design called positive real. Its band 241.05
+    to 241.50 rad/s (Re Y down to -1.6e-3 |Y|) came out of the pencil as the quartet
+    +-3.7 +- 241.3j, beyond any on-axis tolerance; sampling around every zero finds it."""
+    Y = load_admittance("false_passive_admittance.npz")
+    result = assess_passivity(Y)
+    assert not result.passive and result.stable
+    (low, high), *_ = result.negative_bands
+    assert 241.0 < low < 241.27 < high < 241.6
+    # Oracle: 30-digit arithmetic at the reported minimum (the modal form is too
+    # ill-conditioned here: eigenvectors of condition 3e8, 1 % off).
+    with mpmath.workdps(30):
+        shifted = mpmath.matrix((1j * result.at_frequency * np.eye(Y.order) - Y.A).tolist())
+        exact = (
+            mpmath.matrix(Y.C.tolist()) * mpmath.lu_solve(shifted, mpmath.matrix(Y.B.tolist()))
+        )[0]
+    assert float(mpmath.re(exact)) == pytest.approx(result.min_real, rel=1e-4)
+    assert float(mpmath.re(exact)) < -1e-3 * float(abs(exact))

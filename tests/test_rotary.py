@@ -64,7 +64,8 @@ def test_rotary_synth_speaks_rotary_units(tmp_path):
     report = json.loads((folder / "report.json").read_text())
     assert report["actuator_kind"] == "rotary"
     assert report["step"]["units"] == {
-        "desired_deflection": "rad", "settling_time": "s", "peak_force": "N m"
+        "desired_deflection": "rad", "settling_time": "s", "peak_force": "N m",
+        "slowest_time_constant": "s",
     }  # fmt: skip
     markdown = (folder / "report.md").read_text().split("## Spec (resolved")[0]
     assert "N m" in markdown and "mrad" in markdown

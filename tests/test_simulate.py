@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy import linalg
 
 from sea_hinf.lti import Lti
 from sea_hinf.pipeline import design_baseline
+from sea_hinf.plant import build_desired
 from sea_hinf.settings import Simulation
 from sea_hinf.simulate import iterate_states, measure_step, simulate_step
-from tests.conftest import paper_design, spec_with
+from tests.conftest import ACROSS_MACHINES, paper_design, paper_spec, spec_with
 
 
 def first_order(tau: float, gain: float, names=("link_position",)) -> Lti:
@@ -122,13 +125,19 @@ def check_maxima_against_oracle(seed: int) -> None:
     t = np.linspace(0.0, 0.02, 200_001)  # 0.1 us: 3e-3 rad of the fastest mode
     q, u = modal_output(loop, 0, 1.0, t), modal_output(loop, 1, 1.0, t)
     q_des = modal_output(desired, 0, 1.0, t)
+    within = np.max(np.abs(q - q_des)) / metrics.desired_deflection
+    later = np.linspace(0.02, 2.0, 400_001)  # the slowest mode is 30 rad/s: gone by 2 s
+    after = np.max(np.abs(modal_output(loop, 0, 1.0, later) - modal_output(desired, 0, 1.0, later)))
+    after /= metrics.desired_deflection
     expected = {
         "peak_force": np.max(np.abs(u)),
-        "max_tracking_error": np.max(np.abs(q - q_des)) / metrics.desired_deflection,
+        "max_tracking_error": max(within, metrics.error_after_run),
         "overshoot": max(0.0, np.max(q) - 1.0),
     }
     for name, value in expected.items():
         assert getattr(metrics, name) == pytest.approx(value, rel=1e-6, abs=1e-12), (seed, name)
+    # the error after the run is sampled on doubling steps: never above the truth, close to it
+    assert after * (1 - 1e-3) <= metrics.error_after_run <= after * (1 + 1e-9), seed
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -148,7 +157,7 @@ def test_paper_k4500_peak_force_is_the_continuous_one():
     t = np.linspace(0.0, 0.005, 500_001)
     expected = np.max(np.abs(modal_output(loop, loop.outputs.index("u"), 1.0, t)))
     assert paper_design(4500).evaluation.metrics.peak_force == pytest.approx(expected, rel=1e-6)
-    assert expected == pytest.approx(9.84895, abs=1e-5)
+    assert expected == pytest.approx(9.84895, rel=ACROSS_MACHINES)  # 9.85114 on Haswell kernels
 
 
 def slow_hump_loop(rng: np.random.Generator) -> tuple[Lti, float]:
@@ -242,3 +251,22 @@ def test_iterated_states_are_the_plain_recurrence_bit_for_bit(order):
         plain.append(x)
     assert iterate_states(phi, gamma, 300).tobytes() == np.array(plain).tobytes()
     assert iterate_states(phi, gamma, 0).shape == (0, order)
+
+
+def test_a_slow_mode_cannot_hide_behind_the_run():
+    """Issue 26: a ``passive: environment`` design at k_des 3000 N/m read 0.97 % over the
+    0.3 s run; its static stiffness is 1912 N/m (57 % error, reached after about 30 s)."""
+    data = np.load(Path(__file__).parent / "data" / "false_class_stable_loop.npz")
+    loop = Lti(data["A"], data["B"], data["C"], data["D"], ("F_ext",),
+               ("link_position", "link_velocity", "u"))  # fmt: skip
+    spec = paper_spec(3000)
+    desired = build_desired(spec)
+    settings = spec.simulation
+    metrics = measure_step(loop, desired, simulate_step(loop, settings),
+                           simulate_step(desired, settings), 22.0, 0.02)  # fmt: skip
+    static = 1.0 / loop.select(["link_position"]).dc_gain()[0, 0]  # oracle: the DC gain
+    assert static == pytest.approx(1912, rel=1e-3)
+    assert metrics.steady_state_error == pytest.approx(3000 / static - 1, rel=1e-9)
+    assert metrics.max_tracking_error >= abs(metrics.steady_state_error)
+    assert metrics.error_after_run >= abs(metrics.steady_state_error)
+    assert metrics.slowest_time_constant > settings.duration

@@ -23,30 +23,51 @@ Technical Journal 11, 126-147, 1932) with the stiffness as loop gain, per line o
 the coupled-stability question is that of J. E. Colgate and N. Hogan, "Robust control of
 dynamically interacting systems", International Journal of Control 48(1), 65-88 (1988).
 
-The masses and dampings themselves are sampled on a grid that includes the class's ends
-(the stiff light lightly damped corner, where these loops fail, is always on it). The worst
-environment and its growth rate are the largest coupled-pole real part over that grid, a log
-stiffness grid with a probe inside every unstable interval, and two finer grids around the
-best stiffness: sampled, not proven.
+The lines sample the masses and dampings on a grid that includes the class's ends (the stiff
+light lightly damped corner, where these loops fail, is always on it); they give the
+boundary the reports draw. The verdict over the whole box is decided by one frequency sweep
+(the same Nyquist argument with all three parameters at once): a coupled pole is at ``jw``
+exactly when ``m_e (jw)^2 + b_e jw + k_e = Z(w) := -1/G_0(jw)``, ``G_0`` the loop's own
+compliance, i.e. when ``b_e = Im Z / w`` and ``k_e - m_e w^2 = Re Z``. The box is connected
+and stable at its least corner, so it is stable throughout exactly when no ``w > 0`` has
+``b_lo <= Im Z / w <= b_hi`` and ``k_lo - m_hi w^2 <= Re Z <= k_hi - m_lo w^2``; those four
+inequalities are sampled, refined and bisected (:mod:`sea_hinf.analysis.crossings`), and a
+frequency that meets them names an environment of the class with a pole on the axis (a mass
+between the sampled masses hid such a band: 0.527 kg, 0 to 10 N s/m, 5e4 to 7.5e4 N/m). The
+verdict is "stable" only when the lines, the sweep, the growth rates and the reference grid
+all agree. The worst environment and its growth rate are the largest coupled-pole real part
+over the lines' grid, a log stiffness grid with a probe inside every unstable interval, two
+finer grids around the best stiffness, and the sweep's environment: sampled, not proven.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from sea_hinf.analysis.coupling import Coupling, StiffnessLine, probe_between
+from sea_hinf.analysis.crossings import negative_intervals, scan_around
+from sea_hinf.analysis.frequency import frequency_grid
+from sea_hinf.analysis.passivity import popov_zeros
 from sea_hinf.lti import Lti
 
 METHOD = (
     "environment m s^2 + b s + k at the link as state feedback; on each (m, b) line of a "
     "mass x damping grid, the exact stiffnesses where a coupled pole crosses the imaginary "
     "axis (k = -1/G(jw) where the loop's coupled compliance G is real and negative), with "
-    "one eigenvalue test per interval between them"
+    "one eigenvalue test per interval between them; the whole box by one frequency sweep "
+    "for an environment with m (jw)^2 + b jw + k = -1/G(jw) (sampled, refined, bisected); "
+    "stable only when the lines, the sweep, the growth rates and the reference grid agree"
 )
+SWEEP_POINTS = 800
+"""Log-spaced points of the box sweep (plus scans around every loop pole and Popov zero)."""
+SWEEP_TOLERANCE = 1e-9
+"""Share of their scale by which the sweep's four inequalities may fail and still count as
+met (rounding): in doubt, an environment on the boundary counts as a crossing."""
 ISSUE_MASSES = (0.0, 0.1, 0.5, 1.0, 5.0, 20.0)
 ISSUE_DAMPINGS = (0.0, 1.0, 10.0, 100.0)
 ISSUE_STIFFNESSES = (0.0, 1e2, 1e3, 1e4, 1e5, 1e6)
@@ -89,6 +110,15 @@ class EnvironmentClass:
         if min(self.mass_points, self.damping_points) < 2:
             raise ValueError("environment grids need at least 2 points (the ends)")
 
+    def contains(self, mass: float, damping: float, stiffness: float) -> bool:
+        """True when the environment lies in the class (ends included)."""
+        return all(
+            low <= value <= high
+            for value, (low, high) in zip(
+                (mass, damping, stiffness), (self.mass, self.damping, self.stiffness), strict=True
+            )
+        )
+
     def masses(self) -> np.ndarray:
         """The sampled masses, kg: the ends and a log grid between (ascending)."""
         return _axis(*self.mass, self.mass_points)
@@ -115,7 +145,8 @@ class CoupledStability:
     ----------
     stable
         True when on every sampled (mass, damping) line the coupled loop is stable for every
-        stiffness of the class (exact along the line).
+        stiffness of the class (exact along the line), the box sweep finds no environment of
+        the class with a pole on the axis, and no growth rate computed is positive.
     environment
         The class checked.
     worst
@@ -132,6 +163,9 @@ class CoupledStability:
         Unstable environments on the issue's 144-point grid (:data:`ISSUE_MASSES` etc.).
     method
         How the verdict was reached.
+    crossing, crossing_frequency
+        An environment of the class with a coupled pole on the imaginary axis, and that
+        pole's frequency, rad/s, found by the box sweep (``None`` and ``nan`` if none).
     """
 
     stable: bool
@@ -144,6 +178,8 @@ class CoupledStability:
     grid_unstable: int
     grid_size: int
     method: str
+    crossing: Environment | None = None
+    crossing_frequency: float = math.nan
 
     def limits(self) -> np.ndarray:
         """Return the stiffness limits (N/m) as an array of shape (masses, dampings).
@@ -219,9 +255,18 @@ def assess_coupled_stability(
         (m, b, np.array(ISSUE_STIFFNESSES))
         for m, b in itertools.product(ISSUE_MASSES, ISSUE_DAMPINGS)
     ]
-    unstable = sum(int(np.sum(r >= 0)) for r in coupling.growth_rates_of(grid))
+    grid_rates = coupling.growth_rates_of(grid)
+    unstable = sum(int(np.sum(r >= 0)) for r in grid_rates)
+    contradicted = any(  # an unstable reference environment that lies inside the class
+        environment.contains(m, b, k)
+        for (m, b, ks), r in zip(grid, grid_rates, strict=True)
+        for k in ks[r >= 0]
+    )
+    crossing, at = _box_crossing(loop, coupling, environment)
+    if crossing is not None:
+        worst, growth = _worse(coupling, crossing, worst, growth)
     return CoupledStability(
-        stable=all(covered),
+        stable=all(covered) and crossing is None and growth < 0 and not contradicted,
         environment=environment,
         worst=worst,
         growth_rate=growth,
@@ -231,7 +276,87 @@ def assess_coupled_stability(
         grid_unstable=unstable,
         grid_size=len(ISSUE_MASSES) * len(ISSUE_DAMPINGS) * len(ISSUE_STIFFNESSES),
         method=METHOD,
+        crossing=crossing,
+        crossing_frequency=at,
     )
+
+
+def _box_crossing(
+    loop: Lti, coupling: Coupling, environment: EnvironmentClass
+) -> tuple[Environment | None, float]:
+    """An environment of the class with a coupled pole at ``jw``, and ``w``; or ``(None, nan)``.
+
+    The four inequalities of the module docstring, each scaled to order one, as one function
+    ``phi(w) = min(...)``: the box holds a pole on the axis at ``w`` exactly when
+    ``phi(w) >= 0``. ``phi`` is sampled on a log grid and around every loop pole and Popov
+    zero of the admittance, and its local maxima are refined.
+    """
+    (m_lo, m_hi), (b_lo, b_hi), (k_lo, k_hi) = (
+        environment.mass,
+        environment.damping,
+        environment.stiffness,
+    )
+    compliance = Lti(coupling.A, coupling.b[:, None], coupling.c_q[None], np.zeros((1, 1)))
+    admittance = Lti(coupling.A, coupling.b[:, None], coupling.c_v[None], np.zeros((1, 1)))
+
+    def phi(w: np.ndarray) -> np.ndarray:
+        g = compliance.scan_response(w)[:, 0, 0]
+        z = -1.0 / np.where(g == 0, np.finfo(float).tiny, g)
+        damping, spring = z.imag / w, z.real
+        b_scale = np.abs(damping) + b_hi + np.finfo(float).tiny
+        k_scale = np.abs(spring) + k_hi + m_hi * w**2 + np.finfo(float).tiny
+        return (
+            np.min(
+                [
+                    (damping - b_lo) / b_scale,
+                    (b_hi - damping) / b_scale,
+                    (spring - k_lo + m_hi * w**2) / k_scale,
+                    (k_hi - m_lo * w**2 - spring) / k_scale,
+                ],
+                axis=0,
+            )
+            + SWEEP_TOLERANCE
+        )
+
+    poles = np.linalg.eigvals(coupling.A)
+    points = np.union1d(
+        frequency_grid(compliance, points=SWEEP_POINTS),
+        scan_around(np.concatenate([poles, popov_zeros(admittance)])),
+    )
+    found = negative_intervals(lambda w: -phi(w), points)
+    if not found:
+        return None, math.nan
+    low, high = max(found, key=lambda band: _highest(phi, band))
+    candidates = np.geomspace(low, high, 33) if high > low else np.array([low])
+    w = float(candidates[int(np.argmax(phi(candidates)))])
+    z = -1.0 / compliance.freqresp(np.array([w]))[0, 0, 0]
+    damping = float(np.clip(z.imag / w, b_lo, b_hi))
+    mass, stiffness = m_lo, z.real + m_lo * w**2  # k - m w^2 = Re Z, inside the box
+    if stiffness < k_lo:
+        mass, stiffness = min((k_lo - z.real) / w**2, m_hi), k_lo
+    stiffness = float(np.clip(stiffness, k_lo, k_hi))
+    return Environment(float(mass), damping, stiffness), w
+
+
+def _highest(function: Callable[[np.ndarray], np.ndarray], band: tuple[float, float]) -> float:
+    """The largest of ``function`` on 9 points of ``band``."""
+    return float(np.max(function(np.geomspace(band[0], max(band), 9))))
+
+
+def _worse(
+    coupling: Coupling, crossing: Environment, worst: Environment, growth: float
+) -> tuple[Environment, float]:
+    """The sampled worst, or the sweep's environment and its neighbours if they grow faster.
+
+    The sweep's environment has a pole on the axis (rate about 0); the instability lies
+    beside it, a little stiffer or softer, so stiffnesses within 1 % of it are tried too.
+    """
+    stiffness = crossing.stiffness * np.array([0.99, 0.999, 1.0, 1.001, 1.01])
+    rates = coupling.growth_rates(crossing.mass, crossing.damping, stiffness)
+    best = int(np.argmax(rates))
+    if rates[best] > growth:
+        return replace(crossing, stiffness=float(stiffness[best])), float(rates[best])
+    return worst, growth
 
 
 def _refine(

@@ -16,9 +16,14 @@ Every crossover is computed exactly, not read off a grid:
   imaginary-axis zeros of the Popov function of ``s L(s)``
   (:func:`sea_hinf.analysis.passivity.popov_crossings`).
 
-Each candidate is then checked against ``L(jw)`` itself, which discards the spurious
-eigenvalues that poles of ``L`` on the imaginary axis (the SEA's free rigid-body mode) leave
-near ``w = 0``.
+Eigenvalues lose accuracy on high-order loops exactly where two crossings are close (a dip
+of ``|L|`` to 0.9918 between 118.8 and 125.5 rad/s came out of the Hamiltonian as an
+off-axis quartet on one CPU's design and was missed), so the crossings are also sampled:
+``|L(jw)|`` and the phase on a log grid and on scans around every eigenvalue's frequency,
+every local extremum refined, every sign change bisected
+(:mod:`sea_hinf.analysis.crossings`). Each candidate is then checked against ``L(jw)``
+itself, which discards the spurious eigenvalues that poles of ``L`` on the imaginary axis
+(the SEA's free rigid-body mode) leave near ``w = 0``.
 """
 
 from __future__ import annotations
@@ -28,16 +33,24 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import linalg
 
-from sea_hinf.analysis.passivity import IMAGINARY_TOLERANCE, popov_crossings
+from sea_hinf.analysis.crossings import Function, find_roots, scan_around
+from sea_hinf.analysis.frequency import frequency_grid
+from sea_hinf.analysis.passivity import IMAGINARY_TOLERANCE, popov_zeros
 from sea_hinf.lti import Lti
 
 METHOD = (
     "loop broken at the motor force, L = -K P_yu; gain crossovers from the imaginary "
     "eigenvalues of the bounded-real Hamiltonian at gamma = 1, phase crossovers from the "
-    "imaginary zeros of the Popov function of s L(s); each checked against L(jw)"
+    "imaginary zeros of the Popov function of s L(s), both also sampled (log grid, scans "
+    "around every eigenvalue, refined extrema, bisected sign changes); each checked "
+    "against L(jw)"
 )
 CHECK_TOLERANCE = 1e-6
 """Relative error of ``|L(jw)| - 1`` (gain) or ``Im L / |L|`` (phase) a crossover may have."""
+JOIN_WIDTH = 1e-5
+"""Relative distance within which an eigenvalue's crossing and a sampled one are the same."""
+SAMPLE_POINTS = 800
+"""Log-spaced points of the sampled crossover search (plus the scans around eigenvalues)."""
 
 
 @dataclass(frozen=True)
@@ -174,27 +187,60 @@ def real_axis_crossings(system: Lti) -> np.ndarray:
     """Return the candidate frequencies ``w > 0`` where a SISO ``G(jw)`` is real, rad/s.
 
     ``Im G(jw) = 0`` exactly where ``Re[jw (G(jw) - D)] = 0``, so these are the Popov
-    crossings of ``s (G(s) - D) = C A (sI - A)^-1 B + C B``. Candidates near poles of ``G``
-    on the imaginary axis may be spurious: check ``G(jw)`` before using one.
+    crossings of ``s (G(s) - D) = C A (sI - A)^-1 B + C B``, joined by the sign changes of
+    ``Im G / |G|`` that sampling finds (on a log grid and around every Popov zero).
+    Candidates near poles of ``G`` on the imaginary axis may be spurious: check ``G(jw)``
+    before using one.
     """
     A, B, C = system.A, system.B, system.C
-    return popov_crossings(Lti(A, B, C @ A, C @ B))
+    zeros = popov_zeros(Lti(A, B, C @ A, C @ B))
+    exact = _on_axis(zeros)
+
+    def phase(response: np.ndarray) -> np.ndarray:
+        return response.imag / np.maximum(np.abs(response), np.finfo(float).tiny)
+
+    def accurate(w: np.ndarray) -> np.ndarray:
+        return phase(system.freqresp(w)[:, 0, 0])
+
+    points = _sample_points(system, zeros)
+    sampled = find_roots(lambda w: phase(system.scan_response(w)[:, 0, 0]), points, accurate)
+    return _joined(sampled, exact, accurate)
 
 
 def _gain_crossovers(loop: Lti) -> np.ndarray:
-    """Frequencies where ``|L(jw)| = 1``: imaginary eigenvalues of ``[[A, BB'], [-C'C, -A']]``."""
+    """Frequencies where ``|L(jw)| = 1``: imaginary eigenvalues of ``[[A, BB'], [-C'C, -A']]``,
+    and the sign changes of ``log |L(jw)|`` found by sampling around every eigenvalue."""
     A, B, C = loop.A, loop.B, loop.C
     if not loop.order:
         return np.array([])
     hamiltonian = np.block([[A, B @ B.T], [-C.T @ C, -A.T]])
     eigenvalues = np.linalg.eigvals(linalg.matrix_balance(hamiltonian, permute=False)[0])
-    on_axis = np.abs(eigenvalues.real) <= IMAGINARY_TOLERANCE * np.maximum(1.0, np.abs(eigenvalues))
-    candidates = np.unique(np.abs(eigenvalues[on_axis].imag))
-    candidates = candidates[candidates > IMAGINARY_TOLERANCE]
+
+    def gain(response: np.ndarray) -> np.ndarray:
+        return np.log(np.maximum(np.abs(response[:, 0, 0]), np.finfo(float).tiny))
+
+    def accurate(w: np.ndarray) -> np.ndarray:
+        return gain(loop.freqresp(w))
+
+    points = _sample_points(loop, eigenvalues)
+    sampled = find_roots(lambda w: gain(loop.scan_response(w)), points, accurate)
+    candidates = _joined(sampled, _on_axis(eigenvalues), accurate)
     magnitude = np.abs(_response(loop, candidates))
-    found = candidates[np.abs(magnitude - 1.0) <= CHECK_TOLERANCE]
-    distinct = [w for i, w in enumerate(found) if i == 0 or w - found[i - 1] > 1e-9 * w]
-    return np.array(distinct)
+    return candidates[np.abs(magnitude - 1.0) <= CHECK_TOLERANCE]
+
+
+def _sample_points(system: Lti, eigenvalues: np.ndarray) -> np.ndarray:
+    """A log grid around the system's poles, and scans around every eigenvalue's frequency."""
+    grid = frequency_grid(system, points=SAMPLE_POINTS)
+    return np.union1d(grid, scan_around(eigenvalues))
+
+
+def _on_axis(eigenvalues: np.ndarray) -> np.ndarray:
+    """The positive frequencies of the eigenvalues on the imaginary axis."""
+    size = np.maximum(1.0, np.abs(eigenvalues))
+    on_axis = np.abs(eigenvalues.real) <= IMAGINARY_TOLERANCE * size
+    frequencies = np.abs(eigenvalues[on_axis].imag)
+    return frequencies[frequencies > IMAGINARY_TOLERANCE]
 
 
 def _gain_factors(loop: Lti, phase_crossovers: np.ndarray) -> list[tuple[float, float]]:
@@ -213,3 +259,23 @@ def _relative_imaginary(loop: Lti, omega: np.ndarray) -> np.ndarray:
 
 def _response(loop: Lti, omega: np.ndarray) -> np.ndarray:
     return loop.freqresp(np.asarray(omega, dtype=float))[:, 0, 0]
+
+
+def _joined(sampled: np.ndarray, exact: np.ndarray, residual: Function) -> np.ndarray:
+    """The sampled roots and the eigenvalues' roots, sorted, each pair of the two within
+    ``JOIN_WIDTH`` of each other replaced by the one with the smaller ``|residual|`` (an
+    eigenvalue's frequency can be the less accurate: 2e-7 off in ``|L| - 1`` on a paper
+    loop, against 1e-13 for the sampled root bisected on the balanced solve)."""
+    found = np.sort(np.concatenate([sampled, exact]))
+    if not found.size:
+        return found
+    error = np.abs(residual(found))
+    distinct: list[float] = [float(found[0])]
+    best = [error[0]]
+    for w, e in zip(found[1:], error[1:], strict=True):
+        if w - distinct[-1] > JOIN_WIDTH * w:
+            distinct.append(float(w))
+            best.append(e)
+        elif e < best[-1]:
+            distinct[-1], best[-1] = float(w), e
+    return np.array(distinct)

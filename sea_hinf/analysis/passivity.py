@@ -35,27 +35,23 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import lapack
 
+from sea_hinf.analysis.crossings import negative_intervals, scan_around
 from sea_hinf.analysis.frequency import frequency_grid
 from sea_hinf.lti import Lti
 
 METHOD = (
     "positive-real test: stability of Y plus the sign of Re Y(jw) between the imaginary-axis "
     "zeros of the Popov function Y(s) + Y(-s) (generalized eigenvalues of its zero pencil), "
-    "and densely around every zero near the axis (a close pair of crossings can come out as "
-    "an off-axis quartet), tested relative to |Y(jw)|, and relative degree at most one"
+    "tested relative to |Y(jw)|, and relative degree at most one; contradicted by any "
+    "negative Re Y found on a log grid, on scans around every Popov zero (a close pair of "
+    "crossings can come out as an off-axis quartet) or at a refined local minimum"
 )
 IMAGINARY_TOLERANCE = 1e-7
 """Relative size of the real part below which a Popov zero counts as on the imaginary axis."""
 SIGN_TOLERANCE = 1e-9
 """``Re Y(jw)`` above ``-SIGN_TOLERANCE * |Y(jw)|`` counts as non-negative (rounding)."""
-NEAR_AXIS = 1e-2
-"""Popov zeros with a real part up to this share of their size are scanned around: in a
-56-state loop a narrow negative band (580.7 to 583.4 rad/s) came out as the quartet
-+-0.60 +- 582.1j and two crossings 14 rad/s off (relative real parts 1e-3 and 5e-6)."""
-SCAN_WIDTH = 0.02
-"""Half-width of the scan around a near-axis zero, relative, at least four real parts."""
-SCAN_POINTS = 65
-"""Points of each scan."""
+SAMPLE_POINTS = 600
+"""Log-spaced points of the sampled check (plus scans around every Popov zero)."""
 POINTS_PER_DECADE = 8
 """Sign-test points per decade of an interval between crossings (at least 8 per interval)."""
 RELATIVE_DEGREE_TOLERANCE = 1e-12
@@ -115,9 +111,9 @@ def assess_passivity(loop: Lti) -> PassivityResult:
     """
     admittance = driving_point_admittance(loop)
     stable = admittance.is_stable()
-    zeros = _popov_zeros(admittance)
+    zeros = popov_zeros(admittance)
     crossings = _sign_changes(admittance, _on_axis(zeros))
-    grid = frequency_grid(admittance, points=600)
+    grid = frequency_grid(admittance, points=SAMPLE_POINTS)
     omega = np.union1d(grid, crossings)
     response = admittance.freqresp(omega)[:, 0, 0]  # once, for Re Y and its scale
     real_part = response.real
@@ -131,7 +127,10 @@ def assess_passivity(loop: Lti) -> PassivityResult:
             if bands and bands[-1][1] == low:  # a touching zero inside a negative band
                 low = bands.pop()[0]
             bands.append((float(low), float(high)))
-    bands = _merge_bands(bands + _scanned_bands(admittance, zeros))
+    sampled = _sampled_bands(admittance, np.union1d(grid, scan_around(zeros)))
+    missed = [band for band in sampled if not any(_overlap(band, other) for other in bands)]
+    bands = _merge_bands(bands + sampled)
+    crossings = np.union1d(crossings, [w for band in missed for w in band if w < grid[-1]])
     min_real, at = _minimum(admittance, omega, real_part, bands, SIGN_TOLERANCE * scale)
     return PassivityResult(
         passive=bool(stable and not bands and _relative_degree_at_most_one(admittance)),
@@ -162,28 +161,34 @@ def _negative_between(admittance: Lti, low: float, high: float, open_end: bool) 
     return bool(np.any(response.real < -SIGN_TOLERANCE * np.abs(response)))
 
 
-def _scanned_bands(admittance: Lti, zeros: np.ndarray) -> list[tuple[float, float]]:
-    """Negative stretches found by scanning around every Popov zero near the imaginary axis.
+def _sampled_bands(admittance: Lti, omega: np.ndarray) -> list[tuple[float, float]]:
+    """Bands where ``Re Y < -SIGN_TOLERANCE |Y|`` found by sampling, each confirmed exactly.
 
-    The pencil's eigenvalues lose accuracy with the order: a pair of crossings a few rad/s
-    apart is a near-double zero, and rounding splits it into an off-axis quartet that no
-    on-axis tolerance accepts, so the sign test between crossings never looks inside the
-    band. Each zero within ``NEAR_AXIS`` of the axis is scanned over
-    ``w (1 +- max(SCAN_WIDTH, 4 |Re z| / |z|))``; a scan point with
-    ``Re Y < -SIGN_TOLERANCE |Y|`` makes the scan's negative stretch a band.
+    The pencil's eigenvalues lose accuracy with the order: a pair of crossings a fraction
+    of a percent apart is a near-double zero, and rounding splits it into an off-axis
+    quartet (a 56-state design's band 241.05 to 241.50 rad/s came out as +-3.7 +- 241.3j),
+    so the sign test between crossings never looks inside the band. ``omega`` (a log grid
+    and scans around every Popov zero, :func:`sea_hinf.analysis.crossings.scan_around`) is
+    sampled on the Schur form (fast, about 2e-8 of the value), every local minimum is
+    refined (:func:`sea_hinf.analysis.crossings.negative_intervals`), and a band counts
+    when the balanced solve (:meth:`sea_hinf.lti.Lti.freqresp`, 1e-10) confirms it.
     """
+
+    def ratio(w: np.ndarray) -> np.ndarray:
+        response = admittance.scan_response(w)[:, 0, 0]
+        return response.real / np.maximum(np.abs(response), np.finfo(float).tiny) + SIGN_TOLERANCE
+
     bands = []
-    for zero in zeros:
-        w, size = abs(zero.imag), abs(zero)
-        if w <= IMAGINARY_TOLERANCE or abs(zero.real) > NEAR_AXIS * size:
-            continue
-        width = max(SCAN_WIDTH, 4.0 * abs(zero.real) / size)
-        points = w * np.linspace(1.0 - width, 1.0 + width, SCAN_POINTS)
+    for low, high in negative_intervals(ratio, omega):
+        points = np.geomspace(low, high, 9) if high > low else np.array([low])
         response = admittance.freqresp(points)[:, 0, 0]
-        negative = points[response.real < -SIGN_TOLERANCE * np.abs(response)]
-        if negative.size:
-            bands.append((float(negative[0]), float(negative[-1])))
+        if np.any(response.real < -SIGN_TOLERANCE * np.abs(response)):
+            bands.append((low, high))
     return bands
+
+
+def _overlap(band: tuple[float, float], other: tuple[float, float]) -> bool:
+    return band[0] <= other[1] and other[0] <= band[1]
 
 
 def _merge_bands(bands: list[tuple[float, float]]) -> list[tuple[float, float]]:
@@ -235,7 +240,7 @@ def popov_crossings(admittance: Lti) -> np.ndarray:
     its zeros are the finite generalized eigenvalues of ``([A_p B_p; C_p D_p], diag(I, 0))``,
     computed from a balanced realization (LAPACK's ``gebal`` scaling of ``A``).
     """
-    return _on_axis(_popov_zeros(admittance))
+    return _on_axis(popov_zeros(admittance))
 
 
 def _on_axis(zeros: np.ndarray) -> np.ndarray:
@@ -252,8 +257,8 @@ def _on_axis(zeros: np.ndarray) -> np.ndarray:
     return np.array(distinct)
 
 
-def _popov_zeros(admittance: Lti) -> np.ndarray:
-    """All finite zeros of ``Y(s) + Y(-s)`` (see :func:`popov_crossings`)."""
+def popov_zeros(admittance: Lti) -> np.ndarray:
+    """All finite zeros of ``Y(s) + Y(-s)``, on the axis or not (see :func:`popov_crossings`)."""
     n = admittance.order
     if n == 0:
         return np.array([], dtype=complex)

@@ -28,9 +28,12 @@ def metrics_document(metrics: StepMetrics, units: Units) -> dict:
         "peak_force": metrics.peak_force,
         "peak_force_share_of_max": metrics.force_ratio,
         "matched": metrics.matched,
+        "error_after_run": metrics.error_after_run,
+        "slowest_time_constant": metrics.slowest_time_constant,
         "units": {
             "desired_deflection": units.signal(metrics.matched).unit,
             "settling_time": TIME,
+            "slowest_time_constant": TIME,
             "peak_force": units.force.unit,
         },
     }

@@ -297,6 +297,7 @@ def render_markdown(report: dict) -> str:
         f"| {'error at the end of the run' if admittance else 'steady-state error'} | "
         f"{percent(step['steady_state_error'])} |",
         f"| max tracking error / {final_label} | {percent(step['max_tracking_error'])} |",
+        *_slow_mode_rows(step, report["spec"]["simulation"]["duration"]),
         f"| overshoot | {percent(step['overshoot'])} |",
         f"| settling time | {duration(step['settling_time'])} |",
         f"| peak motor {units.force_word} | {value(step['peak_force'], units.force)} "
@@ -344,3 +345,14 @@ def _plot_lines(names: list[str], captions: dict[str, str]) -> list[str]:
         if name in captions:
             lines += [f"![{captions[name]}]({name})", ""]
     return lines
+
+
+def _slow_mode_rows(step: dict, run: float) -> list[str]:
+    """The error after the run, when the slowest mode outlasts the run (it may hide there)."""
+    slowest = step.get("slowest_time_constant")
+    if slowest is None or slowest <= run / 5:
+        return []
+    return [
+        f"| slowest mode's time constant (the run is {duration(run)}) | {duration(slowest)} |",
+        f"| max tracking error after the run | {percent(step['error_after_run'])} |",
+    ]
