@@ -238,6 +238,16 @@ def verify_member(spec: Spec, controller: Lti) -> float:
     return hinf_norm(loop)
 
 
+def check_grid(values: Sequence[float]) -> None:
+    """Raise ``ValueError`` unless ``values`` are finite and strictly increasing."""
+    grid = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(grid)) or np.any(np.diff(grid) <= 0):
+        raise ValueError(
+            "a schedule's values must be finite and strictly increasing (START < STOP), got "
+            + ", ".join(f"{v:g}" for v in grid)
+        )
+
+
 def design_schedule(
     spec: Spec, parameter: str, values: Sequence[float], poles: Sequence[float] = SCHEDULE_POLES
 ) -> Schedule:
@@ -252,9 +262,13 @@ def design_schedule(
 
     Raises
     ------
+    ValueError
+        ``values`` are not strictly increasing (the interpolation between neighbouring
+        members divides by their distance: equal values made a NaN output map).
     DesignError
         A member's H-infinity design fails, or a member does not stabilize its loop.
     """
+    check_grid(values)
     specs = [swept_spec(spec, ((parameter, float(v)),)) for v in values]
     resonance = np.sqrt(spec.sea.spring_stiffness / spec.sea.motor_mass)
     observer = build_observer(spec, regulator_bandwidth=REGULATOR_SPEEDUP * resonance)

@@ -131,6 +131,8 @@ def test_compiled_header_interpolates_like_python(tmp_path):
         ([], "give one range"),
         (["--stiffness", "300:3000:2", "--mass", "1:2:2"], "give one range"),
         (["--stiffness", "300:3000"], "expected START:STOP:N"),
+        (["--stiffness", "3000:3000:2"], "must differ"),  # was a NaN header with exit 0
+        (["--stiffness", "4500:300:3"], "strictly increasing"),
     ],
 )
 def test_cli_rejects_bad_ranges(args, message):

@@ -24,6 +24,7 @@ BAD_RANGES = [
     ("0:2000:3", "must be positive for mass"),
     ("-1:40:5", "must be >= 0 for spring_damping"),
     ("0:inf:2", "must be finite"),
+    ("3000:3000:2", "must differ when N > 1"),
 ]
 
 

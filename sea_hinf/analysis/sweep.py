@@ -165,8 +165,9 @@ def parse_range(text: str, parameter: str = "stiffness") -> np.ndarray:
     Raises
     ------
     ValueError
-        Not three fields (or four, the last ``log``), non-numbers, N < 1, or values below 0
-        (0 itself for parameters outside :data:`ZERO_ALLOWED`, and for log spacing).
+        Not three fields (or four, the last ``log``), non-numbers, N < 1, values below 0
+        (0 itself for parameters outside :data:`ZERO_ALLOWED`, and for log spacing), or
+        N > 1 equal values.
     """
     parts = text.split(":")
     spacing = parts.pop() if len(parts) == 4 else "lin"
@@ -184,6 +185,8 @@ def parse_range(text: str, parameter: str = "stiffness") -> np.ndarray:
         raise ValueError(f"START and STOP must be >= 0 for {parameter}, got '{text}'")
     if (parameter not in ZERO_ALLOWED or spacing == "log") and not (start > 0 and stop > 0):
         raise ValueError(f"START and STOP must be positive for {parameter}, got '{text}'")
+    if count > 1 and start == stop:
+        raise ValueError(f"START and STOP must differ when N > 1 (N equal values), got '{text}'")
     return (np.geomspace if spacing == "log" else np.linspace)(start, stop, count)
 
 

@@ -47,6 +47,7 @@ def schedule(
     from sea_hinf.outputs.folder import check_writable
     from sea_hinf.pipeline import schedule as design_family
     from sea_hinf.pipeline import write_schedule
+    from sea_hinf.schedule import check_grid
 
     given = [(name, text) for name, text in
              (("stiffness", stiffness), ("damping", damping), ("mass", mass)) if text]  # fmt: skip
@@ -55,6 +56,7 @@ def schedule(
     parameter, text = given[0]
     try:
         values = parse_range(text, parameter)
+        check_grid(values)
     except ValueError as exc:
         raise typer.BadParameter(str(exc), param_hint=f"--{parameter}") from None
 
