@@ -262,3 +262,39 @@ def test_failed_first_write_leaves_no_folder(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         write_folder_atomically(tmp_path / "new", fail, "design")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_rewrite_keeps_another_commands_folder_it_does_not_list(tmp_path):
+    """Issue 28: schedule into o, synth into o/paper-k3000, schedule into o again deleted
+    o/paper-k3000 (a marked sub-folder its marker did not list)."""
+    o = tmp_path / "o"
+    write_folder_atomically(o, fill_with({"schedule.md": "one"}), "schedule")
+    write_folder_atomically(o / "paper-k3000", fill_with({"report.md": "synth"}), "design")
+    write_folder_atomically(o, fill_with({"schedule.md": "two"}), "schedule")
+    assert (o / "paper-k3000" / "report.md").read_text() == "synth"
+    assert (o / "schedule.md").read_text() == "two"
+
+
+def test_a_user_folder_with_a_copied_marker_keeps_its_files(tmp_path):
+    o = tmp_path / "o"
+    write_folder_atomically(o, fill_with({"comparison.md": "one"}), "comparison")
+    mine = o / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep")
+    (mine / MARKER).write_text((o / MARKER).read_text().replace("comparison.md", "notes.txt"))
+    write_folder_atomically(o, fill_with({"comparison.md": "two"}), "comparison")
+    assert (mine / "notes.txt").read_text() == "keep"
+
+
+def test_a_symlinked_marker_is_no_marker(tmp_path):
+    """A marker linked from another folder listing ``notes.txt`` removed the user's file."""
+    other, o = tmp_path / "other", tmp_path / "o"
+    write_folder_atomically(other, fill_with({"notes.txt": "seahinf's"}), "design")
+    o.mkdir()
+    (o / "notes.txt").write_text("the user's")
+    (o / MARKER).symlink_to(other / MARKER)
+    assert read_marker(o) is None
+    for force in (False, True):  # not seahinf's folder; with --force the link is in the way
+        with pytest.raises(OutputError):
+            write_folder_atomically(o, fill_with({"report.md": "x"}), "design", force=force)
+    assert (o / "notes.txt").read_text() == "the user's"

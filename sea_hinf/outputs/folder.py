@@ -123,7 +123,12 @@ def is_seahinf_output(folder: Path) -> bool:
 
 
 def read_marker(folder: Path, kinds: Collection[str] = KINDS) -> dict | None:
-    """Return the marker of ``folder`` when it is seahinf's and of one of ``kinds``, else None."""
+    """Return the marker of ``folder`` when it is seahinf's and of one of ``kinds``, else None.
+
+    A marker that is a symbolic link is not one: it could name another folder's files.
+    """
+    if (folder / MARKER).is_symlink():
+        return None
     try:
         marker = json.loads((folder / MARKER).read_text(encoding="utf-8"))
     except (OSError, ValueError):
@@ -271,7 +276,7 @@ def _commit(target: Path, new: Path, old: Path, kind: str, merge: bool) -> None:
             else:
                 _write_marker(new, kind, names)
             leftovers: set[Path] = set()
-            _evict(target, old, journal, leftovers, set(names) if merge else None)
+            _evict(target, old, journal, leftovers, set(names) if merge else None, set(names))
             _install(new, target, journal, leftovers)
         except BaseException:
             _undo(journal)
@@ -288,12 +293,21 @@ def _mark_folders(folder: Path, kind: str) -> None:
 
 
 def _evict(
-    folder: Path, trash: Path, journal: Journal, leftovers: set[Path], only: set[str] | None
+    folder: Path,
+    trash: Path,
+    journal: Journal,
+    leftovers: set[Path],
+    only: set[str] | None,
+    replacing: set[str] = frozenset(),
 ) -> None:
     """Move what seahinf wrote in ``folder`` (only the names in ``only``) into ``trash``.
 
-    Stale staging folders go too. A seahinf sub-folder holding other files is emptied of
-    seahinf's and stays (recorded in ``leftovers``) with those files.
+    What seahinf wrote is what the folder's marker lists, and a seahinf sub-folder the new
+    content replaces (``replacing``: e.g. a design folder ``compare`` writes again). A
+    marked sub-folder neither listed nor replaced stays (another command's output, or a
+    user's folder holding a copied marker). Stale staging folders go too. A seahinf
+    sub-folder holding other files is emptied of seahinf's and stays (recorded in
+    ``leftovers``) with those files.
     """
     listed = _listed(folder)
     for entry in sorted(folder.iterdir()):
@@ -305,6 +319,8 @@ def _evict(
         elif only is not None and entry.name not in only:
             continue
         elif _is_marked_folder(entry):
+            if entry.name not in listed and entry.name not in replacing:
+                continue
             _do(journal, "mkdir", trash / entry.name)
             _evict(entry, trash / entry.name, journal, leftovers, None)
             if any(entry.iterdir()):
