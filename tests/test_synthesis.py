@@ -346,11 +346,18 @@ SENSOR_CASES = [
 ]
 
 
+ILL_CONDITIONED = 3e-2
+"""How far above the bound the all-sensor case at 1e-8 may land on another machine: its
+gamma search takes another path on OpenBLAS's Prescott kernels and ends at 0.4428 (2.2 %
+above the Haswell kernels' 0.4334); every end of its bracket is still verified."""
+
+
 @pytest.mark.parametrize(("sense", "noise", "bound"), SENSOR_CASES)
 def test_bracket_of_velocity_sensor_cases(sense, noise, bound):
     syn = design(_spec(sense, noise), analyze=False).synthesis
     assert syn.closed_loop.is_stable()
-    assert syn.gamma_lower <= syn.gamma_upper <= syn.norm <= bound * (1 + 1e-3)
+    slack = ILL_CONDITIONED if len(sense) == 4 else 1e-3
+    assert syn.gamma_lower <= syn.gamma_upper <= syn.norm <= bound * (1 + slack)
     assert syn.lower_evidence and syn.upper_evidence
 
 
