@@ -303,13 +303,15 @@ def _evict(
     """Move what seahinf wrote in ``folder`` (only the names in ``only``) into ``trash``.
 
     What seahinf wrote is what the folder's marker lists, and a seahinf sub-folder the new
-    content replaces (``replacing``: e.g. a design folder ``compare`` writes again). A
-    marked sub-folder neither listed nor replaced stays (another command's output, or a
-    user's folder holding a copied marker). Stale staging folders go too. A seahinf
-    sub-folder holding other files is emptied of seahinf's and stays (recorded in
-    ``leftovers``) with those files.
+    content replaces (``replacing``: e.g. a design folder ``compare`` writes again), or
+    every marked sub-folder where the folder has no marker (the parent of ``synth``'s
+    folders). In a folder with a marker, a marked sub-folder neither listed nor replaced
+    stays (another command's output, or a user's folder holding a copied marker). Stale
+    staging folders go too. A seahinf sub-folder holding other files is emptied of
+    seahinf's and stays (recorded in ``leftovers``) with those files.
     """
     listed = _listed(folder)
+    owned = read_marker(folder) is None  # a bare parent of seahinf folders: all are ours
     for entry in sorted(folder.iterdir()):
         if entry.name == MARKER:
             continue
@@ -319,7 +321,7 @@ def _evict(
         elif only is not None and entry.name not in only:
             continue
         elif _is_marked_folder(entry):
-            if entry.name not in listed and entry.name not in replacing:
+            if not owned and entry.name not in listed and entry.name not in replacing:
                 continue
             _do(journal, "mkdir", trash / entry.name)
             _evict(entry, trash / entry.name, journal, leftovers, None)
