@@ -3,8 +3,11 @@ or split with a forked child (what ``seahinf synth`` does on a machine with two 
 
 from __future__ import annotations
 
+import pytest
+
+from sea_hinf import pipeline
 from sea_hinf.outputs.design_files import write_design_files
-from tests.conftest import paper_design
+from tests.conftest import PAPER_STIFFNESS, paper_design, spec_with
 
 
 def test_split_plots_write_the_same_files(tmp_path):
@@ -20,3 +23,15 @@ def test_split_plots_write_the_same_files(tmp_path):
     assert sum(name.endswith(".png") for name in names) >= 7
     for name in names:
         assert (alone / name).read_bytes() == (split / name).read_bytes(), name
+
+
+@pytest.mark.parametrize("k_des", PAPER_STIFFNESS)
+def test_a_sampled_design_writes_its_plots(tmp_path, k_des):
+    """Issue 29: ``design: sampled`` with plots ended in exit 3 (the analysis plots read the
+    analyses a sampled design does not run)."""
+    implementation = {"control_rate_hz": 1000, "design": "sampled", "computation_delay": 1}
+    design = pipeline.design(spec_with(k_des, implementation=implementation))
+    report = write_design_files(design, tmp_path, plots=True)
+    pngs = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert {"step.png", "force.png"} <= set(pngs) and set(report["plots"]) <= set(pngs)
+    assert all((tmp_path / name).stat().st_size > 1000 for name in pngs)

@@ -58,6 +58,8 @@ def plan_analysis_plots(design: Design, folder: Path) -> list[Callable[[], Path]
     from sea_hinf.outputs.plots import FORCE_ZOOM, Panel, Trace, plot_signed_frequency, plot_time
 
     spec, analysis = design.spec, design.analysis
+    if analysis is None:  # a sampled design: its analyses are not run (see its report)
+        return []
     name, units = spec.name, spec.units
     word, role = delivered_name(design), delivered_role(design)
     matched = spec.target.matched_signal  # velocity for a zero-stiffness target
