@@ -22,6 +22,7 @@ from sea_hinf.plant import DESIRED_SUFFIX
 from sea_hinf.reproducible import single_threaded_blas
 from sea_hinf.settings import Simulation
 from sea_hinf.spec_fields import ADMITTANCE_OUTPUT
+from sea_hinf.tail import error_after_run, tail_settles
 
 FINE_PHASE = 0.5
 """Phase of the fastest mode (rad) between two points of the grid on which maxima are sought.
@@ -35,15 +36,6 @@ MAX_SUBSTEPS = 64
 """Cap on the sub-steps per output sample (bounds memory for very fast controller poles)."""
 MAX_CANDIDATES = 64
 """Cap on the grid maxima refined per metric (the largest ones), for responses that ring."""
-TAIL_POINTS = 200_000
-"""Cap on the points of the modal tail check beyond the run; past it settling is not proven."""
-TAIL_HORIZON = 30.0
-"""Time constants of the slowest mode the error is followed for after the run (a cluster
-of poles near the slowest one, as a Youla basis has, decays like ``t^k exp(-t / tau)``)."""
-TAIL_STEPS = 32
-"""Steps of each length in that follow-up (the length then doubles)."""
-TAIL_MARGIN = 1e-3
-"""Share of the settling band reserved for what the tail grid can miss between its points."""
 
 
 @dataclass(frozen=True)
@@ -103,7 +95,7 @@ class StepMetrics:
     matched
         The loop signal y compared: ``link_position`` or ``link_velocity``.
     error_after_run
-        ``max |y - y_des| / |y_des_final|`` after the run, up to ``TAIL_HORIZON`` time
+        ``max |y - y_des| / |y_des_final|`` after the run, up to ``sea_hinf.tail.TAIL_HORIZON`` time
         constants of the slowest mode (sampled on doubling steps) and in the limit, 1; None
         where the response is known at its samples only, or not held (an admittance target).
     slowest_time_constant
@@ -167,10 +159,10 @@ def measure_step(
     For responses of :func:`simulate_step` every maximum (peak force, tracking error,
     overshoot) is the continuous one, refined between the samples, and the settling time
     is the last exit from the band, with the tail after the run bounded by the loop's modes
-    (:func:`_tail_settles`). For responses known only at their samples (the clipped loop of
-    :mod:`~sea_hinf.analysis.saturation`, the sampled loop of
-    :mod:`~sea_hinf.analysis.discretization`, whose ``u`` is held but whose link moves between
-    samples) the metrics are read from the samples and the settling time is the sampled one,
+    (:func:`~sea_hinf.tail.tail_settles`). For responses known only at their samples (the
+    clipped loop of :mod:`~sea_hinf.analysis.saturation`, the sampled loop of
+    :mod:`~sea_hinf.analysis.discretization`, whose ``u`` is held but whose link moves
+    between samples) the metrics are read from the samples and the settling time is the sampled one,
     not proven beyond the run.
     """
     amplitude = response.amplitude
@@ -193,7 +185,7 @@ def measure_step(
     within = float(error.maximum() / abs(y_des_final))
     after, slowest = None, None
     if held and _exact(response) and _exact(desired_response) and loop.is_stable():
-        after, slowest = _error_after_run(response, desired_response, matched, final_error)
+        after, slowest = error_after_run(response, desired_response, matched, final_error)
         after /= abs(y_des_final)
     return StepMetrics(
         desired_deflection=y_des_final,
@@ -207,36 +199,6 @@ def measure_step(
         force_ratio=peak / max_force,
         matched=matched,
     )
-
-
-def _error_after_run(
-    response: StepResponse, desired: StepResponse, matched: str, final_error: float
-) -> tuple[float, float]:
-    """``(max |y - y_des| after the run, slowest time constant)``, units of y and s.
-
-    The loop and the model run on from their states at the end, as one system: the error's
-    deviation from its final value ``c (x - x_inf)`` on steps that double every
-    ``TAIL_STEPS`` steps (from the run's own sample step), until ``TAIL_HORIZON`` time
-    constants of the slowest mode have passed. Sampled, not bounded between points: the
-    steps are short against the modes that are still there when they are taken.
-    """
-    loop, model = response.system, desired.system
-    A = linalg.block_diag(loop.A, model.A)
-    b = np.concatenate([loop.B[:, 0], model.B[:, 0]]) * response.amplitude
-    c = np.concatenate([loop.C[loop.outputs.index(matched)], -model.C[0]])
-    x = np.concatenate([response.states[-1], desired.states[-1]]) + np.linalg.solve(A, b)
-    slowest = 1.0 / float(np.min(-np.linalg.eigvals(A).real))
-    horizon = TAIL_HORIZON * slowest
-    phi = _flow(A, np.zeros(len(b)), response.time[1] - response.time[0])[0]
-    largest = max(abs(final_error), abs(final_error + c @ x))  # the limit is approached too
-    elapsed, step = 0.0, response.time[1] - response.time[0]
-    while elapsed < horizon:
-        for _ in range(TAIL_STEPS):
-            x = phi @ x
-            largest = max(largest, abs(final_error + c @ x))
-        elapsed += TAIL_STEPS * step
-        phi, step = phi @ phi, 2.0 * step
-    return float(largest), slowest
 
 
 def _flow(A: np.ndarray, b: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
@@ -391,9 +353,9 @@ def _settling_time(q: _Signal, final: float, tolerance: float, held: bool) -> fl
     """Return the time after which ``|q - final| <= tolerance`` forever, or None.
 
     Inside the run the last exit is found on the fine grid (refined maxima, bisected
-    crossing); after the run the modal bound of :func:`_tail_settles` must prove the rest,
-    unless ``held`` is False (an admittance target's velocity, which the loop does not hold:
-    then the last exit within the run).
+    crossing); after the run the modal bound of :func:`~sea_hinf.tail.tail_settles` must prove
+    the rest, unless ``held`` is False (an admittance target's velocity, which the loop does
+    not hold: then the last exit within the run).
     """
     if not q.exact:
         outside = np.nonzero(np.abs(q.samples() - final) > tolerance)[0]
@@ -405,7 +367,7 @@ def _settling_time(q: _Signal, final: float, tolerance: float, held: bool) -> fl
     if held and not system.is_stable():
         return None
     c, b = system.C[index], system.B[:, 0] * response.amplitude
-    if held and not _tail_settles(system.A, b, c, response.states[-1], tolerance):
+    if held and not tail_settles(system.A, b, c, response.states[-1], tolerance):
         return None
     times, values, _ = q.fine
     distance = np.abs(values - final)
@@ -426,43 +388,3 @@ def _settling_time(q: _Signal, final: float, tolerance: float, held: bool) -> fl
         lambda t: q.at(t)[:2] * sign - [final * sign + tolerance, 0.0], t_last, times[last + 1]
     )
     return float(times[last + 1] if crossing is None else crossing)
-
-
-def _tail_settles(
-    A: np.ndarray, b: np.ndarray, c: np.ndarray, x_end: np.ndarray, tolerance: float
-) -> bool:
-    """True when ``|c (x(t) - x_inf)| <= tolerance`` is proven for every t after the run.
-
-    From the state at the end, ``e(tau) = sum_i r_i exp(lambda_i tau)`` with modal residues
-    ``r_i = (c v_i)(w_i^T z)``. ``sum |r_i| exp(Re lambda_i tau)`` bounds ``|e|`` from ``tau``
-    on; until it falls below the band, ``e`` is checked on a grid fine enough that the rest
-    of ``|e|`` between grid points (``h^2/8 sum |r_i||lambda_i|^2`` for the modes kept, all of
-    ``|r_i|`` for the fastest modes left out) stays within ``TAIL_MARGIN`` of the band.
-    """
-    z = x_end + np.linalg.solve(A, b)
-    lam, V = np.linalg.eig(A)
-    residues = (c @ V) * np.linalg.solve(V, z)
-    size = np.abs(residues)
-    rounding = 1e-13 * np.linalg.cond(V) * np.linalg.norm(c) * np.linalg.norm(z)
-    budget = tolerance - rounding
-    if size.sum() <= budget:
-        return True
-    if budget <= 0:
-        return False
-    horizon = 1.0 / np.min(-lam.real)
-    while np.sum(size * np.exp(lam.real * horizon)) > budget:
-        horizon *= 2.0
-    order = np.argsort(np.abs(lam))[::-1]  # fastest first: leave out a prefix of them
-    left_out = np.concatenate([[0.0], np.cumsum(size[order])])
-    kept = np.concatenate([np.cumsum((size * np.abs(lam) ** 2)[order][::-1])[::-1], [0.0]])
-    room = TAIL_MARGIN * budget - left_out
-    ok = room > 0
-    h = np.max(np.sqrt(8.0 * room[ok] / np.maximum(kept[ok], 1e-300)))
-    h = max(h, horizon / TAIL_POINTS)
-    margin = np.min(left_out + h**2 / 8.0 * kept)
-    for start in np.arange(0.0, horizon, 10_000 * h):
-        tau = start + h * np.arange(10_000)
-        e = (np.exp(np.outer(tau, lam)) @ residues).real
-        if np.max(np.abs(e)) + margin > budget:
-            return False
-    return True

@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -262,7 +261,7 @@ def assess_coupled_stability(
         for (m, b, ks), r in zip(grid, grid_rates, strict=True)
         for k in ks[r >= 0]
     )
-    crossing, at = _box_crossing(loop, coupling, environment)
+    crossing, at = _box_crossing(coupling, environment)
     if crossing is not None:
         worst, growth = _worse(coupling, crossing, worst, growth)
     return CoupledStability(
@@ -282,7 +281,7 @@ def assess_coupled_stability(
 
 
 def _box_crossing(
-    loop: Lti, coupling: Coupling, environment: EnvironmentClass
+    coupling: Coupling, environment: EnvironmentClass
 ) -> tuple[Environment | None, float]:
     """An environment of the class with a coupled pole at ``jw``, and ``w``; or ``(None, nan)``.
 
@@ -326,9 +325,8 @@ def _box_crossing(
     found = negative_intervals(lambda w: -phi(w), points)
     if not found:
         return None, math.nan
-    low, high = max(found, key=lambda band: _highest(phi, band))
-    candidates = np.geomspace(low, high, 33) if high > low else np.array([low])
-    w = float(candidates[int(np.argmax(phi(candidates)))])
+    candidates = np.concatenate([np.geomspace(low, max(low, high), 33) for low, high in found])
+    w = float(candidates[int(np.argmax(phi(candidates)))])  # the deepest inside the box
     z = -1.0 / compliance.freqresp(np.array([w]))[0, 0, 0]
     damping = float(np.clip(z.imag / w, b_lo, b_hi))
     mass, stiffness = m_lo, z.real + m_lo * w**2  # k - m w^2 = Re Z, inside the box
@@ -336,11 +334,6 @@ def _box_crossing(
         mass, stiffness = min((k_lo - z.real) / w**2, m_hi), k_lo
     stiffness = float(np.clip(stiffness, k_lo, k_hi))
     return Environment(float(mass), damping, stiffness), w
-
-
-def _highest(function: Callable[[np.ndarray], np.ndarray], band: tuple[float, float]) -> float:
-    """The largest of ``function`` on 9 points of ``band``."""
-    return float(np.max(function(np.geomspace(band[0], max(band), 9))))
 
 
 def _worse(

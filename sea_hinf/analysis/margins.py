@@ -35,7 +35,7 @@ from scipy import linalg
 
 from sea_hinf.analysis.crossings import Function, find_roots, scan_around
 from sea_hinf.analysis.frequency import frequency_grid
-from sea_hinf.analysis.passivity import IMAGINARY_TOLERANCE, popov_zeros
+from sea_hinf.analysis.passivity import on_axis_frequencies, popov_zeros
 from sea_hinf.lti import Lti
 
 METHOD = (
@@ -194,7 +194,7 @@ def real_axis_crossings(system: Lti) -> np.ndarray:
     """
     A, B, C = system.A, system.B, system.C
     zeros = popov_zeros(Lti(A, B, C @ A, C @ B))
-    exact = _on_axis(zeros)
+    exact = on_axis_frequencies(zeros)
 
     def phase(response: np.ndarray) -> np.ndarray:
         return response.imag / np.maximum(np.abs(response), np.finfo(float).tiny)
@@ -224,7 +224,7 @@ def _gain_crossovers(loop: Lti) -> np.ndarray:
 
     points = _sample_points(loop, eigenvalues)
     sampled = find_roots(lambda w: gain(loop.scan_response(w)), points, accurate)
-    candidates = _joined(sampled, _on_axis(eigenvalues), accurate)
+    candidates = _joined(sampled, on_axis_frequencies(eigenvalues), accurate)
     magnitude = np.abs(_response(loop, candidates))
     return candidates[np.abs(magnitude - 1.0) <= CHECK_TOLERANCE]
 
@@ -233,14 +233,6 @@ def _sample_points(system: Lti, eigenvalues: np.ndarray) -> np.ndarray:
     """A log grid around the system's poles, and scans around every eigenvalue's frequency."""
     grid = frequency_grid(system, points=SAMPLE_POINTS)
     return np.union1d(grid, scan_around(eigenvalues))
-
-
-def _on_axis(eigenvalues: np.ndarray) -> np.ndarray:
-    """The positive frequencies of the eigenvalues on the imaginary axis."""
-    size = np.maximum(1.0, np.abs(eigenvalues))
-    on_axis = np.abs(eigenvalues.real) <= IMAGINARY_TOLERANCE * size
-    frequencies = np.abs(eigenvalues[on_axis].imag)
-    return frequencies[frequencies > IMAGINARY_TOLERANCE]
 
 
 def _gain_factors(loop: Lti, phase_crossovers: np.ndarray) -> list[tuple[float, float]]:

@@ -112,7 +112,7 @@ def assess_passivity(loop: Lti) -> PassivityResult:
     admittance = driving_point_admittance(loop)
     stable = admittance.is_stable()
     zeros = popov_zeros(admittance)
-    crossings = _sign_changes(admittance, _on_axis(zeros))
+    crossings = _sign_changes(admittance, on_axis_frequencies(zeros))
     grid = frequency_grid(admittance, points=SAMPLE_POINTS)
     omega = np.union1d(grid, crossings)
     response = admittance.freqresp(omega)[:, 0, 0]  # once, for Re Y and its scale
@@ -240,10 +240,10 @@ def popov_crossings(admittance: Lti) -> np.ndarray:
     its zeros are the finite generalized eigenvalues of ``([A_p B_p; C_p D_p], diag(I, 0))``,
     computed from a balanced realization (LAPACK's ``gebal`` scaling of ``A``).
     """
-    return _on_axis(popov_zeros(admittance))
+    return on_axis_frequencies(popov_zeros(admittance))
 
 
-def _on_axis(zeros: np.ndarray) -> np.ndarray:
+def on_axis_frequencies(zeros: np.ndarray) -> np.ndarray:
     """The distinct positive frequencies of the zeros on the imaginary axis, sorted."""
     on_axis = np.abs(zeros.real) <= IMAGINARY_TOLERANCE * np.maximum(1.0, np.abs(zeros))
     frequencies = np.sort(np.abs(zeros[on_axis].imag))

@@ -298,7 +298,7 @@ def _evict(
     journal: Journal,
     leftovers: set[Path],
     only: set[str] | None,
-    replacing: set[str] = frozenset(),
+    replacing: Collection[str] = (),
 ) -> None:
     """Move what seahinf wrote in ``folder`` (only the names in ``only``) into ``trash``.
 
