@@ -298,3 +298,90 @@ def test_a_symlinked_marker_is_no_marker(tmp_path):
         with pytest.raises(OutputError):
             write_folder_atomically(o, fill_with({"report.md": "x"}), "design", force=force)
     assert (o / "notes.txt").read_text() == "the user's"
+
+
+def _killed_amid_the_moves(target: str, moves: int) -> None:
+    """A child that rewrites ``target`` and dies like kill -9 after ``moves`` moves."""
+    from sea_hinf.outputs import folder
+
+    real, count = folder._move, [0]
+
+    def move(source, destination, journal):
+        if count[0] == moves:
+            os._exit(137)
+        count[0] += 1
+        real(source, destination, journal)
+
+    folder._move = move
+    write_folder_atomically(Path(target), fill_with({f"f{i}.txt": "new" for i in range(20)}),
+                            "design")  # fmt: skip
+
+
+@pytest.mark.parametrize("moves", [3, 21, 30])  # amid the eviction, after it, amid the install
+def test_a_run_killed_amid_the_moves_loses_nothing(tmp_path, moves):
+    """Issue 28: kill -9 during a commit left the previous files in the staging folder, and
+    the next run deleted them with it. Its journal now puts them back first."""
+    target = tmp_path / "out"
+    write_folder_atomically(target, fill_with({f"f{i}.txt": "old" for i in range(20)}), "design")
+    child = multiprocessing.get_context("fork").Process(
+        target=_killed_amid_the_moves, args=(str(target), moves)
+    )
+    child.start()
+    child.join()
+    assert child.exitcode == 137
+    assert len(list(target.glob(".seahinf-*.tmp"))) == 1  # the killed run's staging folder
+
+    def fail(folder: Path) -> None:
+        raise RuntimeError("the next run fails too")
+
+    with pytest.raises(RuntimeError):
+        write_folder_atomically(target, fail, "design")
+    assert {p.name: p.read_text() for p in target.glob("f*.txt")} == {
+        f"f{i}.txt": "old" for i in range(20)
+    }
+    write_folder_atomically(target, fill_with({"g.txt": "next"}), "design")
+    assert sorted(p.name for p in target.iterdir()) == [MARKER, "g.txt"]
+
+
+def test_an_interrupt_as_the_staging_folder_is_made_leaves_nothing(tmp_path, monkeypatch):
+    """Issue 28: a SIGINT within about 1 ms of the staging folder's creation left it behind,
+    once without a marker, and such a folder survived every later run."""
+    from sea_hinf.outputs import folder
+
+    target = tmp_path / "out"
+    write_folder_atomically(target, fill_with({"a.txt": "one"}), "design")
+    (target / ".seahinf-abandoned.tmp").mkdir()  # a run killed before it marked its folder
+    real = folder.tempfile.mkdtemp
+
+    def interrupted(*args, **kwargs):
+        real(*args, **kwargs)
+        raise KeyboardInterrupt  # after the folder exists, before it is marked
+
+    monkeypatch.setattr(folder.tempfile, "mkdtemp", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        write_folder_atomically(target, fill_with({"a.txt": "two"}), "design")
+    monkeypatch.undo()
+    write_folder_atomically(target, fill_with({"a.txt": "two"}), "design")
+    assert sorted(p.name for p in target.iterdir()) == [MARKER, "a.txt"]
+
+
+def test_sigterm_is_an_interrupt_of_the_command(tmp_path):
+    """Issue 28: synth and schedule did not handle SIGTERM (rc -15, nothing undone)."""
+    code = (
+        "import time\n"
+        "from sea_hinf.cli.common import run_guarded\n"
+        "def body():\n"
+        "    print('ready', flush=True)\n"
+        "    time.sleep(30)\n"
+        "    return 0\n"
+        "try:\n"
+        "    run_guarded(body, False)\n"
+        "except Exception as exit:  # typer.Exit, outside an app\n"
+        "    raise SystemExit(exit.exit_code)\n"
+    )
+    process = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)  # fmt: skip
+    assert process.stdout.readline().strip() == "ready"
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=20)
+    assert process.returncode == 130 and "terminated" in err

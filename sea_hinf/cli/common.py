@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import gc
 import inspect
+import signal
+import threading
 import traceback
 from collections.abc import Callable
 from pathlib import Path
@@ -171,6 +173,7 @@ def run_guarded(body: Callable[[], int], debug: bool) -> None:
     session's, say) is collected as usual.
     """
     gc.freeze()
+    previous = _raise_on_sigterm()
     try:
         code = body()
     except SeahinfError as exc:
@@ -178,8 +181,8 @@ def run_guarded(body: Callable[[], int], debug: bool) -> None:
             traceback.print_exc()
         typer.echo(f"error: {exc}" if not isinstance(exc, SpecError) else str(exc), err=True)
         code = exc.exit_code
-    except KeyboardInterrupt:
-        typer.echo("interrupted", err=True)
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (Terminated): the same exit code
+        typer.echo("terminated" if isinstance(exc, Terminated) else "interrupted", err=True)
         code = 130
     except Exception as exc:  # a bug: say so, briefly, unless asked for the traceback
         if debug:
@@ -191,7 +194,24 @@ def run_guarded(body: Callable[[], int], debug: bool) -> None:
         code = EXIT_INTERNAL
     finally:
         gc.unfreeze()
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     raise typer.Exit(code)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where it lands: an interrupted write is undone as for Ctrl-C."""
+
+
+def _raise_on_sigterm() -> signal.Handlers | Callable | int | None:
+    """Turn SIGTERM into :class:`Terminated` (main thread only); return the old handler."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handle(signum: int, frame: object) -> None:
+        raise Terminated
+
+    return signal.signal(signal.SIGTERM, handle)
 
 
 def load_specs(paths: list[Path] | None) -> list[Spec]:

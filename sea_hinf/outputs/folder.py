@@ -18,6 +18,13 @@ or interrupted run leaves the previous result as it was (every move is undone), 
 writers of one folder take turns and the last one wins. The staging folder's marker names
 the process that made it; one left by a killed process (same host, pid gone) is removed by
 the next writer of that folder, one of a live process is left alone.
+
+A kill -9 amid the moves cannot undo them, so every move is first written to the staging
+folder's journal (:data:`JOURNAL`); the next writer replays a stale staging folder's journal
+backwards before anything else (the previous files go back into place), unless the journal
+ends with the commit's last line, and only then removes the staging folder. A staging
+folder without a marker (a run killed between creating it and marking it, both under the
+lock) is empty and is removed too.
 """
 
 from __future__ import annotations
@@ -37,11 +44,14 @@ from sea_hinf.errors import OutputError
 from sea_hinf.version import __version__
 
 MARKER = ".seahinf.json"
+JOURNAL = "journal"
+"""A staging folder's log of its moves, one JSON line each, written before the move."""
+COMMITTED = ["committed"]
+"""The journal's last line once every move of a commit is done."""
 KINDS = ("design", "comparison", "sweep", "batch", "schedule")
 TEMPORARY = "temporary"
 """The kind of a staging folder's marker, which also carries ``pid`` and ``host``."""
 T = TypeVar("T")
-Journal = list[tuple[str, Path, Path]]
 
 
 def write_folder_atomically(
@@ -221,7 +231,7 @@ def _staging(target: Path, kind: str) -> Iterator[tuple[Path, Path]]:
     A ``target`` created here gets a marker listing nothing at once, so that a run killed
     before its end leaves a folder the next run recognizes; a failed run removes it again.
     """
-    created = False
+    created, stage = False, None
     try:
         try:
             target.mkdir(parents=True)
@@ -234,18 +244,17 @@ def _staging(target: Path, kind: str) -> Iterator[tuple[Path, Path]]:
         marker = {"tool": "seahinf", "version": __version__, "kind": TEMPORARY,
                   "pid": os.getpid(), "host": socket.gethostname()}  # fmt: skip
         with _locked(target):  # no writer's check sees the staging folder without its marker
+            _recover_stale(target)  # first: a killed run's previous files go back in place
             stage = Path(tempfile.mkdtemp(prefix=".seahinf-", suffix=".tmp", dir=target))
             (stage / MARKER).write_text(json.dumps(marker) + "\n", encoding="utf-8")
         (stage / "new").mkdir()
         (stage / "old").mkdir()
-    except OSError as exc:
-        raise OutputError(f"{target}: cannot write output: {exc.strerror or exc}") from None
-    try:
         yield stage / "new", stage / "old"
     except OSError as exc:  # disk full, permissions: bad output location, not a bug
         raise OutputError(f"{target}: cannot write output: {exc.strerror or exc}") from None
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
+    finally:  # an interrupt while the staging folder is made removes it too
+        if stage is not None:
+            shutil.rmtree(stage, ignore_errors=True)
         if created:
             _remove_if_unused(target)
 
@@ -266,7 +275,7 @@ def _commit(target: Path, new: Path, old: Path, kind: str, merge: bool) -> None:
     """
     _mark_folders(new, kind)
     names = sorted(p.name for p in new.iterdir())
-    journal: Journal = []
+    journal = Journal(new.parent / JOURNAL)
     with _locked(target):
         try:
             if merge:
@@ -278,8 +287,10 @@ def _commit(target: Path, new: Path, old: Path, kind: str, merge: bool) -> None:
             leftovers: set[Path] = set()
             _evict(target, old, journal, leftovers, set(names) if merge else None, set(names))
             _install(new, target, journal, leftovers)
+            journal.close(committed=True)
         except BaseException:
-            _undo(journal)
+            journal.close(committed=False)
+            _undo(journal.steps)
             raise
 
 
@@ -318,6 +329,9 @@ def _evict(
         if _is_temporary(entry):
             if _is_stale(entry):
                 _move(entry, trash / entry.name, journal)
+        elif _is_abandoned(entry):  # best effort: a finishing writer may be removing it
+            with contextlib.suppress(OSError):
+                entry.rmdir()
         elif only is not None and entry.name not in only:
             continue
         elif _is_marked_folder(entry):
@@ -347,23 +361,98 @@ def _install(new: Path, folder: Path, journal: Journal, leftovers: set[Path]) ->
             raise _in_the_way(place)
 
 
+class Journal:
+    """A commit's steps, in memory (to undo them on an error) and on disk (for kill -9).
+
+    Each step is written and flushed to ``path`` before it is taken; :meth:`close` writes
+    :data:`COMMITTED` when the last one is done.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.steps: list[tuple[str, Path, Path]] = []
+        self._file = path.open("a", encoding="utf-8")
+
+    def take(self, action: str, source: Path, destination: Path) -> None:
+        """Log a step before it is taken, then keep it for :func:`_undo`."""
+        self._file.write(json.dumps([action, str(source), str(destination)]) + "\n")
+        self._file.flush()
+        os.fsync(self._file.fileno())
+        self.steps.append((action, source, destination))
+
+    def close(self, committed: bool) -> None:
+        """Close the log, with :data:`COMMITTED` as its last line when every step is done."""
+        if committed:
+            self._file.write(json.dumps(COMMITTED) + "\n")
+        self._file.close()
+
+
 def _move(source: Path, destination: Path, journal: Journal) -> None:
+    journal.take("move", source, destination)
     source.rename(destination)
-    journal.append(("move", source, destination))
 
 
 def _do(journal: Journal, action: str, path: Path) -> None:
+    journal.take(action, path, path)
     path.mkdir() if action == "mkdir" else path.rmdir()
-    journal.append((action, path, path))
 
 
-def _undo(journal: Journal) -> None:
-    """Reverse the journal's moves, newest first (best effort: a failed step is skipped)."""
-    for action, source, destination in reversed(journal):
+def _recover_stale(target: Path) -> None:
+    """Replay backwards the journal of every stale staging folder in ``target``.
+
+    A run killed amid its moves (kill -9) left the previous files in its staging folder's
+    ``old``; they go back where they were, and what it had installed goes back into its
+    ``new``, unless its journal ends with :data:`COMMITTED` (the commit was complete). The
+    staging folder itself is then removed by :func:`_evict` as before.
+    """
+    for entry in sorted(target.iterdir()):
+        if not (_is_temporary(entry) and _is_stale(entry)):
+            continue
+        try:
+            lines = (entry / JOURNAL).read_text(encoding="utf-8").splitlines()
+        except OSError:
+            continue  # no journal: no move was begun
+        steps = []
+        for line in lines:
+            try:
+                step = json.loads(line)
+            except ValueError:
+                break  # a line cut short by the kill: its step was not taken
+            if step == COMMITTED:
+                steps = []
+                break
+            steps.append((step[0], Path(step[1]), Path(step[2])))
+        _undo(steps)
+
+
+def _is_abandoned(path: Path) -> bool:
+    """An empty, unmarked staging folder: its run was killed before it could mark it."""
+    return (
+        path.name.startswith(".seahinf-")
+        and path.name.endswith(".tmp")
+        and path.is_dir()
+        and not path.is_symlink()
+        and read_marker(path, (TEMPORARY,)) is None
+        and not any(path.iterdir())
+    )
+
+
+def _undo(steps: list[tuple[str, Path, Path]]) -> None:
+    """Reverse the steps, newest first (best effort: a failed step is skipped).
+
+    A move goes back only while its destination exists and its source does not, so that
+    replaying a journal a second time (a recovery killed in turn) moves nothing twice.
+    """
+    for action, source, destination in reversed(steps):
         with contextlib.suppress(OSError):
             if action == "move":
-                destination.rename(source)
+                if _exists(destination) and not _exists(source):
+                    destination.rename(source)
             elif action == "mkdir":
                 source.rmdir()
             else:
                 source.mkdir()
+
+
+def _exists(path: Path) -> bool:
+    return path.exists() or path.is_symlink()
