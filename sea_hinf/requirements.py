@@ -154,10 +154,11 @@ def check_requirements(
                   CheckKind.PROPERTY)
         )  # fmt: skip
     if req.min_sample_rate is not None:
-        sampled = assess_sampling(spec, controller, req.min_sample_rate)
+        delay = spec.implementation.computation_delay
+        sampled = assess_sampling(spec, controller, req.min_sample_rate, delay=delay)
         detail = (
             f"spectral radius of the loop sampled at {req.min_sample_rate:g} Hz, "
-            f"{sampled.method}; stable below 1"
+            f"{sampled.method}, {delay} sample(s) of delay; stable below 1"
         )
         radius = sampled.spectral_radius
         checks.append(Check("min_sample_rate", radius, 1.0, "1", sampled.stable, True, detail))

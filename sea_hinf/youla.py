@@ -128,8 +128,12 @@ def build_observer(
     F = B2.T @ X / (k / bandwidth) ** 2
     size = disturbance or OBSERVER_DISTURBANCE * sea.max_force
     G = np.hstack([B2, Bw]) * size
-    P = linalg.solve_continuous_are(A.T, C2.T, G @ G.T, np.diag(noise**2))
-    L = P @ C2.T / noise**2
+    # The Kalman filter on unit-noise measurements y / noise: the same gain as with the
+    # noise covariance diag(noise^2), but scipy's pencil is no longer scaled by 1e-12 (with
+    # a 10 N s/m spring damper it failed: "Reordering of (A, B) failed").
+    unit = C2 / noise[:, None]
+    P = linalg.solve_continuous_are(A.T, unit.T, G @ G.T, np.eye(len(noise)))
+    L = P @ unit.T / noise
     return Observer(A, B2, C2, F, L, tuple(f"y_{n}" for n in names))
 
 

@@ -97,20 +97,29 @@ def test_destabilizing_tolerance_is_reported_with_an_infinite_gamma():
 
 DEPLOYMENT_FAILURES = [
     (
-        {"control_rate_hz": 1000, "discretization": "zoh", "c_header": True},
-        "the sampled closed loop at 1000 Hz (zoh) is unstable: spectral radius 1.45",
+        3000,
+        {"control_rate_hz": 1000, "discretization": "zoh", "c_header": True,
+         "computation_delay": 0},
+        "the sampled closed loop at 1000 Hz (zoh, 0 samples of delay) is unstable: spectral "
+        "radius 1.45",
     ),
-    ({"reduce_to": 1}, "the controller reduced to order 1 destabilizes the closed loop"),
-]
+    (3000, {"reduce_to": 1}, "the controller reduced to order 1 destabilizes the closed loop"),
+    (  # issue 29: the delay was left out of the check (0.95112, stable) and the header written
+        4500,
+        {"control_rate_hz": 1000, "computation_delay": 1, "c_header": True},
+        "the sampled closed loop at 1000 Hz (tustin, 1 sample of delay) is unstable: spectral "
+        "radius 1.0125",
+    ),
+]  # fmt: skip
 
 
-@pytest.mark.parametrize(("implementation", "message"), DEPLOYMENT_FAILURES)
+@pytest.mark.parametrize(("k_des", "implementation", "message"), DEPLOYMENT_FAILURES)
 def test_a_deployable_controller_that_fails_its_loop_fails_the_design(
-    tmp_path, implementation, message
+    tmp_path, k_des, implementation, message
 ):
     """The issue's cases: synth exited 0 and wrote controller.h / a reduced controller."""
     path = tmp_path / "spec.yaml"
-    data = {**paper_spec(3000).model_dump(mode="json"), "implementation": implementation}
+    data = {**paper_spec(k_des).model_dump(mode="json"), "implementation": implementation}
     path.write_text(yaml.safe_dump(data))
     result = CliRunner().invoke(app, ["synth", str(path), "--out", str(tmp_path / "out")])
     assert result.exit_code == 1

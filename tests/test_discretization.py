@@ -107,7 +107,7 @@ def test_deployment_failure_is_the_sampled_loop_verdict():
     design = paper_design(3000)
     unstable = assess_sampling(design.spec, design.controller, 1_000.0, "zoh")
     assert deployment_failure(unstable) == (
-        "the sampled closed loop at 1000 Hz (zoh) is unstable: spectral radius "
+        "the sampled closed loop at 1000 Hz (zoh, 0 samples of delay) is unstable: spectral radius "
         f"{unstable.spectral_radius:.6g} (stable below 1)"
     )
     assert unstable.spectral_radius == pytest.approx(1.4508, abs=1e-4)  # the 1.45

@@ -18,7 +18,7 @@ from sea_hinf.youla import (
     realize_controller,
     youla_parameter,
 )
-from tests.conftest import ROOT, paper_spec
+from tests.conftest import ROOT, paper_spec, spec_with
 
 OMEGA = np.geomspace(1e-1, 1e5, 40)
 
@@ -65,3 +65,26 @@ def test_an_ordinary_synth_does_not_load_the_solver():
     code = "import sys, sea_hinf.pipeline; print('cvxpy' in sys.modules, 'clarabel' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
     assert out.stdout.split() == ["False", "False"], out.stderr
+
+
+@pytest.mark.parametrize("spring_damping", [10.0, 20.0])
+def test_the_observer_of_a_damped_spring_is_the_kalman_filter(spring_damping):
+    """Issue 28: with a damper parallel to the spring, the schedule's observer failed
+    ("Reordering of (A, B) failed", exit 3). Its gain is checked against the filter for the
+    noise covariance diag(noise^2) solved another way (scipy without balancing)."""
+    from scipy import linalg
+
+    from sea_hinf.plant import build_sea
+    from sea_hinf.schedule import REGULATOR_SPEEDUP
+    from sea_hinf.youla import OBSERVER_DISTURBANCE
+
+    spec = spec_with(3000, actuator={"spring_damping": spring_damping})
+    resonance = np.sqrt(spec.sea.spring_stiffness / spec.sea.motor_mass)
+    observer = build_observer(spec, regulator_bandwidth=REGULATOR_SPEEDUP * resonance)
+    A, C, L = observer.A, observer.C2, observer.gain
+    assert np.max(np.linalg.eigvals(A - L @ C).real) < 0
+    noise = spec.synthesis.noise_levels(C.shape[0])
+    G = build_sea(spec.sea).B * OBSERVER_DISTURBANCE * spec.sea.max_force
+    P = linalg.solve_continuous_are(A.T, C.T, G @ G.T, np.diag(noise**2), balanced=False)
+    reference = P @ C.T / noise**2  # its residual is 4e-8 of the equation: compare in scale
+    assert np.abs(L - reference).max() <= 1e-7 * np.abs(L).max()

@@ -131,7 +131,9 @@ def assess_design(
         implemented = reduction.selected.controller
     sampling = None
     if impl.control_rate_hz is not None:
-        sampling = assess_sampling(spec, implemented, impl.control_rate_hz, impl.discretization)
+        sampling = assess_sampling(  # the loop that runs: with its computation delay
+            spec, implemented, impl.control_rate_hz, impl.discretization, impl.computation_delay
+        )
         implementable = find_implementable_rate(  # the slowest rate it works at, with the delay
             spec, implemented, impl.computation_delay,
             spec.requirements.max_tracking_error or DEFAULT_MAX_ERROR, impl.discretization,

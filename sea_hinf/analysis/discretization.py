@@ -100,6 +100,10 @@ class SamplingResult:
         Simulated time, s: the spec's duration, or less when cut at :data:`MAX_STEPS`.
     reason
         Why the controller or the SEA cannot be sampled at this rate (None when they can).
+    implementable
+        The slowest rate the controller does its job at (:func:`find_implementable_rate`).
+    delay
+        Samples of computation delay in the loop checked (``u[k]`` applied at ``k + delay``).
     """
 
     rate_hz: float
@@ -116,6 +120,7 @@ class SamplingResult:
     simulated_duration: float
     reason: str | None = None
     implementable: ImplementableRate | None = None
+    delay: int = 0
 
 
 @dataclass(frozen=True)
@@ -221,6 +226,7 @@ def assess_sampling(
         metrics=metrics,
         simulated_duration=steps * discrete.sample_time if steps else 0.0,
         reason=reason,
+        delay=delay,
     )
 
 
@@ -279,7 +285,7 @@ def find_implementable_rate(
 
 def deployment_failure(result: SamplingResult) -> str | None:
     """Return why the sampled (deployed) controller fails, or None if its loop is stable."""
-    where = f"at {result.rate_hz:.6g} Hz ({result.method})"
+    where = f"at {result.rate_hz:.6g} Hz ({result.method}, {_samples(result.delay)} of delay)"
     if result.reason is not None:
         return f"the controller cannot be run {where}: {result.reason}"
     if not result.stable:
@@ -288,6 +294,10 @@ def deployment_failure(result: SamplingResult) -> str | None:
             f"{result.spectral_radius:.6g} (stable below 1)"
         )
     return None
+
+
+def _samples(count: int) -> str:
+    return f"{count} sample" + ("" if count == 1 else "s")
 
 
 def simulate_discrete_step(

@@ -150,6 +150,7 @@ def _sampling(result: SamplingResult, units: Units) -> dict:
     return {
         "rate": result.rate_hz,
         "method": result.method,
+        "computation_delay": result.delay,
         "controller_order": result.controller.order,
         "stable": result.stable,
         "spectral_radius": result.spectral_radius,
@@ -337,7 +338,8 @@ def _sampling_lines(doc: dict, units: Units) -> list[str]:
         "### Sampled controller",
         "",
         f"Order-{doc['controller_order']} controller discretized by {doc['method']} at "
-        f"{rate(doc['rate'])}, closed around the zero-order-hold sampled SEA: "
+        f"{rate(doc['rate'])}, closed around the zero-order-hold sampled SEA with "
+        f"{doc['computation_delay']} sample(s) of computation delay: "
         + ("**stable**" if doc["stable"] else "**UNSTABLE**")
         + f" (spectral radius {doc['spectral_radius']:.8g}). The controller's fastest pole "
         f"needs {rate(doc['required_rate'])}.",
