@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from sea_hinf.analysis.assessment import assess_design, check_deployable
+from sea_hinf.analysis.discretization import MAX_STEPS
 from sea_hinf.analysis.rate_sweep import (
     RateSweep,
     RoutePoint,
@@ -38,6 +39,8 @@ from sea_hinf.errors import (
     DeploymentError,
     DesignError,
     InfeasibleError,
+    SpecError,
+    SpecIssue,
 )
 from sea_hinf.loop import Evaluation, close_physical_loop, evaluate_controller
 from sea_hinf.lti import Lti
@@ -50,7 +53,7 @@ from sea_hinf.outputs.sweep_files import write_sweep_files
 from sea_hinf.passive_design import PassiveDesign, design_passive
 from sea_hinf.plant import GeneralizedPlant, build_generalized_plant
 from sea_hinf.reproducible import single_threaded_blas
-from sea_hinf.requirements import check_requirements
+from sea_hinf.requirements import check_requirements, check_schedule, schedule_refusals
 from sea_hinf.results import BaselineDesign, Comparison, Design, ScheduleDesign
 from sea_hinf.sampled_plant import build_sampled_plant
 from sea_hinf.sampled_schedule import design_sampled_schedule
@@ -58,7 +61,7 @@ from sea_hinf.schedule import design_schedule
 from sea_hinf.spec import Spec
 from sea_hinf.switching import (
     interpolated_controllers,
-    member_controllers,
+    measure_points,
     nearest_members,
     ramp_trajectory,
     sample_sea,
@@ -407,22 +410,31 @@ def schedule(spec: Spec, parameter: str, values: Sequence[float]) -> ScheduleDes
 
     The continuous family (:func:`sea_hinf.schedule.design_schedule`), the family designed
     for the sampled loop at the spec's control rate
-    (:func:`sea_hinf.sampled_schedule.design_sampled_schedule`), each sampled member's step,
-    and the ramp over the grid with the schedule interpolated and with the independent
-    sampled designs switched in.
+    (:func:`sea_hinf.sampled_schedule.design_sampled_schedule`), the step of every member
+    and midpoint in the sampled loop checked against the spec's requirements, and the ramp
+    over the grid with the schedule interpolated and with the independent sampled designs
+    switched in.
+
+    Raises
+    ------
+    SpecError
+        The spec sets what a schedule does not honour (:func:`schedule_refusals`), or its
+        step is under two samples of the loop.
     """
-    family = design_schedule(spec, parameter, values)
     rate = spec.implementation.control_rate_hz or DEFAULT_SCHEDULE_RATE_HZ
+    steps = min(round(spec.simulation.duration * rate), MAX_STEPS)
+    issues = schedule_refusals(spec)
+    if steps < 2:
+        short = f"{spec.simulation.duration:g} s is under two samples of the {rate:g} Hz loop"
+        issues.append(SpecIssue("simulation.duration", short))
+    if issues:
+        raise SpecError(issues, spec.name)
+    family = design_schedule(spec, parameter, values)
     sampled = design_sampled_schedule(spec, parameter, values, rate)
     sea = sample_sea(spec, sampled.observer.measurements, sampled.sample_time, sampled.delay)
-    steps = round(spec.simulation.duration / sampled.sample_time)
-    errors, forces = [], []
-    for i, member in enumerate(family.members):
-        run = simulate_sampled(sea, member_controllers(sampled, [i] * steps), spec.simulation.step)
-        target = simulate_target(spec, parameter, np.full(steps, member.value), sampled.sample_time,
-                                 spec.simulation.step)  # fmt: skip
-        errors.append(float(run.link_position[-1] / target[-1] - 1.0))
-        forces.append(float(np.max(np.abs(run.force))))
+    points = measure_points(spec, sampled, steps)
+    members = [p for p in points if p.where == "member"]
+    errors, forces = [p.final_error for p in members], [p.peak_force for p in members]
     trajectory = ramp_trajectory(values, np.arange(steps) * sampled.sample_time)
     ramp = simulate_sampled(
         sea, interpolated_controllers(sampled, trajectory), spec.simulation.step
@@ -431,7 +443,7 @@ def schedule(spec: Spec, parameter: str, values: Sequence[float]) -> ScheduleDes
     independent = simulate_sampled(sea, [sampled.optima[i] for i in nearest], spec.simulation.step)
     target = simulate_target(spec, parameter, trajectory, sampled.sample_time, spec.simulation.step)
     return ScheduleDesign(family, sampled, tuple(errors), tuple(forces), trajectory, target, ramp,
-                          independent)  # fmt: skip
+                          independent, points, check_schedule(spec, parameter, points))  # fmt: skip
 
 
 def write_schedule(result: ScheduleDesign, out: Path, force: bool = False) -> Path:

@@ -7,6 +7,7 @@ measured value, the limit and the verdict, so that a report says by how much it 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 
@@ -15,10 +16,12 @@ from sea_hinf.analysis.coupled import assess_coupled_stability
 from sea_hinf.analysis.discretization import assess_sampling
 from sea_hinf.analysis.passivity import assess_passivity
 from sea_hinf.analysis.safety import environment_class
+from sea_hinf.errors import SpecIssue
 from sea_hinf.loop import Evaluation
 from sea_hinf.lti import Lti
 from sea_hinf.reproducible import single_threaded_blas
 from sea_hinf.spec import Spec
+from sea_hinf.switching import SchedulePoint
 
 
 class CheckKind(str, Enum):
@@ -168,3 +171,49 @@ def check_requirements(
 def missed_requirements(checks: tuple[Check, ...]) -> list[Check]:
     """Return the checks that failed."""
     return [check for check in checks if not check.passed]
+
+
+SCHEDULE_UNCHECKED = ("max_overshoot", "max_settling_time", "passive", "coupled_stable",
+                      "min_sample_rate")  # fmt: skip
+"""Requirements ``seahinf schedule`` does not check (yet): it refuses a spec that sets one."""
+
+
+def schedule_refusals(spec: Spec) -> list[SpecIssue]:
+    """The spec's settings a schedule cannot honour: one issue each (exit code 2)."""
+    req = spec.requirements
+    issues = [
+        SpecIssue(f"requirements.{name}", "seahinf schedule does not check this requirement "
+                  "(it checks max_gamma, max_tracking_error and max_peak_force on every member "
+                  "and midpoint); remove it to schedule, or design one target with synth")
+        for name in SCHEDULE_UNCHECKED
+        if getattr(req, name) not in (None, False)
+    ]  # fmt: skip
+    if spec.synthesis.passive:
+        message = "seahinf schedule designs H-infinity members only, which are not passive"
+        issues.append(SpecIssue("synthesis.passive", f"{message}; remove it to schedule"))
+    return issues
+
+
+def check_schedule(
+    spec: Spec, parameter: str, points: Sequence[SchedulePoint]
+) -> tuple[Check, ...]:
+    """Return the schedule's checks: each requirement held by its worst member or midpoint."""
+    req = spec.requirements
+    unit = spec.units.force.unit
+    fields = (
+        ("max_gamma", "norm", "1"),
+        ("max_tracking_error", "max_tracking_error", "1"),
+        ("max_peak_force", "peak_force", unit),
+    )
+    checks = []
+    for name, attribute, field_unit in fields:
+        limit = getattr(req, name)
+        measured = [p for p in points if getattr(p, attribute) is not None]
+        if limit is None or not measured:
+            continue
+        worst = max(measured, key=lambda p: getattr(p, attribute))
+        value = getattr(worst, attribute)
+        detail = (f"worst of {len(measured)} sampled loops at {parameter} {worst.value:g} "
+                  f"({worst.where})")  # fmt: skip
+        checks.append(Check(name, value, limit, field_unit, value <= limit, True, detail))
+    return tuple(checks)

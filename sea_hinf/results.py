@@ -27,7 +27,7 @@ from sea_hinf.sampled_schedule import SampledSchedule
 from sea_hinf.schedule import Schedule
 from sea_hinf.simulate import StepMetrics
 from sea_hinf.spec import Spec
-from sea_hinf.switching import SwitchedRun
+from sea_hinf.switching import SchedulePoint, SwitchedRun
 from sea_hinf.synthesis import SynthesisResult
 
 
@@ -189,6 +189,12 @@ class ScheduleDesign:
         The sampled loop through the ramp with a force step acting: the schedule
         interpolated at each sample, and the independent sampled H-infinity designs switched
         to the nearest grid value (state carried over).
+    points
+        Every member and every midpoint between neighbours in the sampled loop
+        (:func:`sea_hinf.switching.measure_points`).
+    checks
+        The spec's requirements, each held by its worst point
+        (:func:`sea_hinf.requirements.check_schedule`).
     """
 
     schedule: Schedule
@@ -199,3 +205,5 @@ class ScheduleDesign:
     ramp_target: np.ndarray
     ramp: SwitchedRun
     ramp_independent: SwitchedRun
+    points: tuple[SchedulePoint, ...] = ()
+    checks: tuple[Check, ...] = ()

@@ -238,9 +238,20 @@ def verify_member(spec: Spec, controller: Lti) -> float:
     return hinf_norm(loop)
 
 
+MAX_MEMBERS = 16
+"""Most members of a schedule: each adds 11 shared states (28 + 11 N in all), and time and
+memory grow with the cube and square of the order (16 members: 204 states)."""
+
+
 def check_grid(values: Sequence[float]) -> None:
-    """Raise ``ValueError`` unless ``values`` are finite and strictly increasing."""
+    """Raise ``ValueError`` unless ``values`` are finite, strictly increasing and at most
+    :data:`MAX_MEMBERS`."""
     grid = np.asarray(values, dtype=float)
+    if len(grid) > MAX_MEMBERS:
+        raise ValueError(
+            f"at most {MAX_MEMBERS} members (each adds 11 shared states), got {len(grid)}; "
+            "redesign a member online for values between them (sea_hinf.online_redesign)"
+        )
     if not np.all(np.isfinite(grid)) or np.any(np.diff(grid) <= 0):
         raise ValueError(
             "a schedule's values must be finite and strictly increasing (START < STOP), got "

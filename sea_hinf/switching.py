@@ -21,7 +21,11 @@ import numpy as np
 from sea_hinf.analysis.discretization import zoh_matrices
 from sea_hinf.lti import Lti
 from sea_hinf.plant import CONTROL, build_physical_loop_plant
-from sea_hinf.sampled_schedule import SampledSchedule, interpolate_output_map
+from sea_hinf.sampled_schedule import (
+    SampledSchedule,
+    interpolate_output_map,
+    interpolation_coordinate,
+)
 from sea_hinf.spec import Spec
 from sea_hinf.spec_fields import STATE_NAMES
 
@@ -172,13 +176,15 @@ def simulate_sampled(sea: SampledSea, controllers: Sequence[Lti], force: float) 
         The controllers' orders differ (no state to carry over).
     """
     _check_one_order(controllers)
-    loops: dict[int, tuple[np.ndarray, ...]] = {}
     x = np.zeros(sea.Phi.shape[0] + sea.delay + controllers[0].order)
     outputs, norms = np.empty((len(controllers), 2)), np.empty(len(controllers))
+    closed = None
     for k, controller in enumerate(controllers):
-        if id(controller) not in loops:  # a member in force for many samples: closed once
-            loops[id(controller)] = sampled_loop_matrices(sea, controller)
-        A, B, C = loops[id(controller)]
+        # A member in force for many samples is closed once; only the loop in force is
+        # kept (keeping every one cost an n x n matrix per sample of a ramp: 0.56 GB/s).
+        if closed is None or closed[0] is not controller:
+            closed = (controller, *sampled_loop_matrices(sea, controller))
+        _, A, B, C = closed
         outputs[k], norms[k] = C @ x, np.linalg.norm(x)
         x = A @ x + B[:, 0] * force
     time = np.arange(len(controllers)) * sea.sample_time
@@ -197,7 +203,11 @@ def interpolated_controllers(schedule: SampledSchedule, trajectory: Sequence[flo
     :func:`sea_hinf.sampled_schedule.interpolate_output_map` on the shared realization:
     stable for any trajectory within the grid's range, like switching.
     """
-    return [schedule.controller(*interpolate_output_map(schedule, v)) for v in trajectory]
+    made: dict[float, Lti] = {}  # one controller per value: a held value is one object
+    for value in trajectory:
+        if value not in made:
+            made[value] = schedule.controller(*interpolate_output_map(schedule, value))
+    return [made[value] for value in trajectory]
 
 
 def run_schedule(
@@ -257,3 +267,68 @@ def _check_one_order(controllers: Sequence[Lti]) -> None:
     """Raise ValueError unless the controllers share one order (the state carried over)."""
     if len({k.order for k in controllers}) != 1:
         raise ValueError("switching needs controllers of one order to carry the state over")
+
+
+@dataclass(frozen=True)
+class SchedulePoint:
+    """One loop of a schedule as it runs (sampled, with its delay), under the force step.
+
+    Attributes
+    ----------
+    value
+        The scheduled field's value: a member's, or the midpoint between two neighbours
+        (in the interpolation coordinate: compliance for a stiffness).
+    where
+        ``"member"`` or ``"midpoint"`` (the output map interpolated there).
+    peak_force
+        ``max |u|`` over the step, N.
+    max_tracking_error
+        ``max |q - q_target|`` over the step relative to the target's static deflection (to
+        its largest travel for a zero stiffness), 1.
+    final_error
+        ``q / q_target - 1`` at the end of the step, 1.
+    norm
+        The member's verified sampled weighted norm (None at a midpoint: not designed).
+    """
+
+    value: float
+    where: str
+    peak_force: float
+    max_tracking_error: float
+    final_error: float
+    norm: float | None = None
+
+
+def measure_points(spec: Spec, schedule: SampledSchedule, steps: int) -> tuple[SchedulePoint, ...]:
+    """Every member, then every midpoint between neighbours, each held over the force step.
+
+    The loop that runs: the sampled SEA with the computation delay and the schedule's own
+    controller (a member, or the output map interpolated at the midpoint as ``schedule.h``
+    does), against the target with the field at that value.
+    """
+    sea = sample_sea(spec, schedule.observer.measurements, schedule.sample_time, schedule.delay)
+    values = np.asarray(schedule.values, dtype=float)
+    coordinates = interpolation_coordinate(schedule.parameter, values)
+    middle = (coordinates[:-1] + coordinates[1:]) / 2.0
+    midpoints = (
+        1.0 / middle
+        if coordinates is not values and not np.array_equal(coordinates, values)
+        else middle
+    )
+    force = spec.simulation.step
+    runs = [(float(v), "member", member_controllers(schedule, [i] * steps), m.norm)
+            for i, (v, m) in enumerate(zip(values, schedule.members, strict=True))]  # fmt: skip
+    runs += [(float(v), "midpoint", interpolated_controllers(schedule, [v] * steps), None)
+             for v in midpoints]  # fmt: skip
+    points = []
+    for value, where, controllers, norm in runs:
+        run = simulate_sampled(sea, controllers, force)
+        target = simulate_target(spec, schedule.parameter, np.full(steps, value),
+                                 schedule.sample_time, force)  # fmt: skip
+        stiffness = value if schedule.parameter == "stiffness" else spec.target.stiffness
+        reference = force / stiffness if stiffness else float(np.max(np.abs(target)))
+        error = float(np.max(np.abs(run.link_position - target)) / abs(reference))
+        final = float(run.link_position[-1] / target[-1] - 1.0)
+        peak = float(np.max(np.abs(run.force)))
+        points.append(SchedulePoint(value, where, peak, error, final, norm))
+    return tuple(points)

@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import base64
 import re
+from dataclasses import replace
+from pathlib import Path
 
 from sea_hinf.outputs.design_files import write_design_files
 from sea_hinf.outputs.html import render_html
+from sea_hinf.spec import Spec
 from tests.conftest import paper_design
 
 MARKDOWN = """# Design `demo`
@@ -75,3 +78,42 @@ def test_only_seahinf_plots_in_the_folder_are_embedded(tmp_path):
     assert "data:image" not in page
     for i in range(len(references)):
         assert f"ref {i}" in page
+
+
+FORGED = (
+    "Looks harmless. [x](//evil.example/phish) [y](\\\\evil.example/x)\n"
+    "## Verification\n\n| check | value |\n|---|---|\n| closed loop stable | yes |\n"
+    "```\nunclosed fence <script>alert(1)</script>"
+)
+
+
+def test_a_description_renders_as_text(tmp_path):
+    """Issue 28: a description with ``[x](//evil.example/phish)`` became an off-site link, and
+    a fake "## Verification" table with an unclosed fence forged the report's content."""
+    design = paper_design(300)
+    data = design.spec.model_dump()
+    data["description"] = FORGED
+    forged = replace(design, spec=Spec.model_validate(data))
+    (tmp_path / "plain").mkdir()
+    (tmp_path / "forged").mkdir()
+    write_design_files(design, tmp_path / "plain", plots=False)
+    write_design_files(forged, tmp_path / "forged", plots=False)
+    markdown = (tmp_path / "forged" / "report.md").read_text()
+    page = (tmp_path / "forged" / "report.html").read_text()
+    plain = (tmp_path / "plain" / "report.md").read_text()
+
+    def structure(text: str) -> list[str]:  # headings, table rows, fences, list items
+        return [line for line in text.splitlines() if line.startswith(("#", "|", "```", "- "))]
+
+    assert structure(markdown) == structure(plain)  # the description opened nothing
+    assert page.count("<h2>Verification") == 1 and page.count("<pre>") == plain.count("\n```") // 2
+    assert "evil.example" in page and 'href="//' not in page and 'href="\\\\' not in page
+    assert "<script>" not in page and "&lt;script&gt;" in page
+    assert "Looks harmless. [x](//evil.example/phish)" in page  # the text as written
+
+
+def test_links_stay_inside_the_folder():
+    page = render_html(
+        "[a](report.md) [b](//host/x) [c](../up.md) [d](/abs) [e](\\\\h\\x)", Path(".")
+    )
+    assert page.count("<a href=") == 1 and '<a href="report.html">a</a>' in page

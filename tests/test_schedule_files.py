@@ -8,9 +8,11 @@ trajectory: bounded, and the forces of the Python simulation.
 from __future__ import annotations
 
 import json
+import subprocess
 
 import numpy as np
 import pytest
+import yaml
 from typer.testing import CliRunner
 
 from sea_hinf.cli import app
@@ -23,7 +25,7 @@ from sea_hinf.switching import (
     sample_sea,
     simulate_sampled,
 )
-from tests.conftest import COMPILER, SPECS, compile_and_run
+from tests.conftest import COMPILER, SPECS, compile_and_run, spec_with
 from tests.test_schedule import FAST, schedule_of
 from tests.test_switching import SAMPLED, sampled_of
 
@@ -33,8 +35,8 @@ def test_document_has_every_member_in_one_realization():
     document = schedule_document(schedule)
     assert document["parameter"] == "stiffness"
     assert [m["value"] for m in document["members"]] == list(FAST)
-    assert all(m["A"] == document["members"][0]["A"] for m in document["members"])
-    assert all(m["B"] == document["members"][0]["B"] for m in document["members"])
+    assert np.array_equal(document["A"], schedule.A) and np.array_equal(document["B"], schedule.B)
+    assert all(set(m) == {"value", "C", "D"} for m in document["members"])  # A, B once
     assert document["inputs"] == ["motor_position", "link_position", "u"]
     assert document["units"]["value"] == "N/m"
     assert json.loads(json.dumps(document)) == document
@@ -133,6 +135,7 @@ def test_compiled_header_interpolates_like_python(tmp_path):
         (["--stiffness", "300:3000"], "expected START:STOP:N"),
         (["--stiffness", "3000:3000:2"], "must differ"),  # was a NaN header with exit 0
         (["--stiffness", "4500:300:3"], "strictly increasing"),
+        (["--stiffness", "300:4500:17"], "at most 16 members"),  # 27 GB at 50 members
     ],
 )
 def test_cli_rejects_bad_ranges(args, message):
@@ -153,4 +156,84 @@ def test_cli_writes_the_schedule_folder(tmp_path):
     assert {p.name for p in out.iterdir()} >= set(FILES)
     document = json.loads((out / "schedule.json").read_text())
     assert [m["value"] for m in document["members"]] == [300.0, 3000.0]
-    assert "ratio" in (out / "schedule.md").read_text()
+    report = (out / "schedule.md").read_text()
+    assert "ratio" in report and "| max_peak_force |" in report and "midpoint" in report
+
+
+def write_spec(tmp_path, **sections) -> str:
+    """The paper k3000 spec with sections replaced, as a file."""
+    data = spec_with(3000, **sections).model_dump(mode="json")
+    path = tmp_path / "k.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+SCHEDULE_REFUSALS = [
+    ({"requirements": {"passive": True}}, "requirements.passive: seahinf schedule does not"),
+    ({"requirements": {"coupled_stable": True}}, "requirements.coupled_stable"),
+    ({"synthesis": {"passive": True}}, "synthesis.passive: seahinf schedule designs"),
+    ({"simulation": {"duration": 1e-5}}, "simulation.duration: 1e-05 s is under two samples"),
+]
+
+
+@pytest.mark.parametrize(("sections", "message"), SCHEDULE_REFUSALS)
+def test_schedule_refuses_what_it_cannot_honour(tmp_path, sections, message):
+    """Issue 28: schedule exited 0 with members that missed the spec's requirements or
+    were not passive, and exit 3 on a step shorter than a sample."""
+    spec = write_spec(tmp_path, **sections)
+    result = CliRunner().invoke(app, ["schedule", spec, "--stiffness", "300:3000:2",
+                                      "--out", str(tmp_path / "out")])  # fmt: skip
+    assert result.exit_code == 2, result.output
+    assert message in result.output
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_missed_requirement_fails_the_schedule(tmp_path):
+    """Issue 28: with max_peak_force 0.5 N, synth exits 1 but schedule exited 0."""
+    spec = write_spec(tmp_path, requirements={"max_peak_force": 0.5, "max_tracking_error": 1.0})
+    out = tmp_path / "out"
+    result = CliRunner().invoke(app, ["schedule", spec, "--stiffness", "300:3000:2", "--out",
+                                      str(out)])  # fmt: skip
+    assert result.exit_code == 1, result.output
+    assert "requirement missed: max_peak_force" in result.output
+    assert "max_tracking_error" not in result.output.split("requirement missed")[-1]
+    assert "**MISSED**" in (out / "schedule.md").read_text()
+
+
+@pytest.mark.skipif(COMPILER is None, reason="no C compiler (cc, gcc or clang) on PATH")
+def test_every_argument_of_the_header_is_guarded(tmp_path):
+    """Issue 28: a member index of -1, MEMBERS or INT_MAX read out of bounds (ASan), i + 1
+    overflowed (UBSan), and a NaN value poisoned the state for good. Under both sanitizers,
+    every bad argument gives a finite command and leaves the state finite."""
+    schedule = sampled_of(SAMPLED)
+    (tmp_path / "schedule.h").write_text(render_schedule_header(schedule))
+    p = len(schedule.observer.measurements)
+    (tmp_path / "main.c").write_text(
+        "#include <limits.h>\n#include <math.h>\n#include <stdio.h>\n"
+        '#include "schedule.h"\n'
+        "int main(void) {\n"
+        f"    double x[SEAHINF_SCHEDULE_N] = {{0}}, y[{p}] = {{1e-4}}, u = 0.0;\n"
+        "    const int members[] = {-1, SEAHINF_SCHEDULE_MEMBERS, INT_MAX, INT_MIN};\n"
+        "    const double values[] = {NAN, INFINITY, -INFINITY, -1.0, 0.0, 1e300};\n"
+        "    for (int k = 0; k < 4; ++k) {\n"
+        "        seahinf_schedule_step(members[k], x, y, &u);\n"
+        '        printf("%d\\n", isfinite(u) != 0);\n'
+        "    }\n"
+        "    for (int k = 0; k < 6; ++k) {\n"
+        "        seahinf_schedule_step_value(values[k], x, y, &u);\n"
+        '        printf("%d\\n", isfinite(u) != 0);\n'
+        "    }\n"
+        "    double norm = 0.0;\n"
+        "    for (int i = 0; i < SEAHINF_SCHEDULE_N; ++i) norm += x[i] * x[i];\n"
+        '    printf("%d\\n", isfinite(norm) != 0);\n'
+        "    return 0;\n"
+        "}\n"
+    )
+    exe = tmp_path / "main"
+    flags = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-g",
+             "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]  # fmt: skip
+    subprocess.run([COMPILER, *flags, "-o", str(exe), str(tmp_path / "main.c"), "-lm"],
+                   check=True, capture_output=True)  # fmt: skip
+    done = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["1"] * 11

@@ -176,3 +176,19 @@ def test_full_sampled_family_at_10_khz_and_1_khz():
         check_sampled_members(schedule)
         check_sampled_cascade(schedule)
         check_sampled_random_switching(schedule)
+
+
+def test_a_long_interpolated_run_keeps_its_memory_bounded():
+    """Issue 28: the ramp's simulation kept every sample's closed loop (an n x n matrix
+    each): 0.56 GB per simulated second at 10 kHz. Now one loop in force is kept."""
+    import tracemalloc
+
+    schedule = sampled_of(SAMPLED)
+    steps = 5000  # 0.5 s at 10 kHz, a new value every sample
+    trajectory = np.linspace(SAMPLED[0], SAMPLED[-1], steps)
+    controllers = interpolated_controllers(schedule, trajectory)
+    tracemalloc.start()
+    simulate_sampled(sea_of(schedule), controllers, 1.0)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert peak < 20e6  # was about 280 MB (5000 loops of 75 x 75 doubles, and their copies)

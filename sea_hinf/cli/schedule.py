@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from sea_hinf.cli.common import (
+    EXIT_DESIGN_FAILED,
     EXIT_OK,
     OUT_ROOT,
     DebugOption,
@@ -47,6 +48,7 @@ def schedule(
     from sea_hinf.outputs.folder import check_writable
     from sea_hinf.pipeline import schedule as design_family
     from sea_hinf.pipeline import write_schedule
+    from sea_hinf.requirements import missed_requirements
     from sea_hinf.schedule import check_grid
 
     given = [(name, text) for name, text in
@@ -79,6 +81,9 @@ def schedule(
             )
         write_schedule(result, folder, force)
         typer.echo(f"schedule ({family.A.shape[0]} shared states) -> {folder / 'schedule.md'}")
-        return EXIT_OK
+        missed = missed_requirements(result.checks)
+        for check in missed:
+            typer.echo(f"{loaded.name}: requirement missed: {check.describe()}", err=True)
+        return EXIT_DESIGN_FAILED if missed else EXIT_OK
 
     run_guarded(body, debug)

@@ -39,6 +39,22 @@ def metrics_document(metrics: StepMetrics, units: Units) -> dict:
     }
 
 
+MARKDOWN_SPECIALS = "\\`*[]|#!-_()<>"
+"""Characters that mean something to the reports' markdown, escaped in user text."""
+
+
+def as_text(text: str) -> str:
+    """Return user text (a spec's description) as one markdown line that renders as itself.
+
+    Line breaks become spaces and every character of :data:`MARKDOWN_SPECIALS` is escaped
+    with a backslash, so that a description can open no heading, table, list, code fence or
+    link of its own in ``report.md`` and ``report.html`` (a forged "## Verification" table
+    and an unclosed fence did).
+    """
+    line = " ".join(text.split())
+    return "".join(f"\\{c}" if c in MARKDOWN_SPECIALS else c for c in line)
+
+
 def poles_document(poles: np.ndarray) -> list[list[float]]:
     """Return poles as ``[real, imag]`` pairs (JSON has no complex numbers)."""
     return [[float(p.real), float(p.imag)] for p in poles]

@@ -34,9 +34,11 @@ EMBEDDED_PLOTS = frozenset({*PLOTS, *ANALYSIS_PLOTS})
 """The only image files a page embeds: the plots of a design folder."""
 _IMAGE = re.compile(r"^!\[(?P<alt>[^\]]*)\]\((?P<src>[^)\s]+)\)$")
 _INLINE = re.compile(
-    r"\*\*(?P<bold>.+?)\*\*|\[(?P<text>[^\]]+)\]\((?P<href>[^):\s]+)\)|`(?P<code>[^`]+)`"
+    r"\\(?P<escaped>[\\`*\[\]|#!\-_()<>])|\*\*(?P<bold>.+?)\*\*"
+    r"|\[(?P<text>[^\]]+)\]\((?P<href>[^):\s]+)\)|`(?P<code>[^`]+)`"
 )
-"""Bold, a relative link (no scheme: a page never links off the folder) and code."""
+"""A backslash-escaped character (user text, :func:`sea_hinf.outputs.documents.as_text`),
+bold, a relative link and code."""
 
 
 def render_html(markdown: str, folder: Path, embedded: frozenset[str] = EMBEDDED_PLOTS) -> str:
@@ -139,8 +141,12 @@ def _inline(text: str) -> str:
     parts, last = [], 0
     for match in _INLINE.finditer(text):
         parts.append(html.escape(text[last : match.start()]))
-        if match["bold"] is not None:
+        if match["escaped"] is not None:
+            parts.append(html.escape(match["escaped"]))
+        elif match["bold"] is not None:
             parts.append(f"<strong>{html.escape(match['bold'])}</strong>")
+        elif match["href"] is not None and not _inside_folder(match["href"]):
+            parts.append(html.escape(match[0]))  # a page never links off the folder
         elif match["href"] is not None:
             href = match["href"].removesuffix(".md") + (
                 ".html" if match["href"].endswith(".md") else ""
@@ -151,3 +157,9 @@ def _inline(text: str) -> str:
         last = match.end()
     parts.append(html.escape(text[last:]))
     return "".join(parts)
+
+
+def _inside_folder(href: str) -> bool:
+    """True for a relative path below the page's folder: no ``/`` or ``\\`` start (``//host``
+    is another site), no backslash, no ``..``."""
+    return not href.startswith(("/", "\\")) and "\\" not in href and ".." not in href.split("/")

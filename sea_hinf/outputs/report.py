@@ -19,6 +19,7 @@ from sea_hinf.outputs.coupled_report import (
     margins_markdown,
 )
 from sea_hinf.outputs.documents import (
+    as_text,
     duration,
     gain,
     metrics_document,
@@ -255,7 +256,7 @@ def render_markdown(report: dict) -> str:
     lines = [
         f"# Design `{report['name']}`",
         "",
-        spec.get("description") or "",
+        as_text(spec.get("description") or ""),
         "",
         f"Desired impedance P_des(s) = {target_text} (F_ext to link {units.position_word}, "
         f"{units.compliance.unit}).",

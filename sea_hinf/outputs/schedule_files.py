@@ -44,15 +44,16 @@ GUARANTEE = (
 
 
 def schedule_document(schedule: Schedule) -> dict:
-    """Return the JSON document: parameter, members ``{value, A, B, C, D}``, names, units."""
+    """Return the JSON document: parameter, the shared ``A`` and ``B`` (once: they were
+    written per member, 10.8 MB for 16), members ``{value, C, D}``, names, units."""
     spec, units = schedule.spec, schedule.spec.units
     inputs = [name.removeprefix("y_") for name in schedule.observer.measurements]
-    A, B = schedule.A.tolist(), schedule.B.tolist()
     document = {
         "parameter": schedule.parameter,
+        "A": schedule.A.tolist(),
+        "B": schedule.B.tolist(),
         "members": [
-            {"value": m.value, "A": A, "B": B, "C": m.C.tolist(), "D": m.D.tolist()}
-            for m in schedule.members
+            {"value": m.value, "C": m.C.tolist(), "D": m.D.tolist()} for m in schedule.members
         ],
         "inputs": [*inputs, "u"],
         "outputs": ["u"],
@@ -113,6 +114,8 @@ def render_schedule_report(result: ScheduleDesign) -> str:
         "own response at that instant, and peak force. Fit time: one cone program on the "
         "shared basis.",
         "",
+        *_requirement_lines(result, unit),
+        "",
         "## Ramp",
         "",
         "![ramp](schedule-ramp.png)",
@@ -129,6 +132,36 @@ def render_schedule_report(result: ScheduleDesign) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def _requirement_lines(result: ScheduleDesign, unit: str) -> list[str]:
+    """The loop that runs at every member and midpoint, and the requirements it is held to."""
+    parameter, units = result.schedule.parameter, result.schedule.spec.units
+    force = units.force
+    lines = [
+        "## Requirements, on the loop that runs",
+        "",
+        "Every member and every midpoint between neighbours (the output map interpolated as "
+        "schedule.h does), in the sampled loop with its delay, under the force step:",
+        "",
+        f"| {parameter} ({unit}) | where | max tracking error | peak {units.force_word} |",
+        "|---|---|---|---|",
+        *(
+            f"| {p.value:.6g} | {p.where} | {p.max_tracking_error * 100:.2f} % | "
+            f"{force.show(p.peak_force, 3)} |"
+            for p in result.points
+        ),
+        "",
+        "| requirement | measured | limit | verdict |",
+        "|---|---|---|---|",
+        *(
+            f"| {c.name} | {c.measured:.4g} {'' if c.unit == '1' else c.unit} | "
+            f"{c.limit:.4g} {'' if c.unit == '1' else c.unit} | "
+            f"{'pass' if c.passed else '**MISSED**'} ({c.detail}) |"
+            for c in result.checks
+        ),
+    ]
+    return lines
 
 
 def _relative(value: float, reference: float) -> str:
@@ -211,11 +244,16 @@ def render_schedule_header(schedule: SampledSchedule) -> str:
         c_array(
             "seahinf_schedule_D", np.vstack([m.D[:, :-1] for m in schedule.members]), f"[{M}][{P}]"
         ),
-        "/* u = ((1 - w) C[i] + w C[i + 1]) x + ((1 - w) D[i] + w D[i + 1]) y */",
+        "/* u = ((1 - w) C[i] + w C[i + 1]) x + ((1 - w) D[i] + w D[i + 1]) y; i is clipped",
+        f" * to 0 .. {M} - 1 and w to [0, 1] (a NaN w counts as 0) */",
         f"static inline void seahinf_schedule_advance(int i, double w, double x[{N}],",
         f"                                            const double y[{P}], double *u)",
         "{",
-        f"    const int k = i + 1 < {M} ? i + 1 : i;",
+        "    if (i < 0) i = 0;",
+        f"    if (i > {M} - 1) i = {M} - 1;",
+        "    if (!(w >= 0.0)) w = 0.0; /* also NaN */",
+        "    if (w > 1.0) w = 1.0;",
+        f"    const int k = i < {M} - 1 ? i + 1 : i;",
         f"    double next[{N}];",
         "    const double *ci = seahinf_schedule_C[i], *ck = seahinf_schedule_C[k];",
         "    const double *di = seahinf_schedule_D[i], *dk = seahinf_schedule_D[k];",
@@ -235,25 +273,26 @@ def render_schedule_header(schedule: SampledSchedule) -> str:
         "    *u = out;",
         "}",
         "",
-        "/* member: 0 .. SEAHINF_SCHEDULE_MEMBERS - 1, any sequence */",
+        "/* member: 0 .. SEAHINF_SCHEDULE_MEMBERS - 1 (clipped), any sequence */",
         f"static inline void seahinf_schedule_step(int member, double x[{N}], const double y[{P}],",
         "                                         double *u)",
         "{",
         "    seahinf_schedule_advance(member, 0.0, x, y, u);",
         "}",
         "",
-        "/* value: the parameter now (clipped to the grid's range), any trajectory */",
+        "/* value: the parameter now (clipped to the grid's range; NaN: the first member),",
+        " * any trajectory */",
         f"static inline void seahinf_schedule_step_value(double value, double x[{N}],",
         f"                                               const double y[{P}], double *u)",
         "{",
-        "    const double c = SEAHINF_SCHEDULE_COORDINATE(value);",
+        "    const double c = value == value ? SEAHINF_SCHEDULE_COORDINATE(value)",
+        "                                    : seahinf_schedule_coordinates[0];",
         "    const double *k = seahinf_schedule_coordinates;",
         "    int i = 0;",
         "    double w = 0.0;",
         f"    if ({M} > 1) {{",
         f"        while (i + 2 < {M} && (c - k[i + 1]) * (k[i + 1] - k[i]) > 0.0) ++i;",
         "        w = (c - k[i]) / (k[i + 1] - k[i]);",
-        "        w = w < 0.0 ? 0.0 : (w > 1.0 ? 1.0 : w);",
         "    }",
         "    seahinf_schedule_advance(i, w, x, y, u);",
         "}",
