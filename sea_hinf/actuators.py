@@ -35,6 +35,13 @@ class SeaParameters:
     max_force: float
 
 
+COUNTERPARTS = {
+    "link_mass": "link_inertia", "motor_mass": "motor_inertia", "max_force": "max_torque",
+    "link_inertia": "link_mass", "motor_inertia": "motor_mass", "max_torque": "max_force",
+}  # fmt: skip
+"""A field of one actuator kind and the field of the other kind that plays its part."""
+
+
 class LinearActuator(StrictModel):
     """A linear series elastic actuator: the paper's Fig. 1 and Table I (SI units)."""
 

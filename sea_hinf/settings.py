@@ -15,6 +15,7 @@ from pydantic import (
 from sea_hinf.spec_fields import (
     MAX_MAGNITUDE,
     MIN_RATE_HZ,
+    YAML_BOOLEANS,
     FieldError,
     NonNegative,
     Positive,
@@ -74,7 +75,9 @@ class Synthesis(StrictModel):
     def _check_passive(cls, value: object) -> object:
         if value is True or value is False or value == "environment":
             return value
-        raise ValueError(f"must be true, false or environment, got {value!r}")
+        quoted = isinstance(value, str) and value.lower() in YAML_BOOLEANS
+        note = " (a quoted value is text: write it without quotes)" if quoted else ""
+        raise ValueError(f"must be true, false or environment, got {value!r}{note}")
 
     @model_validator(mode="after")
     def _check_range(self) -> Synthesis:

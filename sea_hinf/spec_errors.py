@@ -14,6 +14,7 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
+from sea_hinf.actuators import COUNTERPARTS
 from sea_hinf.errors import SpecIssue
 from sea_hinf.spec import Spec
 from sea_hinf.spec_fields import MIN_MAGNITUDE, MIN_RATE_HZ, FieldError
@@ -80,7 +81,7 @@ def _field_loc(loc: tuple) -> tuple:
 def _message(error: dict, loc: tuple) -> str:
     kind = error["type"]
     if kind == "extra_forbidden":
-        return "unknown key" + _suggestion(loc)
+        return "unknown key" + _suggestion(error["loc"])
     if kind == "missing":
         return "required field is missing"
     if kind == "value_error":
@@ -101,7 +102,7 @@ def _message(error: dict, loc: tuple) -> str:
         why = f" ({reason})" if reason else ""
         return f"must be {op} {bound:g}, got {_shown(error['input'])}{why}"
     if kind == "literal_error":
-        return f"{error['input']!r} is not a known signal; expected {error['ctx']['expected']}"
+        return f"{error['input']!r} is not allowed; expected {error['ctx']['expected']}"
     return error["msg"][0].lower() + error["msg"][1:]
 
 
@@ -121,17 +122,42 @@ def _shown(value: Any) -> str:
 
 
 def _suggestion(loc: tuple) -> str:
+    """``; did you mean ...`` for an unknown key at pydantic's raw ``loc``.
+
+    A union member's tag in ``loc`` (``"rotary actuator"``) narrows the fields to that
+    member's; a key that belongs to another member (a linear name on a rotary actuator) is
+    said to, with its counterpart of this kind where there is one.
+    """
     models: list[type[BaseModel]] = [Spec]
+    siblings: list[type[BaseModel]] = []
     for part in loc[:-1]:
         if isinstance(part, int):
+            continue
+        if not _is_field(part):  # a union member's tag
+            siblings = models
+            models = [m for m in models if _tag(m) == part] or models
             continue
         fields = [m.model_fields[part] for m in models if part in m.model_fields]
         models = [m for f in fields for m in _models_in(f.annotation)]
         if not models:
             return ""
+    key = str(loc[-1])
     names = list(dict.fromkeys(name for m in models for name in m.model_fields))
-    close = difflib.get_close_matches(str(loc[-1]), names, n=1, cutoff=0.6)
+    owners = [m for m in siblings if m not in models and key in m.model_fields]
+    if owners:
+        this, other = _tag(models[0]), _tag(owners[0])
+        counterpart = COUNTERPARTS.get(key)
+        hint = f"; did you mean '{counterpart}'?" if counterpart in names else ""
+        return f" for a {this}: '{key}' is a field of a {other}{hint}"
+    close = difflib.get_close_matches(key, names, n=1, cutoff=0.6)
     return f"; did you mean '{close[0]}'?" if close else f" (allowed: {', '.join(names)})"
+
+
+def _tag(model: type[BaseModel]) -> str | None:
+    """The union tag of an actuator model, ``"<kind> actuator"`` (None for other models)."""
+    kind = model.model_fields.get("kind")
+    kinds = typing.get_args(kind.annotation) if kind is not None else ()
+    return f"{kinds[0]} actuator" if kinds else None
 
 
 def _models_in(annotation: Any) -> list[type[BaseModel]]:

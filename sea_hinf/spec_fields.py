@@ -10,7 +10,7 @@ velocity; ``W_out`` and ``W_sense`` pick among these (plus the spring deflection
 from __future__ import annotations
 
 import difflib
-from typing import Annotated, Literal, get_args
+from typing import Annotated, Literal, get_args, get_origin
 
 import numpy as np
 from pydantic import (
@@ -134,6 +134,14 @@ class StrictModel(BaseModel):
                 f"expected a number, got {value!r} (YAML reads yes/no/on/off/true/false "
                 "as booleans)"
             )
+        # One rule for quoted scalars: a quoted value is a string, so a number or a boolean
+        # field refuses it ("1" and "yes" were taken as 1 and True, "true" was refused).
+        text = _first_string(value)
+        if field is not None and text is not None and not _allows_str(field.annotation):
+            what = "true or false" if _allows_bool(field.annotation) else "a number"
+            quoted = _as_float(text) is not None or text.lower() in YAML_BOOLEANS
+            note = " (a quoted value is text: write it without quotes)" if quoted else ""
+            raise ValueError(f"expected {what}, got {text!r}{note}")
         return value
 
 
@@ -192,6 +200,32 @@ def _contains_bool(value: object) -> bool:
 
 def _allows_bool(annotation: object) -> bool:
     return annotation is bool or any(_allows_bool(a) for a in get_args(annotation))
+
+
+YAML_BOOLEANS = ("yes", "no", "on", "off", "true", "false", "y", "n")
+"""Words YAML 1.1 reads as booleans when they are not quoted."""
+
+
+def _as_float(text: str) -> float | None:
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+def _first_string(value: object) -> str | None:
+    if isinstance(value, list):
+        return next((s for s in map(_first_string, value) if s is not None), None)
+    return value if isinstance(value, str) else None
+
+
+def _allows_str(annotation: object) -> bool:
+    """True when a field takes text: ``str``, a literal string, or a union with one."""
+    if annotation is str or (get_origin(annotation) is Literal and any(
+        isinstance(a, str) for a in get_args(annotation)
+    )):  # fmt: skip
+        return True
+    return any(_allows_str(a) for a in get_args(annotation) if not isinstance(a, str))
 
 
 def check_signal_name(name: str) -> None:

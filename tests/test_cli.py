@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import re
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ import yaml
 from typer.testing import CliRunner
 
 from sea_hinf.cli import app
-from tests.conftest import SPECS
+from tests.conftest import ROOT, SPECS
 
 runner = CliRunner()
 SYNTH = pytest.mark.xdist_group("cli-synth")
@@ -238,3 +239,55 @@ def test_the_console_entry_point_keeps_exit_codes_and_output(tmp_path, args, cod
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
     assert done.returncode == code, done.stderr
     assert text in getattr(done, stream)
+
+
+CHECKED_BEFORE_DESIGNING = [
+    # (arguments after the spec, what is in the way, expected message): issue 28 item 12
+    (["schedule", "--stiffness", "300:3000:2", "--force"], "schedule.h",
+     "schedule.h: exists and was not written by seahinf"),
+    (["sweep", "--stiffness", "1000:3000:2", "--force"], "sweep.md",
+     "sweep.md: exists and was not written by seahinf"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("arguments", "mine", "message"), CHECKED_BEFORE_DESIGNING)
+def test_a_users_file_in_the_way_stops_before_designing(tmp_path, arguments, mine, message):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / mine).write_text("mine")
+    command, *rest = arguments
+    spec = str(ROOT / "specs" / "paper-k3000.yaml")
+    result = CliRunner().invoke(app, [command, spec, *rest, "--out", str(out)])
+    assert result.exit_code == 2 and message in result.output
+    assert (out / mine).read_text() == "mine" and sorted(p.name for p in out.iterdir()) == [mine]
+
+
+def test_compare_refuses_a_spec_named_like_its_files(tmp_path):
+    path = tmp_path / "spec.yaml"
+    text = (ROOT / "specs" / "paper-k3000.yaml").read_text()
+    path.write_text(text.replace("name: paper-k3000", "name: comparison.json"))
+    result = CliRunner().invoke(app, ["compare", str(path), "--out", str(tmp_path / "out")])
+    assert result.exit_code == 2 and "is the name of a file compare writes" in result.output
+    assert not (tmp_path / "out").exists()
+
+
+def test_sweep_refuses_a_nan_bound():
+    spec = str(ROOT / "specs" / "paper-k3000.yaml")
+    result = CliRunner().invoke(app, ["sweep", spec, "--stiffness", "1000:3000:2",
+                                      "--max-error", "nan"])  # fmt: skip
+    assert result.exit_code == 2 and "must be a finite number" in result.output
+
+
+def test_a_tiny_gear_ratio_prints_no_warning(tmp_path):
+    """Issue 28: gear_ratio 1e-6 printed scipy's overflow warnings (an unstable controller
+    held open loop in the clipped step overflows: the result says so, numpy need not)."""
+    import warnings
+
+    from sea_hinf.loading import parse_spec
+    from sea_hinf.pipeline import design
+
+    text = (ROOT / "specs" / "rotary-harmonic-drive.yaml").read_text()
+    spec = parse_spec(re.sub(r"gear_ratio: [0-9.e+-]+", "gear_ratio: 1.0e-6", text))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        design(spec)

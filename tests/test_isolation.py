@@ -114,7 +114,10 @@ def test_a_failed_half_here_kills_the_child(tmp_path):
     """Nothing is left writing once the error is raised: the child is killed and reaped."""
 
     def wait_forever() -> None:
-        (tmp_path / "child").write_text(str(os.getpid()))
+        # written whole, then renamed: the parent saw the file exist before the pid was in
+        # it, failed at once, the child was killed mid-write and int('') raised (issue 27)
+        (tmp_path / "child.tmp").write_text(str(os.getpid()))
+        os.replace(tmp_path / "child.tmp", tmp_path / "child")
         hang()
 
     def fail_once_child_started() -> None:

@@ -199,6 +199,7 @@ def test_report_html_embeds_no_file_named_in_the_description(tmp_path, computed)
     result = run("synth", str(spec), "--out", str(tmp_path / "out"))
     assert result.exit_code == 0, result.output
     page = (tmp_path / "out" / "paper-k300" / "report.html").read_text()
-    assert "![chart]" in (tmp_path / "out" / "paper-k300" / "report.md").read_text()
+    assert "\\!\\[chart\\]" in (tmp_path / "out" / "paper-k300" / "report.md").read_text()
     assert base64.b64encode(PRIVATE_PNG).decode() not in page and "data:image" not in page
-    assert "<em>chart</em>" in page and "<em>up</em>" in page and "<em>near</em>" in page
+    for image in ("![chart](", "![up](../private.png)", "![near](./private.png)"):
+        assert image in page  # user text, shown as written

@@ -143,7 +143,9 @@ def _simulate_clipped(
     )
     B_open = np.vstack([plant.B, np.hstack([np.zeros((controller.order, 1)), L])])
     phi_lin, gam_lin = zoh_matrices(loop.A, loop.B[:, :1] * settings.step, h)
-    phi_sat, gam_sat = zoh_matrices(A_open, B_open * [settings.step, limit], h)
+    with np.errstate(all="ignore"):  # an unstable controller held open loop can overflow in
+        # one sub-step (gear_ratio 1e-6: a pole at +1e7 1/s): inf, and the result says so
+        phi_sat, gam_sat = zoh_matrices(A_open, B_open * [settings.step, limit], h)
     command = np.append(loop.C[loop.outputs.index("u")], 0.0)  # on the state [z, 1]
     transitions = {
         0: (phi_lin, gam_lin[:, 0]),

@@ -58,12 +58,19 @@ def compare(
 
     Example: seahinf compare   (the paper's three cases, into out/compare/)
     """
+    from sea_hinf.errors import SpecError, SpecIssue
+    from sea_hinf.outputs.comparison import FILES as COMPARISON_FILES
     from sea_hinf.outputs.folder import check_writable
     from sea_hinf.pipeline import write_comparison
 
     def body() -> int:
         loaded = load_specs(specs)
-        check_writable(out, force, [spec.name for spec in loaded])  # before designing
+        clashes = [spec.name for spec in loaded if spec.name in COMPARISON_FILES]
+        if clashes:
+            message = "is the name of a file compare writes beside the cases; rename the spec"
+            raise SpecError.merge([SpecError([SpecIssue("name", message)], n) for n in clashes])
+        names = [*(spec.name for spec in loaded), *COMPARISON_FILES]
+        check_writable(out, force, names)  # before designing
         started = time.monotonic()
 
         def report(done: int, comparison) -> None:

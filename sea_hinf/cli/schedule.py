@@ -46,6 +46,7 @@ def schedule(
     """
     from sea_hinf.analysis.sweep import parse_range
     from sea_hinf.outputs.folder import check_writable
+    from sea_hinf.outputs.schedule_files import FILES as SCHEDULE_FILES
     from sea_hinf.pipeline import schedule as design_family
     from sea_hinf.pipeline import write_schedule
     from sea_hinf.requirements import missed_requirements
@@ -65,7 +66,7 @@ def schedule(
     def body() -> int:
         (loaded,) = load_specs([spec])
         folder = out or OUT_ROOT / f"{loaded.name}-schedule"
-        check_writable(folder, force)  # before designing
+        check_writable(folder, force, SCHEDULE_FILES)  # before designing
         result = design_family(loaded, parameter, values)
         family = result.schedule
         unit = getattr(loaded.units, parameter).unit

@@ -87,6 +87,7 @@ def sweep(
     """
     from sea_hinf.analysis.sweep import DEFAULT_MAX_ERROR, parse_range
     from sea_hinf.outputs.folder import check_writable
+    from sea_hinf.outputs.sweep_files import FILES as SWEEP_FILES
     from sea_hinf.pipeline import sweep as run
     from sea_hinf.pipeline import write_sweep
 
@@ -104,8 +105,10 @@ def sweep(
         return
     if not given:
         raise typer.BadParameter("give a range, e.g. --stiffness START:STOP:N (see -h)")
-    if max_error is not None and max_error < 0:  # 0 is a bound (exact tracking), not "unset"
-        raise typer.BadParameter(f"must be 0 or more, got {max_error:g}", param_hint="--max-error")
+    if max_error is not None and not 0 <= max_error < float("inf"):  # NaN fails too
+        raise typer.BadParameter(  # 0 is a bound (exact tracking), not "unset"
+            f"must be a finite number, 0 or more, got {max_error:g}", param_hint="--max-error"
+        )
     grid = {}
     for parameter, text in given.items():
         try:
@@ -117,7 +120,7 @@ def sweep(
     def body() -> int:
         (loaded,) = load_specs([spec])
         folder = out or OUT_ROOT / f"{loaded.name}-sweep"
-        check_writable(folder, force)  # before designing
+        check_writable(folder, force, SWEEP_FILES)  # before designing
         default = loaded.requirements.max_tracking_error or DEFAULT_MAX_ERROR
         bound = default if max_error is None else max_error
         result = run(loaded, grid, bound)
@@ -143,6 +146,7 @@ def _sweep_rate(spec: Path, text: str, out: Path | None, force: bool, debug: boo
     from sea_hinf.analysis.rate_sweep import parse_rates
     from sea_hinf.outputs.documents import percent, rate, value
     from sea_hinf.outputs.folder import check_writable
+    from sea_hinf.outputs.rate_sweep_files import FILES as RATE_SWEEP_FILES
     from sea_hinf.pipeline import sweep_rate, write_rate_sweep
 
     try:
@@ -153,7 +157,7 @@ def _sweep_rate(spec: Path, text: str, out: Path | None, force: bool, debug: boo
     def body() -> int:
         (loaded,) = load_specs([spec])
         folder = out or OUT_ROOT / f"{loaded.name}-rate-sweep"
-        check_writable(folder, force)  # before designing
+        check_writable(folder, force, RATE_SWEEP_FILES)  # before designing
         result = sweep_rate(loaded, rates)
         for point in result.points:
             parts = []

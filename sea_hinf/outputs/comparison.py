@@ -42,6 +42,8 @@ if TYPE_CHECKING:  # type names only: plots import matplotlib, which loads slowl
     from sea_hinf.errors import DesignError
 
 SUMMARY_PLOTS = ("summary.png", "summary_force.png")
+FILES = ("comparison.json", "comparison.csv", "comparison.md", "comparison.html", *SUMMARY_PLOTS)
+"""The files of a comparison folder beside its cases' folders."""
 CASE_PLOTS = ("compare_step.png", "compare_force.png")
 CSV_FIELDS = (
     "case",

@@ -20,6 +20,10 @@ ROUTES = (
 """Each route's key, label and plot role."""
 
 
+FILES = ("rate_sweep.json", "rate_sweep.md", "rate_sweep.png")
+"""The files of a rate sweep's folder."""
+
+
 def rate_sweep_document(result: RateSweep) -> dict:
     """Return the rate sweep as plain data (no timestamps: equal inputs give equal files)."""
     spec = result.spec

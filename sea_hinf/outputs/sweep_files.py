@@ -16,6 +16,10 @@ PASSIVE_SIDE = ("passive", "passive design")
 """The third controller, in sweeps of a spec that sets ``synthesis.passive``."""
 
 
+FILES = ("sweep.json", "sweep.md", "sweep.png")
+"""The files of a sweep folder."""
+
+
 def sides(passive: bool) -> tuple[tuple[str, str], ...]:
     """Return the (key, label) of each controller a sweep holds."""
     return SIDES + ((PASSIVE_SIDE,) if passive else ())

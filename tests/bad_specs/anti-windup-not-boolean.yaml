@@ -1,4 +1,4 @@
-# expect: {file}:12: implementation.anti_windup: input should be a valid boolean, unable to interpret input
+# expect: {file}:12: implementation.anti_windup: expected true or false, got 'maybe'
 # schema: rejects
 actuator:
   spring_stiffness: 5500

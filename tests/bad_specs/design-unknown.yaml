@@ -1,4 +1,4 @@
-# expect: {file}:13: implementation.design: 'sample' is not a known signal; expected 'discretize' or 'sampled'
+# expect: {file}:13: implementation.design: 'sample' is not allowed; expected 'discretize' or 'sampled'
 # schema: rejects
 actuator:
   spring_stiffness: 5500

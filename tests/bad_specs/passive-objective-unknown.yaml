@@ -1,4 +1,4 @@
-# expect: {file}:13: synthesis.passive_objective: 'fast' is not a known signal; expected 'step' or 'weighted'
+# expect: {file}:13: synthesis.passive_objective: 'fast' is not allowed; expected 'step' or 'weighted'
 # schema: rejects
 actuator:
   spring_stiffness: 5500

@@ -1,4 +1,4 @@
-# expect: {file}:4: actuator.spring_stiffness: must be > 0, got '0'
+# expect: {file}:4: actuator.spring_stiffness: expected a number, got '0' (a quoted value is text: write it without quotes)
 # schema: rejects
 actuator:
   spring_stiffness: "0"
