@@ -14,11 +14,13 @@ from enum import Enum
 from sea_hinf.analysis.assessment import Assessment
 from sea_hinf.analysis.coupled import assess_coupled_stability
 from sea_hinf.analysis.discretization import assess_sampling
+from sea_hinf.analysis.margins import assess_margins
 from sea_hinf.analysis.passivity import assess_passivity
 from sea_hinf.analysis.safety import environment_class
 from sea_hinf.errors import SpecIssue
 from sea_hinf.loop import Evaluation
 from sea_hinf.lti import Lti
+from sea_hinf.plant import build_physical_loop_plant
 from sea_hinf.reproducible import single_threaded_blas
 from sea_hinf.spec import Spec
 from sea_hinf.switching import SchedulePoint
@@ -156,6 +158,27 @@ def check_requirements(
             Check("coupled_stable", coupled.stable, True, "", coupled.stable, True, detail,
                   CheckKind.PROPERTY)
         )  # fmt: skip
+    margin_limits = (("min_gain_margin", "dB"), ("min_phase_margin", "deg"),
+                     ("min_delay_margin", "s"))  # fmt: skip
+    if any(getattr(req, name) is not None for name, _ in margin_limits):
+        margins = (  # design() has already computed them unless analyses were skipped
+            analysis.safety.margins
+            if analysis is not None
+            else assess_margins(build_physical_loop_plant(spec, list(
+                s.removeprefix("y_") for s in controller.inputs)), controller)
+        )  # fmt: skip
+        for name, unit in margin_limits:
+            limit = getattr(req, name)
+            if limit is None:
+                continue
+            measured = {  # the smaller side: a conditionally stable loop also has a lower one
+                "min_gain_margin": min(margins.gain_margin_db, -margins.lower_gain_margin_db),
+                "min_phase_margin": abs(margins.phase_margin),
+                "min_delay_margin": margins.delay_margin,
+            }[name]
+            passed = margins.closed_loop_stable and measured >= limit
+            detail = "loop broken at the motor force, every crossover"
+            checks.append(Check(name, float(measured), limit, unit, passed, False, detail))
     if req.min_sample_rate is not None:
         delay = spec.implementation.computation_delay
         sampled = assess_sampling(spec, controller, req.min_sample_rate, delay=delay)
@@ -174,6 +197,7 @@ def missed_requirements(checks: tuple[Check, ...]) -> list[Check]:
 
 
 SCHEDULE_UNCHECKED = ("max_overshoot", "max_settling_time", "passive", "coupled_stable",
+                      "min_gain_margin", "min_phase_margin", "min_delay_margin",
                       "min_sample_rate")  # fmt: skip
 """Requirements ``seahinf schedule`` does not check (yet): it refuses a spec that sets one."""
 

@@ -185,6 +185,21 @@ class Requirements(StrictModel):
         description="Require stability against every passive environment of the spec's "
         "environment class (checked exactly in stiffness, on a grid of masses and dampings).",
     )
+    min_gain_margin: NonNegative | None = Field(
+        None,
+        description="Smallest accepted gain margin of the loop broken at the motor force, dB "
+        "(6 is a common floor): how much motor-force gain error the loop tolerates.",
+    )
+    min_phase_margin: NonNegative | None = Field(
+        None,
+        description="Smallest accepted phase margin at the motor force, degrees (45 is a "
+        "common floor), over every gain crossover.",
+    )
+    min_delay_margin: Positive | None = Field(
+        None,
+        description="Smallest accepted delay margin at the motor force, s: the loop delay "
+        "(sampling, computation, amplifier) it must survive; several samples of the loop rate.",
+    )
     min_sample_rate: Annotated[float, Field(ge=MIN_RATE_HZ, le=MAX_MAGNITUDE)] | None = Field(
         None,
         description="Loop rate the controller must still work at, Hz: sampled at this rate "

@@ -135,3 +135,31 @@ def test_report_lists_every_check_and_the_verdict():
     markdown = render_markdown(report)
     assert "## Requirements" in markdown and "Verdict: **MISSED**" in markdown
     assert "| max_tracking_error |" in markdown and "**FAIL**" in markdown
+
+
+@pytest.mark.parametrize(
+    ("name", "measured"),
+    [  # the loop broken at the motor force, an independent check of each figure below
+        ("min_gain_margin", lambda m: min(m.gain_margin_db, -m.lower_gain_margin_db)),
+        ("min_phase_margin", lambda m: abs(m.phase_margin)),
+        ("min_delay_margin", lambda m: m.delay_margin),
+    ],
+)
+@pytest.mark.parametrize(("factor", "passes"), [(0.5, True), (2.0, False)])
+def test_margin_requirements_are_lower_limits(name, measured, factor, passes):
+    """Issue 26: margins as requirements (a design with 0.25 dB was sold as verified)."""
+    base = paper_design(3000)
+    value = measured(base.analysis.safety.margins)
+    assert value > 0
+    judged = replace(base, spec=spec_with(3000, requirements={name: value * factor}))
+    check = next(c for c in judge(judged) if c.name == name)
+    assert check.measured == pytest.approx(value) and check.passed is passes
+    assert check.upper is False
+
+
+def test_the_paper_k3000_design_misses_a_45_degree_phase_margin():
+    """40.4 degrees (README); the requirement names it."""
+    base = paper_design(3000)
+    judged = replace(base, spec=spec_with(3000, requirements={"min_phase_margin": 45}))
+    (check,) = [c for c in judge(judged) if c.name == "min_phase_margin"]
+    assert not check.passed and check.describe().startswith("min_phase_margin: 40.4")
