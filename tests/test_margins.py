@@ -145,3 +145,51 @@ def test_a_narrow_dip_below_one_gives_two_more_crossovers():
     assert len(result.gain_crossovers) == 3
     magnitude = np.abs(loop.freqresp(np.array([120.0]))[0, 0, 0])
     assert magnitude == pytest.approx(0.9918, abs=1e-3)
+
+
+def random_loop(rng: np.random.Generator) -> tuple[list[float], list[float]]:
+    """A random L(s) = num/den of order 3 to 6 with lightly damped resonances and notches,
+    scaled so that |L| crosses 1 near them (the narrow dips a margin analysis misses)."""
+    order = int(rng.integers(3, 7))
+    den = [1.0]
+    for _ in range(order // 2):
+        w, z = 10 ** rng.uniform(0, 3), 10 ** rng.uniform(-3, -0.5)
+        den = np.polymul(den, [1.0, 2 * z * w, w * w])
+    if order % 2:
+        den = np.polymul(den, [1.0, 10 ** rng.uniform(-1, 2)])
+    num = [1.0]
+    for _ in range(int(rng.integers(0, order // 2))):
+        w, z = 10 ** rng.uniform(0, 3), 10 ** rng.uniform(-3, -0.5)
+        num = np.polymul(num, [1.0, 2 * z * w, w * w])
+    omega = np.geomspace(1e-2, 1e5, 4001)
+    s = 1j * omega
+    magnitude = np.abs(np.polyval(num, s) / np.polyval(den, s))
+    gain = 1.0 / np.exp(rng.uniform(np.log(magnitude.min()), np.log(magnitude.max())))
+    return list(gain * np.asarray(num)), list(den)
+
+
+def check_crossovers_against_a_dense_grid(seed: int) -> None:
+    """Every sign change of |L(jw)| - 1 on a 400,000-point grid (the transfer function's
+    polynomials, not the state space) is a crossover found, and every one found is one."""
+    num, den = random_loop(np.random.default_rng(seed))
+    result = assess_margins(siso_plant(num, den), static_gain(-1.0))  # L = P
+    omega = np.geomspace(1e-3, 1e6, 400_001)
+    s = 1j * omega
+    above = np.abs(np.polyval(num, s) / np.polyval(den, s)) > 1.0
+    grid = omega[np.flatnonzero(above[:-1] != above[1:])]
+    found = np.array(result.gain_crossovers)
+    for w in grid:
+        assert found.size and np.min(np.abs(found / w - 1)) < 1e-4, (seed, w, found)
+    for w in found:
+        assert np.min(np.abs(grid / w - 1)) < 1e-4 if grid.size else False, (seed, w, grid)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_crossovers_agree_with_a_dense_grid(seed):
+    check_crossovers_against_a_dense_grid(seed)
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("seed", range(100, 300))
+def test_crossovers_agree_with_a_dense_grid_oracle(seed):
+    check_crossovers_against_a_dense_grid(seed)

@@ -19,6 +19,7 @@ from sea_hinf.lti import Lti, lower_lft
 from sea_hinf.pipeline import design
 from sea_hinf.plant import build_generalized_plant
 from sea_hinf.synthesis import balance_states, check_assumptions, peak_gain, search, synthesize
+from sea_hinf.synthesis.certificate import check_gamma
 from tests.conftest import SPECS, paper_spec, spec_with
 
 # Optimal gamma at sensor noise 1e-6 m: ../shared/numerics.md, section 1, measured
@@ -52,11 +53,13 @@ def test_optimum_matches_numerics_notes(k_des):
     syn = paper_design(k_des).synthesis
     assert syn.gamma_upper == pytest.approx(NUMERICS_OPTIMUM[k_des], rel=0.01)
     # The bisection converged: the largest gamma not achieved lies within the tolerance.
-    # Near the optimum SB10FD returns unstable controllers rather than refusing, so the
-    # certified lower end rests on a refusal further down.
+    # The lower end is a failed gamma that the Riccati conditions certify infeasible
+    # (issue 26: refusals alone were no certificate); on these cases it is tight.
     failed = max(a.gamma for a in syn.attempts if not a.achieved and a.gamma < syn.gamma_upper)
     assert syn.gamma_upper - failed <= 1e-4 * syn.gamma_upper
-    assert 0 < syn.gamma_lower <= failed and "SB10FD refusal" in syn.lower_evidence
+    assert 0 < syn.gamma_lower <= failed and "Riccati conditions" in syn.lower_evidence
+    assert syn.gamma_upper - syn.gamma_lower <= 1e-3 * syn.gamma_upper
+    assert check_gamma(paper_design(k_des).plant, syn.gamma_lower).status == "infeasible"
     assert syn.gamma_design == pytest.approx(syn.gamma_upper * 1.01, rel=1e-9)
 
 
@@ -382,3 +385,45 @@ def test_bracket_of_random_family(seed):
 @pytest.mark.parametrize("seed", range(20))
 def test_many_sensors_are_never_falsely_infeasible(seed):
     _check_not_infeasible(_random_spec(seed, min_sensors=3))
+
+
+LOWER_END_CASES = [
+    # (k_des, sensors, noise, a verified norm below the end reported before): issue 26 item 6
+    (3000, ["motor_position", "link_position", "link_velocity"], 1e-8, 0.424220),
+    (3000, SENSORS, 1e-8, 0.424238),
+    (4500, ["motor_position", "motor_velocity", "link_position"], 1e-8, 0.582008),
+]
+
+
+@pytest.mark.parametrize(("k_des", "sense", "noise", "achieved"), LOWER_END_CASES)
+def test_a_refusal_is_no_lower_bound(k_des, sense, noise, achieved):
+    """The lower end read 0.424456 (and 0.424492, 0.582324) while a stabilizing controller
+    of norm 0.424220 (0.424238, 0.582008) exists: SB10FD's refusal was numerical. A lower
+    end now needs the Riccati conditions to certify it."""
+    spec = spec_with(k_des, weights={"sense": sense}, synthesis={"sensor_noise": noise})
+    syn = design(spec, analyze=False).synthesis
+    assert syn.gamma_lower <= achieved
+    if syn.gamma_lower:
+        assert "Riccati conditions" in syn.lower_evidence
+
+
+def check_certificate(seed: int) -> None:
+    """Oracle: the certificate never calls a gamma infeasible that a verified controller
+    achieves, and the lower end it certifies lies below every verified norm."""
+    spec = _random_spec(seed)
+    result = design(spec, analyze=False)
+    syn = result.synthesis
+    for factor in (1.0, 1.001, 1.1, 2.0):
+        assert check_gamma(result.plant, syn.norm * factor).status != "infeasible", seed
+    assert syn.gamma_lower <= min(a.norm for a in syn.attempts if a.norm is not None)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_certificate_never_contradicts_a_verified_controller(seed):
+    check_certificate(seed)
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("seed", range(100, 160))
+def test_certificate_never_contradicts_a_verified_controller_oracle(seed):
+    check_certificate(seed)

@@ -31,11 +31,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import linalg
 
 from sea_hinf.analysis.crossings import Function, find_roots, scan_around
 from sea_hinf.analysis.frequency import frequency_grid
-from sea_hinf.analysis.passivity import on_axis_frequencies, popov_zeros
+from sea_hinf.analysis.passivity import balance, on_axis_frequencies, popov_zeros
 from sea_hinf.lti import Lti
 
 METHOD = (
@@ -214,7 +213,8 @@ def _gain_crossovers(loop: Lti) -> np.ndarray:
     if not loop.order:
         return np.array([])
     hamiltonian = np.block([[A, B @ B.T], [-C.T @ C, -A.T]])
-    eigenvalues = np.linalg.eigvals(linalg.matrix_balance(hamiltonian, permute=False)[0])
+    eigenvalues = np.linalg.eigvals(balance(hamiltonian)[0])  # LAPACK's, without scipy's
+    # cast of its scaling to integers, which warned on loops with gains of 1e12
 
     def gain(response: np.ndarray) -> np.ndarray:
         return np.log(np.maximum(np.abs(response[:, 0, 0]), np.finfo(float).tiny))

@@ -264,7 +264,7 @@ def popov_zeros(admittance: Lti) -> np.ndarray:
         return np.array([], dtype=complex)
     # Balanced A and unit-norm B, C (Y times a positive constant: the same zeros of Re Y).
     # Unbalanced, coefficients from 1 to 5e9 moved a crossing at 27 rad/s off the axis.
-    scaling = _balance(admittance.A)[3]
+    scaling = balance(admittance.A)[3]
     A = admittance.A * scaling[None, :] / scaling[:, None]
     B, C = admittance.B / scaling[:, None], admittance.C * scaling[None, :]
     size = np.linalg.norm(B) * np.linalg.norm(C) or 1.0
@@ -275,15 +275,15 @@ def popov_zeros(admittance: Lti) -> np.ndarray:
     pencil[-1, :n], pencil[-1, n : 2 * n], pencil[-1, -1] = C[0], -B[:, 0], (D + D.T)[0, 0]
     # Balancing (a diagonal similarity, which leaves the diagonal mass matrix alone) keeps
     # the zeros accurate when the scales differ widely, e.g. a 3e4 rad/s controller pole.
-    pencil = _balance(pencil)[0]
+    pencil = balance(pencil)[0]
     mass = np.diag(np.append(np.ones(2 * n), 0.0))
     return _finite_eigenvalues(pencil, mass)
 
 
-def _balance(matrix: np.ndarray) -> tuple:
+def balance(matrix: np.ndarray) -> tuple:
     """LAPACK xGEBAL scaling only (no permutation): ``(balanced, lo, hi, scaling, info)``.
 
-    What ``scipy.linalg.matrix_balance(matrix, permute=False)`` computes, called directly:
+    What ``scipy.linalg.matrixbalance(matrix, permute=False)`` computes, called directly:
     the coupled-stability analysis balances two small matrices per environment line, where
     the wrapper's checks cost more than the balancing.
     """

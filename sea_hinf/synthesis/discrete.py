@@ -106,6 +106,11 @@ class _DiscreteSearch(_Search):
         super().__init__(plant, settings)
         self.sample_time = sample_time
 
+    def certified_lower(self) -> tuple[float, str]:
+        """The largest uncontradicted SB10DD refusal: the continuous Riccati certificate
+        does not apply to the sampled problem, and no discrete one is checked yet."""
+        return self.lower, self.lower_evidence() + " (a refusal, not a certificate)"
+
     def derived(self, plant: GeneralizedPlant) -> _DiscreteSearch:
         """Return a discrete search on a nearby plant, at the same sample time."""
         return _DiscreteSearch(plant, self.settings, self.sample_time)

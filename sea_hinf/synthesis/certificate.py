@@ -1,0 +1,127 @@
+"""A lower bound on the optimal gamma from the Riccati conditions themselves, not a refusal.
+
+SB10FD's refusals are not proofs: at 1e-8 m sensor noise it refused gamma 0.424456 on the
+paper's k_des 3000 N/m case with three sensors, where the central controller of the two
+Riccati equations stabilizes the plant with norm 0.42422. So a refusal bounds the optimum
+from below only when the conditions of the output-feedback problem, checked directly here,
+say that gamma cannot be achieved (K. Glover, J. C. Doyle, "State-space formulae for all
+stabilizing controllers that satisfy an H-infinity norm bound and relations to risk
+sensitivity", Systems & Control Letters 11, 167-172, 1988; K. Zhou, J. C. Doyle, K. Glover,
+*Robust and Optimal Control*, Prentice Hall, 1996, Theorem 17.1 and Section 17.2).
+
+With ``D11 = 0`` and the control and measurement channels normalized (``D12' D12 = I``,
+``D21 D21' = I``, which changes no feasibility), gamma is achievable exactly when the
+Hamiltonians of ``X`` and ``Y`` have stabilizing solutions ``X >= 0``, ``Y >= 0`` and
+``rho(X Y) < gamma^2``. The certificate is one of those conditions failing by a clear
+margin with both solutions computed and verified (Riccati residuals): ``X`` or ``Y`` with a
+negative eigenvalue, or ``rho(X Y) >= gamma^2``. Since feasibility is monotone in gamma, a
+certified gamma is a lower bound. Where a Hamiltonian has no clean stable subspace (a
+near-axis eigenvalue, an ill-conditioned basis) nothing is certified: the verdict is
+"undecided", never "infeasible" on a doubt.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import linalg
+
+from sea_hinf.plant import GeneralizedPlant
+from sea_hinf.synthesis.norms import balance_states
+
+MARGIN = 1e-6
+"""Share by which a condition must fail to certify (``rho(XY) >= gamma^2 (1 + MARGIN)``, an
+eigenvalue of X below ``-MARGIN`` times its largest)."""
+RESIDUAL = 1e-8
+"""Largest relative Riccati residual of a solution used as evidence."""
+CONDITION = 1e12
+"""Largest condition number of the stable subspace's basis block that is inverted."""
+
+
+@dataclass(frozen=True)
+class RiccatiVerdict:
+    """What the two Riccati conditions say about one gamma.
+
+    Attributes
+    ----------
+    status
+        ``"infeasible"`` (a certificate: no controller achieves gamma), ``"feasible"`` (the
+        conditions hold: the central controller achieves it) or ``"undecided"``.
+    reason
+        The condition that decided, or why none could.
+    """
+
+    status: str
+    reason: str
+
+
+def check_gamma(plant: GeneralizedPlant, gamma: float) -> RiccatiVerdict:
+    """Decide from the Riccati conditions whether ``gamma`` is achievable on ``plant``."""
+    sys = plant.system
+    n_w, n_z = plant.n_exogenous, plant.n_performance
+    scales = balance_states(sys)
+    A = sys.A * scales[None, :] / scales[:, None]
+    B, C, D = sys.B / scales[:, None], sys.C * scales[None, :], sys.D
+    B1, B2, C1, C2 = B[:, :n_w], B[:, n_w:], C[:n_z], C[n_z:]
+    D11, D12, D21 = D[:n_z, :n_w], D[:n_z, n_w:], D[n_z:, :n_w]
+    if np.any(D11):
+        return RiccatiVerdict("undecided", "D11 != 0 (the general formulae are not checked)")
+    # Normalize u and y (R1 = R2 = I): a change of the controller's units only.
+    r1 = linalg.inv(linalg.sqrtm(D12.T @ D12).real)
+    r2 = linalg.inv(linalg.sqrtm(D21 @ D21.T).real)
+    B2, D12 = B2 @ r1, D12 @ r1
+    C2, D21 = r2 @ C2, r2 @ D21
+    inv_g2 = 1.0 / gamma**2
+    Ax = A - B2 @ D12.T @ C1
+    Qx = C1.T @ (np.eye(n_z) - D12 @ D12.T) @ C1
+    Rx = B2 @ B2.T - inv_g2 * B1 @ B1.T
+    Ay = A - B1 @ D21.T @ C2
+    Qy = B1 @ (np.eye(n_w) - D21.T @ D21) @ B1.T
+    Ry = C2.T @ C2 - inv_g2 * C1.T @ C1
+    X, why = _stabilizing(Ax, Rx, Qx)
+    if X is None:
+        return RiccatiVerdict("undecided", f"X: {why}")
+    Y, why = _stabilizing(Ay.T, Ry, Qy)
+    if Y is None:
+        return RiccatiVerdict("undecided", f"Y: {why}")
+    for name, solution in (("X", X), ("Y", Y)):
+        eig = np.linalg.eigvalsh(solution)
+        if eig[0] < -MARGIN * max(abs(eig[-1]), abs(eig[0])):
+            return RiccatiVerdict("infeasible", f"{name} is not positive semidefinite "
+                                  f"(eigenvalue {eig[0]:.3g})")  # fmt: skip
+    # X Y in balanced coordinates is similar to the original (T^-1 X Y T): the same rho.
+    rho = float(np.max(np.abs(np.linalg.eigvals(X @ Y))))
+    if rho >= gamma**2 * (1.0 + MARGIN):
+        return RiccatiVerdict("infeasible", f"rho(X Y) = {rho:.6g} >= gamma^2 = {gamma**2:.6g}")
+    if rho < gamma**2 * (1.0 - MARGIN):
+        return RiccatiVerdict("feasible", f"X, Y >= 0 and rho(X Y) = {rho:.6g} < gamma^2")
+    return RiccatiVerdict("undecided", "rho(X Y) within rounding of gamma^2")
+
+
+def _stabilizing(A: np.ndarray, R: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray | None, str]:
+    """The stabilizing solution of ``A'X + XA - X R X + Q = 0``, or None and why not.
+
+    From the ordered real Schur form of the Hamiltonian ``[[A, -R], [-Q, -A']]``: its ``n``
+    stable eigenvalues must be clear of the imaginary axis, the basis block invertible, and
+    the solution must satisfy the equation to :data:`RESIDUAL`.
+    """
+    n = A.shape[0]
+    H = np.block([[A, -R], [-Q, -A.T]])
+    T, U, stable = linalg.schur(H, sort="lhp")
+    if stable != n:
+        return None, f"{stable} of {2 * n} Hamiltonian eigenvalues are stable, not {n}"
+    eigenvalues = np.linalg.eigvals(T)
+    if np.min(np.abs(eigenvalues.real)) <= 1e-9 * np.max(np.abs(eigenvalues)):
+        return None, "a Hamiltonian eigenvalue within rounding of the imaginary axis"
+    U11, U21 = U[:n, :n], U[n:, :n]
+    if np.linalg.cond(U11) > CONDITION:
+        return None, "the stable subspace is not a graph (ill-conditioned basis)"
+    X = linalg.solve(U11.T, U21.T).T
+    X = (X + X.T) / 2.0
+    residual = A.T @ X + X @ A - X @ R @ X + Q
+    size = (np.linalg.norm(A) * np.linalg.norm(X) * 2 + np.linalg.norm(X) ** 2
+            * np.linalg.norm(R) + np.linalg.norm(Q))  # fmt: skip
+    if np.linalg.norm(residual) > RESIDUAL * size:
+        return None, "the Riccati residual is above rounding"
+    return X, ""
