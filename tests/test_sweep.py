@@ -149,7 +149,10 @@ def test_cli_writes_the_sweep_folder(tmp_path):
         ([], "give a range, e.g. --stiffness START:STOP:N (see -h)"),
         (["--spring-damping", "-1:40:5"], "must be >= 0"),
         (["--damping", "1:2"], "expected START:STOP:N"),
-        (["--stiffness", "1:2:2", "--max-error", "-1"], "must be 0 or more, got -1"),
+        (
+            ["--stiffness", "1:2:2", "--max-error", "-1"],
+            "must be a finite number, 0 or more, got -1",
+        ),
     ],
 )
 def test_cli_bad_arguments_exit_2(tmp_path, args, message):

@@ -426,15 +426,22 @@ def _recover_stale(target: Path) -> None:
 
 
 def _is_abandoned(path: Path) -> bool:
-    """An empty, unmarked staging folder: its run was killed before it could mark it."""
-    return (
-        path.name.startswith(".seahinf-")
-        and path.name.endswith(".tmp")
-        and path.is_dir()
-        and not path.is_symlink()
-        and read_marker(path, (TEMPORARY,)) is None
-        and not any(path.iterdir())
-    )
+    """An empty, unmarked staging folder: its run was killed before it could mark it.
+
+    A finishing writer removes its own staging folder outside the lock, so the folder may
+    vanish while it is looked at: then it is not abandoned, it is gone.
+    """
+    if not (path.name.startswith(".seahinf-") and path.name.endswith(".tmp")):
+        return False
+    try:
+        return (
+            path.is_dir()
+            and not path.is_symlink()
+            and read_marker(path, (TEMPORARY,)) is None
+            and not any(path.iterdir())
+        )
+    except OSError:
+        return False
 
 
 def _undo(steps: list[tuple[str, Path, Path]]) -> None:
