@@ -185,7 +185,10 @@ def measure_step(
     within = float(error.maximum() / abs(y_des_final))
     after, slowest = None, None
     if held and _exact(response) and _exact(desired_response) and loop.is_stable():
-        after, slowest = error_after_run(response, desired_response, matched, final_error)
+        ends = (response.states[-1], desired_response.states[-1])
+        dt = response.time[1] - response.time[0]
+        after, slowest = error_after_run(response.system, desired_response.system, ends,
+                                         amplitude, dt, matched, final_error)  # fmt: skip
         after /= abs(y_des_final)
     return StepMetrics(
         desired_deflection=y_des_final,

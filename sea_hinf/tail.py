@@ -9,13 +9,10 @@ design read 0.97 % over 0.3 s and rendered 1912 N/m for a 3000 N/m target, 57 %)
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 from scipy import linalg
 
-if TYPE_CHECKING:
-    from sea_hinf.simulate import StepResponse
+from sea_hinf.lti import Lti
 
 TAIL_POINTS = 200_000
 """Cap on the points of the modal tail check beyond the run; past it settling is not proven."""
@@ -29,26 +26,32 @@ TAIL_MARGIN = 1e-3
 
 
 def error_after_run(
-    response: StepResponse, desired: StepResponse, matched: str, final_error: float
+    loop: Lti,
+    model: Lti,
+    ends: tuple[np.ndarray, np.ndarray],
+    amplitude: float,
+    sample_time: float,
+    matched: str,
+    final_error: float,
 ) -> tuple[float, float]:
     """``(max |y - y_des| after the run, slowest time constant)``, units of y and s.
 
-    The loop and the model run on from their states at the end, as one system: the error's
+    The loop and the model run on from their states at the end of the run (``ends``), as
+    one system, under the step of ``amplitude``: the error's
     deviation from its final value ``c (x - x_inf)`` on steps that double every
     ``TAIL_STEPS`` steps (from the run's own sample step), until ``TAIL_HORIZON`` time
     constants of the slowest mode have passed. Sampled, not bounded between points: the
     steps are short against the modes that are still there when they are taken.
     """
-    loop, model = response.system, desired.system
     A = linalg.block_diag(loop.A, model.A)
-    b = np.concatenate([loop.B[:, 0], model.B[:, 0]]) * response.amplitude
+    b = np.concatenate([loop.B[:, 0], model.B[:, 0]]) * amplitude
     c = np.concatenate([loop.C[loop.outputs.index(matched)], -model.C[0]])
-    x = np.concatenate([response.states[-1], desired.states[-1]]) + np.linalg.solve(A, b)
+    x = np.concatenate(ends) + np.linalg.solve(A, b)
     slowest = 1.0 / float(np.min(-np.linalg.eigvals(A).real))
     horizon = TAIL_HORIZON * slowest
-    phi = linalg.expm(A * (response.time[1] - response.time[0]))
+    phi = linalg.expm(A * sample_time)
     largest = max(abs(final_error), abs(final_error + c @ x))  # the limit is approached too
-    elapsed, step = 0.0, response.time[1] - response.time[0]
+    elapsed, step = 0.0, sample_time
     while elapsed < horizon:
         for _ in range(TAIL_STEPS):
             x = phi @ x
