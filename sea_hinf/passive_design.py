@@ -48,6 +48,7 @@ from sea_hinf.analysis.passivity import (
     driving_point_admittance,
 )
 from sea_hinf.analysis.safety import environment_class
+from sea_hinf.analysis.uncertainty import BoxSafety, assess_box_safety
 from sea_hinf.errors import InfeasibleError
 from sea_hinf.loop import Evaluation, evaluate_controller
 from sea_hinf.lti import Lti
@@ -132,6 +133,10 @@ class PassiveDesign:
         Frequencies constrained in the last round.
     disturbance
         The observer's force disturbance the kept design was found with, N.
+    box
+        Stability and passivity of the same controller over a box of actuators (the spec's
+        ``uncertainty``, else +-10 % on the masses and the spring): what the nominal
+        verdicts do not promise (:func:`sea_hinf.analysis.uncertainty.assess_box_safety`).
     """
 
     controller: Lti
@@ -147,6 +152,7 @@ class PassiveDesign:
     total_time: float
     grid_points: int
     disturbance: float = 0.0
+    box: BoxSafety | None = None
 
     @property
     def verified(self) -> bool:
@@ -232,7 +238,8 @@ def design_passive(
             continue
         if baseline and not exact and objective == "step":
             design = _reseeded(design, arguments, baseline)
-        return replace(design, mode=mode, total_time=time.perf_counter() - start)
+        box = assess_box_safety(spec, design.controller)
+        return replace(design, mode=mode, box=box, total_time=time.perf_counter() - start)
     raise InfeasibleError(
         f"no {mode} design passed the exact tests ({'; '.join(reasons)})",
         "try objective 'weighted' (the step's force limit may be out of reach)"
@@ -257,7 +264,7 @@ def _design_with(
     sensors = tuple(sensed.weights.sense_names())
     observer = build_observer(sensed, disturbance=disturbance)
     basis = build_basis(observer, poles) + tuple(youla_parameter(observer, k) for k in seeds)
-    problem = Problem.build(sensed, observer, basis, objective, margin)
+    problem = Problem.build(sensed, observer, basis, objective, margin, mode == "coupled")
     environment = environment_class(sensed.environment)
     omega = np.geomspace(*grid[:2], int(grid[2]))
     limit = np.inf

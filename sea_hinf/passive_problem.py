@@ -50,6 +50,10 @@ STEP_REGULARIZATION = 1e-4
 """Step objective: weight of the weighted norm added to the step error (see ``solve``)."""
 DERIVATIVE_POLE = 2e4
 """rad/s: the filter of the baseline seed's velocity from sensed positions (the basis' top)."""
+STATIC_TOLERANCE = 1e-3
+"""Share by which the design's static compliance F_ext -> q may differ from the target's:
+the static stiffness is a constraint (an environment design without it rendered 1912 N/m
+for a 3000 N/m target, reached after 30 s, beyond the step's window)."""
 STEP_REGULARIZATION_STRIDE = 4
 """Step objective: the weighted norm is bounded on every this-many-th grid frequency."""
 
@@ -70,11 +74,21 @@ class Problem:
     times: np.ndarray | None = None
     force_limit: float = 0.0
     cones: dict = field(default_factory=dict)
+    static: tuple[float, np.ndarray, float] | None = None
 
     @classmethod
     def build(
-        cls, spec: Spec, observer: Observer, basis: Sequence[Lti], objective: str, margin: float
+        cls,
+        spec: Spec,
+        observer: Observer,
+        basis: Sequence[Lti],
+        objective: str,
+        margin: float,
+        static: bool = False,
     ) -> Problem:
+        """The maps sampled for ``spec``; ``static``: hold the static compliance to the
+        target's (:data:`STATIC_TOLERANCE`), as the environment-class design does (a fully
+        passive one near the spring found no design with it at k_des 4500 N/m)."""
         plant = build_generalized_plant(spec)
         weighted = build_affine_maps(plant.system, observer, basis)
         sensors = spec.weights.sense_names()
@@ -92,6 +106,11 @@ class Problem:
             deflection = abs(float(desired.dc_gain()[0, 0]) * settings.step)
             rows = np.stack([offset[:, 0] - q_des, offset[:, 1]])  # (2, n_t): error, force
             step = (rows, responses.transpose(2, 1, 0) * scale, deflection)  # (2, n_t, n_q)
+        held = None
+        if static and spec.target.matched_signal == "link_position":  # a stiffness at DC
+            offset0, terms0 = physical.freqresp(np.zeros(1), ["link_position"], ["F_ext"])
+            target = float(build_desired(spec).dc_gain()[0, 0])
+            held = (offset0[0, 0, 0].real, terms0[:, 0, 0, 0].real * scale, target)
         return cls(
             spec,
             weighted,
@@ -104,6 +123,7 @@ class Problem:
             plant.exogenous,
             step_rows(TIME_SAMPLES, STEP_ROWS),
             spec.sea.max_force,
+            static=held,
         )
 
     def cut_force(self, coefficients: np.ndarray, peak: float) -> None:
@@ -157,6 +177,12 @@ class Problem:
                 (-force, 1.0 + limit),
             ]
             cost = (STEP_REGULARIZATION, 1.0)
+        if self.static is not None:  # the static compliance 1/k_des, within STATIC_TOLERANCE
+            value, gains, target = self.static
+            row = _pad(gains[None] / abs(target), extra)
+            gap = (target - value) / abs(target)
+            blocks += [(row, np.array([gap + STATIC_TOLERANCE])),
+                       (-row, np.array([STATIC_TOLERANCE - gap]))]  # fmt: skip
         # a stalled iterate is kept: the exact tests, not the solver, decide (near the spring
         # Clarabel stalled on the step's linear rows at k_des 4500 N/m)
         coefficients, seconds = solve_cones(blocks, cones, cost, stalled=True, factor=factor)

@@ -214,3 +214,23 @@ def test_step_designs_agree_with_the_loop_closed_by_hand(k_des, mode, damping):
     design = design_passive(spec, mode=mode, objective="step")
     assert_verified(design)
     assert_agrees_with_the_hand_closed_loop(spec, design)
+
+
+def test_the_environment_design_holds_the_static_stiffness():
+    """Issue 26: the environment-class design rendered 1912 N/m for a 3000 N/m target (57 %
+    after 30 s, unseen in the 0.3 s step). Its cone program now holds the static compliance:
+    one solve, the realized loop's DC gain checked (the loop closed from the matrices)."""
+    from sea_hinf.loop import close_physical_loop
+    from sea_hinf.passive_design import DEFAULT_GRID, DEFAULT_MARGIN, DEFAULT_POLES
+    from sea_hinf.passive_problem import STATIC_TOLERANCE, Problem
+    from sea_hinf.youla import build_basis, build_observer, realize_controller
+
+    spec = paper_spec(3000)
+    observer = build_observer(spec, disturbance=1e-3 * spec.sea.max_force)
+    basis = build_basis(observer, DEFAULT_POLES)
+    problem = Problem.build(spec, observer, basis, "step", DEFAULT_MARGIN, static=True)
+    omega = np.geomspace(*DEFAULT_GRID[:2], int(DEFAULT_GRID[2]))
+    coefficients, _ = problem.solve(omega, omega[omega <= 3e3])
+    loop = close_physical_loop(spec, realize_controller(observer, basis, coefficients))
+    compliance = loop.select(["link_position"], ["F_ext"]).dc_gain()[0, 0]
+    assert compliance * 3000 == pytest.approx(1.0, abs=STATIC_TOLERANCE * 1.01)

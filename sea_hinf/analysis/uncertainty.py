@@ -15,7 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sea_hinf.loop import evaluate_controller
+from sea_hinf.actuators import COUNTERPARTS
+from sea_hinf.analysis.passivity import assess_passivity
+from sea_hinf.loop import close_physical_loop, evaluate_controller
 from sea_hinf.lti import Lti
 from sea_hinf.plant import build_generalized_plant
 from sea_hinf.settings import Uncertainty
@@ -152,3 +154,70 @@ def assess_uncertainty(
         worst_tracking_case=worst_tracking,
         worst_peak_force=max((c.metrics.peak_force for c in stable_cases), default=None),
     )
+
+
+SAFETY_BOX = {"motor_mass": 0.1, "spring_stiffness": 0.1, "link_mass": 0.1}
+"""The box a safe design is checked over when the spec gives no ``uncertainty``: +-10 % on
+the masses and the spring (their names for a rotary actuator: the inertias)."""
+
+
+@dataclass(frozen=True)
+class BoxSafety:
+    """A fixed controller's stability and passivity over a box of actuators.
+
+    Attributes
+    ----------
+    tolerances
+        Parameter name -> relative tolerance of the box.
+    cases
+        Actuators checked: every point of ``{1 - t, 1, 1 + t}`` per parameter.
+    stable, passive
+        How many of them the loop is stable on, and positive real on.
+    unstable, not_passive
+        The factors of the first case that is not stable (not passive), or None.
+    """
+
+    tolerances: dict[str, float]
+    cases: int
+    stable: int
+    passive: int
+    unstable: dict[str, float] | None
+    not_passive: dict[str, float] | None
+
+
+def assess_box_safety(
+    spec: Spec, controller: Lti, tolerances: dict[str, float] | None = None
+) -> BoxSafety:
+    """Check ``controller`` for stability and passivity on every point of a 3-level box.
+
+    ``tolerances`` default to the spec's ``uncertainty`` section, else :data:`SAFETY_BOX`.
+    Each point closes the controller around the perturbed SEA
+    (:func:`sea_hinf.loop.close_physical_loop`), tests the poles and, when stable, the
+    exact positive-real test (:func:`sea_hinf.analysis.passivity.assess_passivity`).
+    """
+    if tolerances is None:
+        tolerances = spec.uncertainty.tolerances() if spec.uncertainty else _named(spec)
+    names = list(tolerances)
+    stable = passive = 0
+    unstable = not_passive = None
+    levels = list(itertools.product((-1.0, 0.0, 1.0), repeat=len(names)))
+    for signs in levels:
+        factors = {n: 1 + s * tolerances[n] for n, s in zip(names, signs, strict=True)}
+        loop = close_physical_loop(perturbed_spec(spec, factors), controller)
+        if not loop.is_stable():
+            unstable = unstable or factors
+            not_passive = not_passive or factors
+            continue
+        stable += 1
+        if assess_passivity(loop).passive:
+            passive += 1
+        else:
+            not_passive = not_passive or factors
+    return BoxSafety(dict(tolerances), len(levels), stable, passive, unstable, not_passive)
+
+
+def _named(spec: Spec) -> dict[str, float]:
+    """:data:`SAFETY_BOX` in the names of the spec's actuator kind."""
+    if spec.actuator.kind == "linear":
+        return dict(SAFETY_BOX)
+    return {COUNTERPARTS.get(n, n): t for n, t in SAFETY_BOX.items()}

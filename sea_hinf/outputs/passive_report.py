@@ -8,6 +8,7 @@ designed, and this section puts the two side by side.
 from __future__ import annotations
 
 from sea_hinf.analysis.timing import fastest_pole
+from sea_hinf.analysis.uncertainty import BoxSafety
 from sea_hinf.loop import Evaluation
 from sea_hinf.lti import Lti
 from sea_hinf.outputs.documents import frequency, gain, number, percent, value
@@ -74,6 +75,7 @@ def passive_document(design: Design) -> dict | None:
         "coupled_stable": passive.coupled.stable,
         "rounds": passive.rounds,
         "grid_points": passive.grid_points,
+        "box": _box_document(passive.box),
         "price": {
             "passive": controller_column(passive.controller, passive.weighted_norm,
                                          passive.evaluation),
@@ -116,6 +118,7 @@ def passive_markdown(document: dict | None, timing: dict | None, units: Units) -
         f"(min Re Y = {number(document['min_real'], 3)} at "
         f"{frequency(document['min_real_frequency'])}) |",
         f"| stable for the environment class | {'yes' if document['coupled_stable'] else 'NO'} |",
+        *_box_rows(document.get("box")),
         f"| cone programs solved (cutting-plane rounds) | {document['rounds']} |",
         f"| frequencies constrained in the last round | {document['grid_points']} |",
     ]
@@ -144,3 +147,29 @@ def price_cell(column: dict, key: str, units: Units) -> str:
     if key == "fastest_pole":
         return frequency(amount)
     return str(amount)
+
+
+def _box_document(box: BoxSafety | None) -> dict | None:
+    if box is None:
+        return None
+    return {
+        "tolerances": box.tolerances,
+        "cases": box.cases,
+        "stable": box.stable,
+        "passive": box.passive,
+        "first_unstable": box.unstable,
+        "first_not_passive": box.not_passive,
+        "method": "every point of {1 - t, 1, 1 + t} per parameter, the same controller, "
+        "poles and the exact positive-real test",
+    }
+
+
+def _box_rows(box: dict | None) -> list[str]:
+    """The box rows: the nominal verdicts promise nothing off the nominal actuator."""
+    if box is None:
+        return []
+    where = ", ".join(f"{name} +-{100 * t:g} %" for name, t in box["tolerances"].items())
+    return [
+        f"| stable over {where} | {box['stable']} of {box['cases']} actuators |",
+        f"| passive over the same | {box['passive']} of {box['cases']} actuators |",
+    ]
