@@ -98,8 +98,8 @@ def test_the_safety_box_agrees_with_loops_closed_by_hand():
     """Issue 26: the same controller over +-10 % of motor mass, spring and link mass."""
     design = paper_design(3000)
     box = assess_box_safety(design.spec, design.controller)
-    assert box.cases == 27 and (box.stable, box.passive) == oracle_box(design.spec,
-                                                                      design.controller)  # fmt: skip
+    oracle = oracle_box(design.spec, design.controller)
+    assert box.cases == 27 and (box.stable, box.passive) == oracle
     assert box.passive == 0  # the paper's designs are not passive (README)
 
 
