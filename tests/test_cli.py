@@ -291,3 +291,29 @@ def test_a_tiny_gear_ratio_prints_no_warning(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         design(spec)
+
+
+SPEC_K3000 = str(SPECS / "paper-k3000.yaml")
+REAL_PROCESS = [
+    # (arguments, exit code, in the message): issue 28's CLI promises, through `python -m`
+    (["schedule", SPEC_K3000, "--stiffness", "3000:3000:2"], 2, "must differ"),
+    (["schedule", SPEC_K3000, "--stiffness", "4500:300:3"], 2, "strictly increasing"),
+    (["schedule", SPEC_K3000, "--stiffness", "300:4500:17"], 2, "at most 16 members"),
+    (["sweep", SPEC_K3000, "--stiffness", "1000:3000:2", "--max-error", "nan"], 2,
+     "must be a finite number"),
+    (["sweep", SPEC_K3000, "--stiffness", "1000:3000:100", "--damping", "10:50:20"], 2,
+     "a sweep designs at most 1000"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("arguments", "code", "message"), REAL_PROCESS)
+def test_cli_promises_through_a_real_process(tmp_path, arguments, code, message):
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "sea_hinf.cli", *arguments,
+                           "--out", str(tmp_path / "out")],
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert done.returncode == code, done.stderr
+    assert message in done.stderr + done.stdout and "Traceback" not in done.stderr
+    assert not (tmp_path / "out").exists()

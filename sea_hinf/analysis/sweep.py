@@ -156,6 +156,19 @@ class SweepResult:
         return getattr(self.spec.units, PARAMETERS[parameter][1]).unit
 
 
+MAX_POINTS = 1000
+"""Most designs of one sweep (the product of its ranges): each point designs both
+controllers, a second or more with plots; 1000 take about half an hour on two cores."""
+
+
+def check_grid_size(grid: Mapping[str, Sequence[float]]) -> None:
+    """Raise ``ValueError`` when the product of the ranges exceeds :data:`MAX_POINTS`."""
+    points = int(np.prod([len(values) for values in grid.values()]))
+    if points > MAX_POINTS:
+        sizes = " x ".join(str(len(values)) for values in grid.values())
+        raise ValueError(f"{sizes} = {points} designs; a sweep designs at most {MAX_POINTS}")
+
+
 def parse_range(text: str, parameter: str = "stiffness") -> np.ndarray:
     """Return the values of ``START:STOP:N`` (N evenly spaced values, ends included).
 

@@ -85,7 +85,7 @@ def sweep(
     Example: seahinf sweep specs/paper-k3000.yaml --stiffness 300:4500:8 --damping 15:60:4
     (or --spring-damping 0:40:5: what a damper parallel to the spring buys)
     """
-    from sea_hinf.analysis.sweep import DEFAULT_MAX_ERROR, parse_range
+    from sea_hinf.analysis.sweep import DEFAULT_MAX_ERROR, check_grid_size, parse_range
     from sea_hinf.outputs.folder import check_writable
     from sea_hinf.outputs.sweep_files import FILES as SWEEP_FILES
     from sea_hinf.pipeline import sweep as run
@@ -116,6 +116,10 @@ def sweep(
         except ValueError as exc:
             hint = "--" + parameter.replace("_", "-")
             raise typer.BadParameter(str(exc), param_hint=hint) from None
+    try:
+        check_grid_size(grid)
+    except ValueError as exc:
+        raise typer.BadParameter(str(exc)) from None
 
     def body() -> int:
         (loaded,) = load_specs([spec])
