@@ -56,3 +56,30 @@ def test_spring_deflection_alone_fails_with_the_reason():
     with pytest.raises(AssumptionError, match="sensors cannot see the mode at s = ") as failure:
         design(load_spec(SPECS / "k3000-spring-deflection.yaml"))
     assert "measure a position" in failure.value.hint
+
+
+SHIPPED = sorted(p.stem for p in SPECS.glob("*.yaml") if "passive" not in p.stem)
+"""Every shipped spec but the two passive ones (their designs take 7 to 10 s of CPU: make
+oracle draws them)."""
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_spec_writes_its_folder_with_plots(tmp_path, name):
+    """Issue 29: a plotted synth crashed (exit 3) where --no-plots worked; no test drew them."""
+    from typer.testing import CliRunner
+
+    from sea_hinf.cli import app
+
+    result = CliRunner().invoke(app, ["synth", str(SPECS / f"{name}.yaml"), "--out",
+                                      str(tmp_path)])  # fmt: skip
+    assert result.exit_code in (0, 1), result.output  # 1: a design that fails with its reason
+    assert "internal error" not in result.output
+    if result.exit_code == 0:
+        folder = tmp_path / name
+        assert {"step.png", "force.png", "report.html"} <= {p.name for p in folder.iterdir()}
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("name", ["k300-passive", "k3000-passive"])
+def test_the_passive_specs_write_their_folders_with_plots(tmp_path, name):
+    test_every_shipped_spec_writes_its_folder_with_plots(tmp_path, name)
