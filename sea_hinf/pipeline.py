@@ -55,7 +55,7 @@ from sea_hinf.plant import GeneralizedPlant, build_generalized_plant
 from sea_hinf.reproducible import single_threaded_blas
 from sea_hinf.requirements import check_requirements, check_schedule, schedule_refusals
 from sea_hinf.results import BaselineDesign, Comparison, Design, ScheduleDesign
-from sea_hinf.sampled_plant import build_sampled_plant
+from sea_hinf.sampled_plant import build_sampled_plant, sample_sea
 from sea_hinf.sampled_schedule import design_sampled_schedule
 from sea_hinf.schedule import design_schedule
 from sea_hinf.spec import Spec
@@ -64,7 +64,6 @@ from sea_hinf.switching import (
     measure_points,
     nearest_members,
     ramp_trajectory,
-    sample_sea,
     simulate_sampled,
     simulate_target,
 )

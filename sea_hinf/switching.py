@@ -21,6 +21,7 @@ import numpy as np
 from sea_hinf.analysis.discretization import zoh_matrices
 from sea_hinf.lti import Lti
 from sea_hinf.plant import CONTROL, build_physical_loop_plant
+from sea_hinf.sampled_plant import SampledSea, sample_sea, sampled_loop_matrices
 from sea_hinf.sampled_schedule import (
     SampledSchedule,
     interpolate_output_map,
@@ -105,64 +106,6 @@ def nearest_members(values: Sequence[float], trajectory: np.ndarray) -> np.ndarr
     """Return, per sample, the index of the member whose value is nearest the trajectory's."""
     values = np.asarray(values, dtype=float)
     return np.argmin(np.abs(np.asarray(trajectory)[:, None] - values[None, :]), axis=1)
-
-
-@dataclass(frozen=True)
-class SampledSea:
-    """The noise-free SEA under zero-order hold: ``x <- Phi x + Gamma [u; F_ext]``, ``y = Cy x``.
-
-    Attributes
-    ----------
-    Phi, Gamma
-        The exact transition over one ``sample_time`` (inputs held).
-    Cy
-        The rows of the controller's measurements ``y_<sensor>``.
-    delay
-        Samples from commanding ``u[k]`` to applying it.
-    """
-
-    Phi: np.ndarray
-    Gamma: np.ndarray
-    Cy: np.ndarray
-    sample_time: float
-    delay: int
-
-
-def sample_sea(
-    spec: Spec, measurements: Sequence[str], sample_time: float, delay: int
-) -> SampledSea:
-    """Return the spec's SEA sampled at ``sample_time`` with ``delay`` samples of delay."""
-    plant = build_physical_loop_plant(spec)
-    Phi, Gamma = zoh_matrices(plant.A, plant.B, sample_time)
-    columns = [plant.inputs.index(CONTROL), plant.inputs.index("F_ext")]
-    Cy = plant.C[[plant.outputs.index(name) for name in measurements]]
-    return SampledSea(Phi, Gamma[:, columns], Cy, sample_time, delay)
-
-
-def sampled_loop_matrices(sea: SampledSea, controller: Lti) -> tuple[np.ndarray, ...]:
-    """Return ``(A, B, C)`` of the sampled loop ``F_ext -> [q, u]`` with a discrete controller.
-
-    State ``[x_SEA, u_1 .. u_delay, x_K]``: the sampled SEA, the commanded forces waiting
-    for their sample (``u[k]`` applied at ``k + delay``) and the controller's state last,
-    the part carried over at a switch. ``u = C_K x_K + D_K y``.
-    """
-    n, d, nk = sea.Phi.shape[0], sea.delay, controller.order
-    force_row = np.hstack([controller.D @ sea.Cy, np.zeros((1, d)), controller.C])
-    A = np.zeros((n + d + nk, n + d + nk))
-    A[:n, :n] = sea.Phi
-    if d:
-        A[:n, n + d - 1] = sea.Gamma[:, 0]
-        A[n + 1 : n + d, n : n + d - 1] = np.eye(d - 1)
-        A[n] = force_row
-    else:
-        A[:n] += sea.Gamma[:, :1] @ force_row
-    A[n + d :, :n] = controller.B @ sea.Cy
-    A[n + d :, n + d :] = controller.A
-    B = np.zeros((A.shape[0], 1))
-    B[:n, 0] = sea.Gamma[:, 1]
-    q = np.zeros((1, A.shape[0]))
-    q[0, STATE_NAMES.index("link_position")] = 1.0
-    return A, B, np.vstack([q, force_row])
 
 
 def simulate_sampled(sea: SampledSea, controllers: Sequence[Lti], force: float) -> SwitchedRun:

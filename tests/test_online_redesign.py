@@ -10,8 +10,11 @@ from __future__ import annotations
 import numpy as np
 
 from sea_hinf.online_redesign import prepare_redesign, redesign_member, swept
+from sea_hinf.sampled_plant import sampled_loop_matrices
 from sea_hinf.sampled_schedule import verify_sampled
-from sea_hinf.switching import member_controllers, sampled_loop_matrices
+from sea_hinf.switching import (
+    member_controllers,
+)
 from tests.test_switching import OFF_GRID, SAMPLED, own_sampled_optimum, sampled_of, sea_of
 
 MAX_REDESIGN_COST_RATIO = 1.02

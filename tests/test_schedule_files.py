@@ -18,11 +18,11 @@ from typer.testing import CliRunner
 from sea_hinf.cli import app
 from sea_hinf.outputs.c_header import c_array
 from sea_hinf.outputs.schedule_files import FILES, render_schedule_header, schedule_document
+from sea_hinf.sampled_plant import sample_sea
 from sea_hinf.switching import (
     interpolated_controllers,
     member_controllers,
     run_schedule,
-    sample_sea,
     simulate_sampled,
 )
 from tests.conftest import COMPILER, SPECS, compile_and_run, spec_with

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from sea_hinf.analysis.sweep import swept_spec
-from sea_hinf.sampled_plant import build_sampled_plant
+from sea_hinf.sampled_plant import build_sampled_plant, sample_sea, sampled_loop_matrices
 from sea_hinf.sampled_schedule import (
     SampledSchedule,
     design_sampled_schedule,
@@ -28,8 +28,6 @@ from sea_hinf.switching import (
     member_controllers,
     nearest_members,
     ramp_trajectory,
-    sample_sea,
-    sampled_loop_matrices,
     simulate_sampled,
 )
 from sea_hinf.synthesis import hinf_norm
