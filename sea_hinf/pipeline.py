@@ -12,6 +12,7 @@ import numpy as np
 
 from sea_hinf.analysis.assessment import assess_design, check_deployable
 from sea_hinf.analysis.discretization import MAX_STEPS
+from sea_hinf.analysis.rate_coupling import assess_rate_coupling
 from sea_hinf.analysis.rate_sweep import (
     RateSweep,
     RoutePoint,
@@ -20,7 +21,7 @@ from sea_hinf.analysis.rate_sweep import (
     run_rate_sweep,
 )
 from sea_hinf.analysis.responses import assess_responses
-from sea_hinf.analysis.safety import assess_safety
+from sea_hinf.analysis.safety import assess_safety, environment_class
 from sea_hinf.analysis.sampled_loop import (
     assess_deployed_encoder_noise,
     assess_sampled_responses,
@@ -40,7 +41,6 @@ from sea_hinf.errors import (
     DesignError,
     InfeasibleError,
     SpecError,
-    SpecIssue,
 )
 from sea_hinf.loop import Evaluation, close_physical_loop, evaluate_controller
 from sea_hinf.lti import Lti
@@ -158,10 +158,9 @@ def _routes_at_rate(
 def _design_sampled(spec: Spec, plant: GeneralizedPlant) -> Design:
     """Design in discrete time at the control rate (``implementation.design: sampled``).
 
-    The continuous problem's assumptions are checked first (sampling keeps them except at
-    pathological rates, which SB10DD then refuses). The analyses that assume a continuous
-    controller (passivity, coupled stability, margins, reduction, saturation, uncertainty)
-    are not run: ``Design.analysis`` is None and the report says so.
+    The continuous problem's assumptions are checked first (SB10DD refuses pathological
+    rates). Coupled stability is assessed at the rate; the analyses that assume a continuous
+    controller are not run (``Design.analysis`` is None) and the report says which.
     """
     check_assumptions(plant)
     sampled, result, evaluation = _synthesize_at(spec, spec.implementation.control_rate_hz)
@@ -171,14 +170,17 @@ def _design_sampled(spec: Spec, plant: GeneralizedPlant) -> Design:
             f"{evaluation.loop.spectral_radius():.6g})",
             "raise implementation.control_rate_hz or synthesis.sensor_noise",
         )
-    checks = check_requirements(spec, result.controller, result.norm, evaluation, None)
+    delay, environment = spec.implementation.computation_delay, environment_class(spec.environment)
+    coupling = assess_rate_coupling(spec, result.controller, result.sample_time, delay, environment)
+    checks = check_requirements(spec, result.controller, result.norm, evaluation, None, coupling)
     responses = assess_sampled_responses(evaluation, result)
     noise = assess_deployed_encoder_noise(spec, result, None)
     continuous = synthesize(plant, spec.synthesis)
     routes = _routes_at_rate(
         spec, continuous.controller, continuous.norm, measure_route(evaluation, result.norm)
     )
-    return Design(spec, sampled, result, evaluation, checks, responses, None, noise, routes)
+    return Design(spec, sampled, result, evaluation, checks, responses, None, noise, routes,
+                  rate_coupling=coupling)  # fmt: skip
 
 
 def _synthesize_at(
@@ -417,16 +419,11 @@ def schedule(spec: Spec, parameter: str, values: Sequence[float]) -> ScheduleDes
     Raises
     ------
     SpecError
-        The spec sets what a schedule does not honour (:func:`schedule_refusals`), or its
-        step is under two samples of the loop.
+        The spec sets what a schedule does not honour (:func:`schedule_refusals`).
     """
     rate = spec.implementation.control_rate_hz or DEFAULT_SCHEDULE_RATE_HZ
     steps = min(round(spec.simulation.duration * rate), MAX_STEPS)
-    issues = schedule_refusals(spec)
-    if steps < 2:
-        short = f"{spec.simulation.duration:g} s is under two samples of the {rate:g} Hz loop"
-        issues.append(SpecIssue("simulation.duration", short))
-    if issues:
+    if issues := schedule_refusals(spec, rate, steps):
         raise SpecError(issues, spec.name)
     family = design_schedule(spec, parameter, values)
     sampled = design_sampled_schedule(spec, parameter, values, rate)

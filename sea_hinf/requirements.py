@@ -16,6 +16,7 @@ from sea_hinf.analysis.coupled import assess_coupled_stability
 from sea_hinf.analysis.discretization import assess_sampling
 from sea_hinf.analysis.margins import assess_margins
 from sea_hinf.analysis.passivity import assess_passivity
+from sea_hinf.analysis.rate_coupling import RateCoupling
 from sea_hinf.analysis.safety import environment_class
 from sea_hinf.errors import SpecIssue
 from sea_hinf.loop import Evaluation
@@ -103,6 +104,7 @@ def check_requirements(
     norm: float,
     evaluation: Evaluation,
     analysis: Assessment | None,
+    rate_coupling: RateCoupling | None = None,
 ) -> tuple[Check, ...]:
     """Return one :class:`Check` per requirement the spec sets, in the spec's field order.
 
@@ -143,7 +145,17 @@ def check_requirements(
             Check("passive", result.passive, True, "", result.passive, True, detail,
                   CheckKind.PROPERTY)
         )  # fmt: skip
-    if req.coupled_stable:
+    if req.coupled_stable and rate_coupling is not None:  # a sampled design: at its rate
+        worst = rate_coupling.worst
+        detail = (
+            f"at {rate_coupling.rate_hz:g} Hz, {rate_coupling.delay} sample(s) of delay: "
+            f"{rate_coupling.unstable} of {rate_coupling.environments} sampled environments "
+            f"unstable; worst m = {worst.mass:g}, b = {worst.damping:g}, "
+            f"k = {worst.stiffness:.4g}: spectral radius {rate_coupling.radius:.5g}"
+        )
+        checks.append(Check("coupled_stable", rate_coupling.stable, True, "",
+                            rate_coupling.stable, True, detail, CheckKind.PROPERTY))  # fmt: skip
+    elif req.coupled_stable:
         coupled = (  # design() has already tested it unless analyses were skipped
             analysis.safety.coupled
             if analysis is not None
@@ -202,8 +214,11 @@ SCHEDULE_UNCHECKED = ("max_overshoot", "max_settling_time", "passive", "coupled_
 """Requirements ``seahinf schedule`` does not check (yet): it refuses a spec that sets one."""
 
 
-def schedule_refusals(spec: Spec) -> list[SpecIssue]:
-    """The spec's settings a schedule cannot honour: one issue each (exit code 2)."""
+def schedule_refusals(spec: Spec, rate: float, steps: int) -> list[SpecIssue]:
+    """The spec's settings a schedule cannot honour: one issue each (exit code 2).
+
+    ``steps``: samples of the schedule's step at its loop ``rate``, Hz (two are needed).
+    """
     req = spec.requirements
     issues = [
         SpecIssue(f"requirements.{name}", "seahinf schedule does not check this requirement "
@@ -215,6 +230,9 @@ def schedule_refusals(spec: Spec) -> list[SpecIssue]:
     if spec.synthesis.passive:
         message = "seahinf schedule designs H-infinity members only, which are not passive"
         issues.append(SpecIssue("synthesis.passive", f"{message}; remove it to schedule"))
+    if steps < 2:
+        short = f"{spec.simulation.duration:g} s is under two samples of the {rate:g} Hz loop"
+        issues.append(SpecIssue("simulation.duration", short))
     return issues
 
 

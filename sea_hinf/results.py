@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sea_hinf.analysis.assessment import Assessment
+from sea_hinf.analysis.rate_coupling import RateCoupling
 from sea_hinf.analysis.rate_sweep import RoutePoint
 from sea_hinf.analysis.responses import FrequencyResponses
 from sea_hinf.analysis.safety import LoopSafety
@@ -61,6 +62,9 @@ class Design:
         and the unconstrained H-infinity optimum's step (``synthesis``), kept for the price
         of passivity. ``evaluation``, ``checks``, ``analysis`` and ``responses`` then
         describe the passive controller. None otherwise.
+    rate_coupling
+        With ``design: sampled``: the discrete loop, with its delay, against the spec's
+        environment class at the rate (:mod:`sea_hinf.analysis.rate_coupling`).
     """
 
     spec: Spec
@@ -74,6 +78,7 @@ class Design:
     routes: tuple[tuple[str, RoutePoint], ...] = ()
     passive: PassiveDesign | None = None
     unconstrained: Evaluation | None = None
+    rate_coupling: RateCoupling | None = None
 
     @property
     def controller(self) -> Lti:

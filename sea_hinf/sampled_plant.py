@@ -195,22 +195,25 @@ def sampled_loop_matrices(sea: SampledSea, controller: Lti) -> tuple[np.ndarray,
 
     State ``[x_SEA, u_1 .. u_delay, x_K]``: the sampled SEA, the commanded forces waiting
     for their sample (``u[k]`` applied at ``k + delay``) and the controller's state last,
-    the part carried over at a switch. ``u = C_K x_K + D_K y``.
+    the part carried over at a switch. ``u = C_K x_K + D_K y``. ``Phi`` and ``Gamma`` may
+    carry leading dimensions (a stack of SEAs, e.g. one per environment): ``A`` and ``B``
+    then carry the same.
     """
-    n, d, nk = sea.Phi.shape[0], sea.delay, controller.order
+    n, d, nk = sea.Phi.shape[-1], sea.delay, controller.order
+    batch = sea.Phi.shape[:-2]
     force_row = np.hstack([controller.D @ sea.Cy, np.zeros((1, d)), controller.C])
-    A = np.zeros((n + d + nk, n + d + nk))
-    A[:n, :n] = sea.Phi
+    A = np.zeros((*batch, n + d + nk, n + d + nk))
+    A[..., :n, :n] = sea.Phi
     if d:
-        A[:n, n + d - 1] = sea.Gamma[:, 0]
-        A[n + 1 : n + d, n : n + d - 1] = np.eye(d - 1)
-        A[n] = force_row
+        A[..., :n, n + d - 1] = sea.Gamma[..., :, 0]
+        A[..., n + 1 : n + d, n : n + d - 1] = np.eye(d - 1)
+        A[..., n, :] = force_row[0]
     else:
-        A[:n] += sea.Gamma[:, :1] @ force_row
-    A[n + d :, :n] = controller.B @ sea.Cy
-    A[n + d :, n + d :] = controller.A
-    B = np.zeros((A.shape[0], 1))
-    B[:n, 0] = sea.Gamma[:, 1]
-    q = np.zeros((1, A.shape[0]))
+        A[..., :n, :] += sea.Gamma[..., :, :1] @ force_row
+    A[..., n + d :, :n] = controller.B @ sea.Cy
+    A[..., n + d :, n + d :] = controller.A
+    B = np.zeros((*batch, A.shape[-1], 1))
+    B[..., :n, 0] = sea.Gamma[..., :, 1]
+    q = np.zeros((1, A.shape[-1]))
     q[0, STATE_NAMES.index("link_position")] = 1.0
     return A, B, np.vstack([q, force_row])

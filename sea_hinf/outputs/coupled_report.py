@@ -14,6 +14,7 @@ import numpy as np
 
 from sea_hinf.analysis.coupled import CoupledStability
 from sea_hinf.analysis.margins import Margins
+from sea_hinf.analysis.rate_coupling import RateCoupling
 from sea_hinf.outputs.documents import duration, frequency, number
 from sea_hinf.quantities import Units
 
@@ -51,6 +52,67 @@ def coupled_document(result: CoupledStability, units: Units) -> dict:
             "growth_rate": "1/s",
         },
     }
+
+
+def rate_coupling_document(result: RateCoupling, units: Units) -> dict:
+    """Return the discrete loop's verdict against the class at its rate, as plain data."""
+    worst = result.worst
+    return {
+        "stable": result.stable,
+        "time_domain": "sampled",
+        "rate": result.rate_hz,
+        "computation_delay": result.delay,
+        "environments": result.environments,
+        "unstable": result.unstable,
+        "worst": {"mass": worst.mass, "damping": worst.damping, "stiffness": worst.stiffness},
+        "spectral_radius": result.radius,
+        "boundary": [
+            {"mass": m, "damping": b, "stiffest_wall": _finite(wall)} for m, b, wall in result.walls
+        ],
+        "method": result.method,
+        "units": {
+            "mass": units.mass.unit,
+            "damping": units.damping.unit,
+            "stiffness": units.stiffness.unit,
+            "rate": "Hz",
+        },
+    }
+
+
+def rate_coupling_markdown(doc: dict, units: Units, name: str) -> list[str]:
+    """Return the report.md lines of the coupled stability at the rate."""
+    worst, stiff = doc["worst"], units.stiffness.unit
+    where = (
+        f"m = {number(worst['mass'])} {units.mass.unit}, b = {number(worst['damping'])} "
+        f"{units.damping.unit}, k = {number(worst['stiffness'])} {stiff}"
+    )
+    verdict = (
+        f"**stable** against all {doc['environments']} sampled environments of the class "
+        f"(largest spectral radius {doc['spectral_radius']:.5g})"
+        if doc["stable"]
+        else f"**UNSTABLE** against {doc['unstable']} of the {doc['environments']} sampled "
+        f"environments; worst at {where}, spectral radius {doc['spectral_radius']:.5g}"
+    )
+    undamped = [row for row in doc["boundary"] if row["damping"] == min(
+        r["damping"] for r in doc["boundary"])]  # fmt: skip
+    shown = undamped[:: max(1, len(undamped) // TABLE_ROWS)]
+    lines = [
+        "### Coupled stability at the loop rate",
+        "",
+        f"- {name} at {number(doc['rate'])} Hz with {doc['computation_delay']} sample(s) of "
+        f"delay: {verdict}.",
+        "",
+        f"Stiffest wall survived at the least damping of the class, {stiff} (none: no wall of "
+        "the class destabilizes it):",
+        "",
+        f"| environment mass ({units.mass.unit}) | stiffest wall |",
+        "|---|---|",
+        *(f"| {number(row['mass'])} | {_wall(row['stiffest_wall'])} |" for row in shown),
+        "",
+        f"Method: {doc['method']} (sampled, not proven between the samples).",
+        "",
+    ]
+    return lines
 
 
 def margins_document(result: Margins) -> dict:

@@ -17,6 +17,8 @@ from sea_hinf.outputs.coupled_report import (
     coupled_markdown,
     margins_document,
     margins_markdown,
+    rate_coupling_document,
+    rate_coupling_markdown,
 )
 from sea_hinf.outputs.documents import (
     as_text,
@@ -167,7 +169,9 @@ def build_report(design: Design, plots: bool = True) -> dict:
 def _coupled_documents(design: Design) -> dict:
     analysis, units = design.analysis, design.spec.units
     if analysis is None:
-        return {"coupled_stability": None, "margins": None}
+        coupling = design.rate_coupling
+        document = rate_coupling_document(coupling, units) if coupling is not None else None
+        return {"coupled_stability": document, "margins": None}
     hinf, base = analysis.safety, analysis.baseline_safety
     return {
         "coupled_stability": {
@@ -322,6 +326,8 @@ def _safety_lines(report: dict, units: Units) -> list[str]:
         return []
     lines = ["## Safe to touch?", ""]
     name = _delivered(report)
+    if coupled.get("time_domain") == "sampled":
+        return [*lines, *rate_coupling_markdown(coupled, units, name)]
     lines += coupled_markdown(coupled, coupled["baseline"], units, name)
     lines += margins_markdown(margins["hinf"], margins["baseline"], name)
     if "coupled.png" in report["plots"]:

@@ -48,7 +48,7 @@ def discrete_controller(design: Design) -> dict:
         "stable": syn.controller.is_stable(),
         "spectral_radius": syn.controller.spectral_radius(),
         "encoder_noise": encoder_noise(design),
-        "not_analyzed": "passivity, coupled stability, margins, reduction, saturation and "
+        "not_analyzed": "passivity, margins, reduction, saturation and "
         "uncertainty assume a continuous controller: not run for design: sampled",
     }
 

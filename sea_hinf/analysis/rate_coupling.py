@@ -1,0 +1,159 @@
+"""Coupled stability at the loop rate: the controller that runs, against the environments.
+
+A robot runs the discrete controller, one or more samples late. Here the SEA and each
+passive environment ``m s^2 + b s + k`` at the link are sampled together with a zero-order
+hold (exactly: the environment is continuous, only the force is held), the discrete
+controller closes the loop with its computation delay
+(:func:`sea_hinf.sampled_plant.sampled_loop_matrices`), and the loop is stable when the
+spectral radius is below 1. The environment enters the sampled transition through a matrix
+exponential, not as a rank-one term, so the continuous route's exact crossings do not carry
+over: the class is sampled, every (mass, damping) line of the class's grid on a log grid of
+stiffnesses with 0 and the class's ends, and each line's first unstable stiffness is then
+refined, so that the report gives the stiffest wall found per line. A verdict "stable" is
+a sampled one, and the report says so.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import linalg
+
+from sea_hinf.analysis.coupled import Environment, EnvironmentClass
+from sea_hinf.lti import Lti
+from sea_hinf.plant import CONTROL, build_physical_loop_plant
+from sea_hinf.sampled_plant import SampledSea, sampled_loop_matrices
+from sea_hinf.spec import Spec
+from sea_hinf.spec_fields import STATE_NAMES
+
+STIFFNESS_POINTS = 24
+"""Log-spaced stiffnesses per line (plus 0 and the class's ends): a factor 1.8 apart over
+six decades. Each point costs a matrix exponential (about 0.2 ms)."""
+REFINEMENTS, REFINE_POINTS = 2, 12
+"""Rounds and points of the refinement of each line's first unstable interval (a factor
+1.8 of the grid, refined to about 0.4 %)."""
+METHOD = (
+    "the SEA and each environment ZOH-sampled together, the discrete controller with its "
+    "computation delay, stable when the spectral radius is below 1; sampled on the class's "
+    "(mass, damping) grid and a log stiffness grid, each line's first unstable stiffness "
+    "refined"
+)
+
+
+@dataclass(frozen=True)
+class RateCoupling:
+    """The discrete loop against an environment class, at one rate and delay.
+
+    Attributes
+    ----------
+    stable
+        True when every sampled environment gives a spectral radius below 1.
+    rate_hz, delay
+        The loop rate and the computation delay in samples.
+    environments, unstable
+        How many environments were sampled, and how many of them were unstable.
+    worst, radius
+        The environment of the largest spectral radius found, and that radius.
+    walls
+        Per (mass, damping) line: ``(mass, damping, stiffest stable wall)`` (``inf`` when no
+        stiffness of the class destabilizes it, ``0`` when the line is unstable at 0).
+    method
+        How the verdict was reached.
+    """
+
+    stable: bool
+    rate_hz: float
+    delay: int
+    environments: int
+    unstable: int
+    worst: Environment
+    radius: float
+    walls: tuple[tuple[float, float, float], ...]
+    method: str = METHOD
+
+
+def assess_rate_coupling(
+    spec: Spec, controller: Lti, sample_time: float, delay: int, environment: EnvironmentClass
+) -> RateCoupling:
+    """Decide whether the discrete ``controller`` stays stable against the class at its rate.
+
+    Parameters
+    ----------
+    controller
+        ``u[k] = C x[k] + D y[k]``, ``x[k+1] = A x[k] + B y[k]`` on the spec's measurements
+        (``y_<sensor>``), run every ``sample_time`` s, ``u[k]`` applied ``delay`` samples late.
+    """
+    plant = build_physical_loop_plant(spec)
+    columns = [plant.inputs.index(CONTROL), plant.inputs.index("F_ext")]
+    Cy = plant.C[[plant.outputs.index(name) for name in controller.inputs]]
+    link_mass = spec.sea.link_mass
+    q, v = STATE_NAMES.index("link_position"), STATE_NAMES.index("link_velocity")
+
+    def radius(mass: float, damping: float, stiffness: np.ndarray) -> np.ndarray:
+        """Spectral radii of the loop with one mass and damping, for each stiffness."""
+        stiffness = np.atleast_1d(np.asarray(stiffness, dtype=float))
+        A = np.repeat(plant.A[None], len(stiffness), axis=0)
+        B = plant.B[:, columns].copy()
+        share = link_mass / (link_mass + mass)  # the link's equation over its new mass
+        A[:, v] *= share
+        B[v] *= share
+        A[:, v, q] -= stiffness / (link_mass + mass)
+        A[:, v, v] -= damping / (link_mass + mass)
+        n, m = A.shape[-1], B.shape[1]
+        block = np.zeros((len(stiffness), n + m, n + m))  # one batched ZOH for the line
+        block[:, :n, :n], block[:, :n, n:] = A * sample_time, B * sample_time
+        flow = linalg.expm(block)
+        sea = SampledSea(flow[:, :n, :n], flow[:, :n, n:], Cy, sample_time, delay)
+        loops = sampled_loop_matrices(sea, controller)[0]
+        return np.max(np.abs(np.linalg.eigvals(loops)), axis=1)
+
+    k_low, k_high = environment.stiffness
+    low = max(k_high * 1e-6, 1.0) if k_low == 0 else k_low
+    grid = np.unique(np.concatenate([[k_low, k_high], np.geomspace(low, k_high, STIFFNESS_POINTS)]))
+    count = unstable = 0
+    worst, largest = Environment(0.0, 0.0, 0.0), -math.inf
+    walls = []
+    for mass, damping in itertools.product(environment.masses(), environment.dampings()):
+        radii = radius(mass, damping, grid)
+        count += len(grid)
+        unstable += int(np.sum(radii >= 1.0))
+        best = int(np.argmax(radii))
+        if radii[best] > largest:
+            largest, worst = float(radii[best]), Environment(float(mass), float(damping),
+                                                             float(grid[best]))  # fmt: skip
+        walls.append((float(mass), float(damping), _wall(radius, mass, damping, grid, radii)))
+    return RateCoupling(
+        stable=unstable == 0,
+        rate_hz=1.0 / sample_time,
+        delay=delay,
+        environments=count,
+        unstable=unstable,
+        worst=worst,
+        radius=largest,
+        walls=tuple(walls),
+    )
+
+
+def _wall(radius, mass: float, damping: float, grid: np.ndarray, radii: np.ndarray) -> float:
+    """The stiffest stable wall of a line: its first unstable interval refined in
+    :data:`REFINEMENTS` rounds of :data:`REFINE_POINTS` stiffnesses (one batch each)."""
+    bad = np.flatnonzero(radii >= 1.0)
+    if not bad.size:
+        return math.inf
+    first = int(bad[0])
+    if first == 0:
+        return 0.0
+    good, poor = float(grid[first - 1]), float(grid[first])
+    for _ in range(REFINEMENTS):
+        inner = (np.geomspace(good, poor, REFINE_POINTS + 2) if good > 0
+                 else np.linspace(good, poor, REFINE_POINTS + 2))[1:-1]  # fmt: skip
+        unstable = np.flatnonzero(radius(mass, damping, inner) >= 1.0)
+        if unstable.size:
+            poor = float(inner[unstable[0]])
+            good = float(inner[unstable[0] - 1]) if unstable[0] else good
+        else:
+            good = float(inner[-1])
+    return good

@@ -1,0 +1,85 @@
+"""Coupled stability at the loop rate, against loops sampled and closed by hand."""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+import pytest
+from scipy import linalg
+
+from sea_hinf.analysis.coupled import EnvironmentClass
+from sea_hinf.analysis.rate_coupling import assess_rate_coupling
+from sea_hinf.pipeline import design
+from tests.conftest import spec_with
+
+SAMPLED = {"control_rate_hz": 1000, "design": "sampled", "computation_delay": 1}
+
+
+@cache
+def sampled_design(k_des: int, rate: float = 1000.0):
+    return design(spec_with(k_des, implementation={**SAMPLED, "control_rate_hz": rate}))
+
+
+def oracle_radius(spec, controller, T: float, mass: float, damping: float, k: float) -> float:
+    """The SEA with the environment written out, sampled with scipy's expm, one sample of
+    delay and the controller closed by hand: the spectral radius."""
+    a = spec.actuator
+    ml, mm, ks = a.link_mass + mass, a.motor_mass, a.spring_stiffness
+    A = np.array([[0, 1, 0, 0], [-ks / mm, -a.motor_damping / mm, ks / mm, 0], [0, 0, 0, 1],
+                  [ks / ml, 0, -(ks + k) / ml, -(a.link_damping + damping) / ml]])  # fmt: skip
+    B = np.array([[0.0], [1 / mm], [0.0], [0.0]])
+    block = np.zeros((5, 5))
+    block[:4, :4], block[:4, 4:] = A * T, B * T
+    flow = linalg.expm(block)
+    Phi, Gu = flow[:4, :4], flow[:4, 4]
+    Cy = np.array([[1.0, 0, 0, 0], [0, 0, 1.0, 0]])  # motor and link position
+    K = controller
+    n, nk = 4, K.order
+    M = np.zeros((n + 1 + nk, n + 1 + nk))
+    M[:n, :n], M[:n, n] = Phi, Gu  # the force of the previous sample is applied
+    M[n, :n], M[n, n + 1 :] = (K.D @ Cy)[0], K.C[0]
+    M[n + 1 :, :n], M[n + 1 :, n + 1 :] = K.B @ Cy, K.A
+    return float(np.max(np.abs(np.linalg.eigvals(M))))
+
+
+@pytest.mark.parametrize("k_des", [3000, 4500])
+def test_the_sampled_designs_are_unsafe_against_a_stiff_light_wall(k_des):
+    """Issue 29: at 1 kHz with one sample of delay, the sampled designs are unstable
+    against a light undamped wall (the worst near 1.6e5 N/m, radius 1.083 and 1.109)."""
+    d = sampled_design(k_des)
+    K, T = d.synthesis.controller, d.synthesis.sample_time
+    result = assess_rate_coupling(d.spec, K, T, 1, EnvironmentClass())
+    assert not result.stable and result.unstable > 0
+    worst = result.worst
+    radius = oracle_radius(d.spec, K, T, worst.mass, worst.damping, worst.stiffness)
+    assert radius == pytest.approx(result.radius, rel=1e-9) and radius > 1.05
+    # the stiffest wall of the light undamped line: stable just below it, not just above
+    mass, damping, wall = result.walls[0]
+    assert (mass, damping) == (0.0, 0.0) and 0 < wall < 1e6
+    assert oracle_radius(d.spec, K, T, 0.0, 0.0, 0.99 * wall) < 1.0
+    assert oracle_radius(d.spec, K, T, 0.0, 0.0, 1.01 * wall) >= 1.0
+
+
+def test_the_verdict_agrees_with_a_grid_of_loops_closed_by_hand():
+    """The issue's grid (6 masses, 4 dampings, 0 and 61 stiffnesses up to 1e6 N/m) against
+    the verdict: every unstable grid environment lies in the class, so the verdict is
+    'unstable' exactly when the hand-closed grid finds one (for the sampled k_des 300 N/m
+    design, which at 1 kHz survives more than the stiffer ones)."""
+    d = sampled_design(300)
+    K, T = d.synthesis.controller, d.synthesis.sample_time
+    result = assess_rate_coupling(d.spec, K, T, 1, EnvironmentClass())
+    grid = [(m, b, k) for m in (0, 0.1, 0.5, 1, 5, 20) for b in (0, 1, 10, 100)
+            for k in (0.0, *np.geomspace(1, 1e6, 61))]  # fmt: skip
+    unstable = [env for env in grid if oracle_radius(d.spec, K, T, *env) >= 1.0]
+    assert result.stable == (not unstable)
+    if unstable:
+        assert result.unstable > 0
+
+
+def test_a_sampled_design_with_coupled_stable_misses_it_and_says_where():
+    """coupled_stable was refused with design: sampled; now it is checked at the rate."""
+    spec = spec_with(3000, implementation=SAMPLED, requirements={"coupled_stable": True})
+    result = design(spec)
+    (check,) = [c for c in result.checks if c.name == "coupled_stable"]
+    assert not check.passed and "at 1000 Hz, 1 sample(s) of delay" in check.detail
