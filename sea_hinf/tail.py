@@ -39,7 +39,8 @@ def error_after_run(
     The loop and the model run on from their states at the end of the run (``ends``), as
     one system, under the step of ``amplitude``: the error's
     deviation from its final value ``c (x - x_inf)`` on steps that double every
-    ``TAIL_STEPS`` steps (from the run's own sample step), until ``TAIL_HORIZON`` time
+    ``TAIL_STEPS`` steps (from the run's own sample step; each length's transition is its
+    own matrix exponential), until ``TAIL_HORIZON`` time
     constants of the slowest mode have passed. Sampled, not bounded between points: the
     steps are short against the modes that are still there when they are taken.
     """
@@ -49,16 +50,22 @@ def error_after_run(
     x = np.concatenate(ends) + np.linalg.solve(A, b)
     slowest = 1.0 / float(np.min(-np.linalg.eigvals(A).real))
     horizon = TAIL_HORIZON * slowest
-    phi = linalg.expm(A * sample_time)
     largest = max(abs(final_error), abs(final_error + c @ x))  # the limit is approached too
     elapsed, step = 0.0, sample_time
-    while elapsed < horizon:
-        for _ in range(TAIL_STEPS):
-            x = phi @ x
-            largest = max(largest, abs(final_error + c @ x))
-        elapsed += TAIL_STEPS * step
-        phi, step = phi @ phi, 2.0 * step
-    return float(largest), slowest
+    with np.errstate(over="ignore", invalid="ignore"):
+        while elapsed < horizon and np.isfinite(largest):
+            # each step length's transition afresh: squaring the last one overflowed on a
+            # loop with modes 1e7 times apart (gear_ratio 1e-6)
+            phi = linalg.expm(A * step)
+            for _ in range(TAIL_STEPS):
+                x = phi @ x
+                value = abs(final_error + c @ x)
+                if not value <= largest:  # larger, or NaN after an overflow
+                    largest = value
+            elapsed += TAIL_STEPS * step
+            step *= 2.0
+    # a transient that overflows double precision (a nearly defective loop) is no bound: inf
+    return float(largest) if np.isfinite(largest) else np.inf, slowest
 
 
 def tail_settles(

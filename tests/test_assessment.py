@@ -108,7 +108,7 @@ DEPLOYMENT_FAILURES = [
         4500,
         {"control_rate_hz": 1000, "computation_delay": 1, "c_header": True},
         "the sampled closed loop at 1000 Hz (tustin, 1 sample of delay) is unstable: spectral "
-        "radius 1.0125",
+        "radius 1.01",  # 1.0125 here, 1.0124 on OpenBLAS's Prescott kernels
     ),
 ]  # fmt: skip
 

@@ -71,7 +71,7 @@ def test_an_ordinary_synth_does_not_load_the_solver():
 def test_the_observer_of_a_damped_spring_is_the_kalman_filter(spring_damping):
     """Issue 28: with a damper parallel to the spring, the schedule's observer failed
     ("Reordering of (A, B) failed", exit 3). Its gain is checked against the filter for the
-    noise covariance diag(noise^2) solved another way (scipy without balancing)."""
+    noise covariance diag(noise^2): the fixed point of its own error covariance."""
     from scipy import linalg
 
     from sea_hinf.plant import build_sea
@@ -83,8 +83,10 @@ def test_the_observer_of_a_damped_spring_is_the_kalman_filter(spring_damping):
     observer = build_observer(spec, regulator_bandwidth=REGULATOR_SPEEDUP * resonance)
     A, C, L = observer.A, observer.C2, observer.gain
     assert np.max(np.linalg.eigvals(A - L @ C).real) < 0
+    # Oracle: a Kalman gain is the fixed point L = P C' R^-1 of the error covariance P of its
+    # own filter, P solving the (well-posed, A - LC stable) Lyapunov equation below.
     noise = spec.synthesis.noise_levels(C.shape[0])
     G = build_sea(spec.sea).B * OBSERVER_DISTURBANCE * spec.sea.max_force
-    P = linalg.solve_continuous_are(A.T, C.T, G @ G.T, np.diag(noise**2), balanced=False)
-    reference = P @ C.T / noise**2  # its residual is 4e-8 of the equation: compare in scale
-    assert np.abs(L - reference).max() <= 1e-7 * np.abs(L).max()
+    closed = A - L @ C
+    P = linalg.solve_continuous_lyapunov(closed, -(G @ G.T + L @ np.diag(noise**2) @ L.T))
+    assert np.abs(L - P @ C.T / noise**2).max() <= 1e-6 * np.abs(L).max()

@@ -108,7 +108,10 @@ def _stabilizing(A: np.ndarray, R: np.ndarray, Q: np.ndarray) -> tuple[np.ndarra
     """
     n = A.shape[0]
     H = np.block([[A, -R], [-Q, -A.T]])
-    T, U, stable = linalg.schur(H, sort="lhp")
+    try:
+        T, U, stable = linalg.schur(H, sort="lhp")
+    except (np.linalg.LinAlgError, ValueError) as exc:  # LAPACK could not order it
+        return None, f"the Hamiltonian's ordered Schur form failed ({exc})"
     if stable != n:
         return None, f"{stable} of {2 * n} Hamiltonian eigenvalues are stable, not {n}"
     eigenvalues = np.linalg.eigvals(T)
@@ -117,7 +120,10 @@ def _stabilizing(A: np.ndarray, R: np.ndarray, Q: np.ndarray) -> tuple[np.ndarra
     U11, U21 = U[:n, :n], U[n:, :n]
     if np.linalg.cond(U11) > CONDITION:
         return None, "the stable subspace is not a graph (ill-conditioned basis)"
-    X = linalg.solve(U11.T, U21.T).T
+    try:
+        X = linalg.solve(U11.T, U21.T).T
+    except (np.linalg.LinAlgError, ValueError):
+        return None, "the stable subspace is not a graph (singular basis)"
     X = (X + X.T) / 2.0
     residual = A.T @ X + X @ A - X @ R @ X + Q
     size = (np.linalg.norm(A) * np.linalg.norm(X) * 2 + np.linalg.norm(X) ** 2
