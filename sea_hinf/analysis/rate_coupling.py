@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -137,7 +138,13 @@ def assess_rate_coupling(
     )
 
 
-def _wall(radius, mass: float, damping: float, grid: np.ndarray, radii: np.ndarray) -> float:
+def _wall(
+    radius: Callable[[float, float, np.ndarray], np.ndarray],
+    mass: float,
+    damping: float,
+    grid: np.ndarray,
+    radii: np.ndarray,
+) -> float:
     """The stiffest stable wall of a line: its first unstable interval refined in
     :data:`REFINEMENTS` rounds of :data:`REFINE_POINTS` stiffnesses (one batch each)."""
     bad = np.flatnonzero(radii >= 1.0)
