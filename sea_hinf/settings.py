@@ -183,7 +183,8 @@ class Requirements(StrictModel):
     coupled_stable: bool = Field(
         False,
         description="Require stability against every passive environment of the spec's "
-        "environment class (checked exactly in stiffness, on a grid of masses and dampings).",
+        "environment class (the whole class by a frequency sweep; with design: sampled, at "
+        "the loop rate with its delay, on a sampled grid of the class).",
     )
     min_gain_margin: NonNegative | None = Field(
         None,

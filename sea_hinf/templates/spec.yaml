@@ -74,6 +74,9 @@ environment:                 # passive environments m s^2 + b s + k the report c
 #   max_peak_force: 22       # N (default: actuator.max_force, always checked)
 #   passive: true            # rendered admittance F_ext -> link velocity positive real
 #   coupled_stable: true     # stable against every environment of the class above
+#   min_gain_margin: 6       # dB, the loop broken at the motor force
+#   min_phase_margin: 45     # degrees
+#   min_delay_margin: 0.003  # s: the loop delay it must survive
 #   min_sample_rate: 20000   # Hz: the loop sampled at this rate must stay stable
 
 # implementation:            # how the controller will run on hardware
