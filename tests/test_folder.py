@@ -304,7 +304,7 @@ def _killed_amid_the_moves(target: str, moves: int) -> None:
     """A child that rewrites ``target`` and dies like kill -9 after ``moves`` moves."""
     from sea_hinf.outputs import folder
 
-    real, count = folder._move, [0]
+    real, count = folder.move, [0]
 
     def move(source, destination, journal):
         if count[0] == moves:
@@ -312,7 +312,7 @@ def _killed_amid_the_moves(target: str, moves: int) -> None:
         count[0] += 1
         real(source, destination, journal)
 
-    folder._move = move
+    folder.move = move
     write_folder_atomically(Path(target), fill_with({f"f{i}.txt": "new" for i in range(20)}),
                             "design")  # fmt: skip
 

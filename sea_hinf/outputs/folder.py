@@ -41,13 +41,10 @@ from pathlib import Path
 from typing import TypeVar
 
 from sea_hinf.errors import OutputError
+from sea_hinf.outputs.journal import JOURNAL, Journal, do, move, replay, undo
 from sea_hinf.version import __version__
 
 MARKER = ".seahinf.json"
-JOURNAL = "journal"
-"""A staging folder's log of its moves, one JSON line each, written before the move."""
-COMMITTED = ["committed"]
-"""The journal's last line once every move of a commit is done."""
 KINDS = ("design", "comparison", "sweep", "batch", "schedule")
 TEMPORARY = "temporary"
 """The kind of a staging folder's marker, which also carries ``pid`` and ``host``."""
@@ -290,7 +287,7 @@ def _commit(target: Path, new: Path, old: Path, kind: str, merge: bool) -> None:
             journal.close(committed=True)
         except BaseException:
             journal.close(committed=False)
-            _undo(journal.steps)
+            undo(journal.steps)
             raise
 
 
@@ -328,7 +325,7 @@ def _evict(
             continue
         if _is_temporary(entry):
             if _is_stale(entry):
-                _move(entry, trash / entry.name, journal)
+                move(entry, trash / entry.name, journal)
         elif _is_abandoned(entry):  # best effort: a finishing writer may be removing it
             with contextlib.suppress(OSError):
                 entry.rmdir()
@@ -337,16 +334,16 @@ def _evict(
         elif _is_marked_folder(entry):
             if not owned and entry.name not in listed and entry.name not in replacing:
                 continue
-            _do(journal, "mkdir", trash / entry.name)
+            do(journal, "mkdir", trash / entry.name)
             _evict(entry, trash / entry.name, journal, leftovers, None)
             if any(entry.iterdir()):
                 leftovers.add(entry)
             else:
-                _do(journal, "rmdir", entry)
+                do(journal, "rmdir", entry)
         elif entry.name in listed and not entry.is_dir():
-            _move(entry, trash / entry.name, journal)
+            move(entry, trash / entry.name, journal)
     if read_marker(folder) is not None:
-        _move(folder / MARKER, trash / MARKER, journal)
+        move(folder / MARKER, trash / MARKER, journal)
 
 
 def _install(new: Path, folder: Path, journal: Journal, leftovers: set[Path]) -> None:
@@ -354,75 +351,21 @@ def _install(new: Path, folder: Path, journal: Journal, leftovers: set[Path]) ->
     for entry in sorted(new.iterdir(), key=lambda p: (p.name != MARKER, p.name)):
         place = folder / entry.name
         if not (place.exists() or place.is_symlink()):
-            _move(entry, place, journal)
+            move(entry, place, journal)
         elif place in leftovers and entry.is_dir():
             _install(entry, place, journal, leftovers)
         else:
             raise _in_the_way(place)
 
 
-class Journal:
-    """A commit's steps, in memory (to undo them on an error) and on disk (for kill -9).
-
-    Each step is written and flushed to ``path`` before it is taken; :meth:`close` writes
-    :data:`COMMITTED` when the last one is done.
-    """
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        self.steps: list[tuple[str, Path, Path]] = []
-        self._file = path.open("a", encoding="utf-8")
-
-    def take(self, action: str, source: Path, destination: Path) -> None:
-        """Log a step before it is taken, then keep it for :func:`_undo`."""
-        self._file.write(json.dumps([action, str(source), str(destination)]) + "\n")
-        self._file.flush()
-        os.fsync(self._file.fileno())
-        self.steps.append((action, source, destination))
-
-    def close(self, committed: bool) -> None:
-        """Close the log, with :data:`COMMITTED` as its last line when every step is done."""
-        if committed:
-            self._file.write(json.dumps(COMMITTED) + "\n")
-        self._file.close()
-
-
-def _move(source: Path, destination: Path, journal: Journal) -> None:
-    journal.take("move", source, destination)
-    source.rename(destination)
-
-
-def _do(journal: Journal, action: str, path: Path) -> None:
-    journal.take(action, path, path)
-    path.mkdir() if action == "mkdir" else path.rmdir()
-
-
 def _recover_stale(target: Path) -> None:
-    """Replay backwards the journal of every stale staging folder in ``target``.
-
-    A run killed amid its moves (kill -9) left the previous files in its staging folder's
-    ``old``; they go back where they were, and what it had installed goes back into its
-    ``new``, unless its journal ends with :data:`COMMITTED` (the commit was complete). The
-    staging folder itself is then removed by :func:`_evict` as before.
-    """
+    """Replay backwards the journal of every stale staging folder in ``target``
+    (:func:`sea_hinf.outputs.journal.replay`): a run killed amid its moves (kill -9) left
+    the previous files in its staging folder; they go back where they were, and the
+    staging folder itself is then removed by :func:`_evict` as before."""
     for entry in sorted(target.iterdir()):
-        if not (_is_temporary(entry) and _is_stale(entry)):
-            continue
-        try:
-            lines = (entry / JOURNAL).read_text(encoding="utf-8").splitlines()
-        except OSError:
-            continue  # no journal: no move was begun
-        steps = []
-        for line in lines:
-            try:
-                step = json.loads(line)
-            except ValueError:
-                break  # a line cut short by the kill: its step was not taken
-            if step == COMMITTED:
-                steps = []
-                break
-            steps.append((step[0], Path(step[1]), Path(step[2])))
-        _undo(steps)
+        if _is_temporary(entry) and _is_stale(entry):
+            replay(entry)
 
 
 def _is_abandoned(path: Path) -> bool:
@@ -442,24 +385,3 @@ def _is_abandoned(path: Path) -> bool:
         )
     except OSError:
         return False
-
-
-def _undo(steps: list[tuple[str, Path, Path]]) -> None:
-    """Reverse the steps, newest first (best effort: a failed step is skipped).
-
-    A move goes back only while its destination exists and its source does not, so that
-    replaying a journal a second time (a recovery killed in turn) moves nothing twice.
-    """
-    for action, source, destination in reversed(steps):
-        with contextlib.suppress(OSError):
-            if action == "move":
-                if _exists(destination) and not _exists(source):
-                    destination.rename(source)
-            elif action == "mkdir":
-                source.rmdir()
-            else:
-                source.mkdir()
-
-
-def _exists(path: Path) -> bool:
-    return path.exists() or path.is_symlink()

@@ -33,6 +33,9 @@ from sea_hinf.synthesis.norms import balance_states
 MARGIN = 1e-6
 """Share by which a condition must fail to certify (``rho(XY) >= gamma^2 (1 + MARGIN)``, an
 eigenvalue of X below ``-MARGIN`` times its largest)."""
+CERTIFIED_TRIES = 12
+"""Failed gammas, from the largest down, tested for the lower end (each test is two ordered
+Schur forms of the plant's size: a fraction of a ms)."""
 RESIDUAL = 1e-8
 """Largest relative Riccati residual of a solution used as evidence."""
 CONDITION = 1e12
@@ -131,3 +134,29 @@ def _stabilizing(A: np.ndarray, R: np.ndarray, Q: np.ndarray) -> tuple[np.ndarra
     if np.linalg.norm(residual) > RESIDUAL * size:
         return None, "the Riccati residual is above rounding"
     return X, ""
+
+
+def certify_lower(plant: GeneralizedPlant, failed: list[float], routine: str) -> tuple[float, str]:
+    """The largest of the ``failed`` gammas certified infeasible, and what it rests on.
+
+    Tried from the largest down, at most :data:`CERTIFIED_TRIES`; 0 when none is certified
+    (a refusal of ``routine`` alone is no certificate), with the reason.
+    """
+    feasible, reasons = 0, []
+    for gamma in sorted(set(failed), reverse=True)[:CERTIFIED_TRIES]:
+        verdict = check_gamma(plant, gamma)
+        if verdict.status == "infeasible":
+            note = (
+                f"; {feasible} failed gamma(s) above it feasible by the same conditions "
+                "(numerical failures of the solver)"
+                if feasible
+                else ""
+            )
+            return gamma, f"Riccati conditions at gamma={gamma:.6g}: {verdict.reason}{note}"
+        feasible += verdict.status == "feasible"
+        reasons.append(verdict.reason)
+    why = reasons[0] if reasons else "no gamma below the upper end failed"
+    return 0.0, (
+        f"no gamma certified infeasible by the Riccati conditions ({len(reasons)} tried; "
+        f"the largest: {why}); {routine} refusals are no certificate"
+    )

@@ -18,7 +18,7 @@ from sea_hinf.plant import GeneralizedPlant
 from sea_hinf.settings import Synthesis
 from sea_hinf.spec_fields import STATE_NAMES
 from sea_hinf.synthesis.assumptions import check_assumptions
-from sea_hinf.synthesis.certificate import check_gamma
+from sea_hinf.synthesis.certificate import certify_lower
 from sea_hinf.synthesis.norms import balance_states, hinf_norm
 from sea_hinf.synthesis.records import Attempt, Candidate, CrossCheck, SynthesisResult, Verdict
 from sea_hinf.synthesis.sb10fd import call_sb10fd
@@ -31,9 +31,6 @@ STEP = 4.0
 
 CROSS_CHECK_NOISE = 10.0
 """Noise factor of the problem whose controller tests the lower bound (:class:`CrossCheck`)."""
-CERTIFIED_TRIES = 12
-"""Failed gammas, from the largest down, tested with the Riccati conditions for the lower
-end (each test is two ordered Schur forms of the plant's size: a fraction of a ms)."""
 
 _SB10FD_INFO = {
     1: "[A - jwI, B2; C1, D12] loses column rank on the imaginary axis (A3)",
@@ -349,32 +346,10 @@ class _Search:
         return candidate
 
     def certified_lower(self) -> tuple[float, str]:
-        """The bracket's lower end and what it rests on: a gamma the search failed at that
-        the Riccati conditions certify infeasible (:mod:`sea_hinf.synthesis.certificate`).
-
-        The failed gammas below ``upper`` are tried from the largest down, at most
-        :data:`CERTIFIED_TRIES` of them. A refusal alone is no certificate: 0 when none is
-        certified, and the report says why.
-        """
-        failed = sorted({g for g in self.probes if g < self.upper}, reverse=True)
-        feasible, reasons = 0, []
-        for gamma in failed[:CERTIFIED_TRIES]:
-            verdict = check_gamma(self.plant, gamma)
-            if verdict.status == "infeasible":
-                note = (
-                    f"; {feasible} failed gamma(s) above it feasible by the same conditions "
-                    "(numerical failures of the solver)"
-                    if feasible
-                    else ""
-                )
-                return gamma, f"Riccati conditions at gamma={gamma:.6g}: {verdict.reason}{note}"
-            feasible += verdict.status == "feasible"
-            reasons.append(verdict.reason)
-        why = reasons[0] if reasons else "no gamma below the upper end failed"
-        return 0.0, (
-            f"no gamma certified infeasible by the Riccati conditions ({len(reasons)} tried; "
-            f"the largest: {why}); {self.routine} refusals are no certificate"
-        )
+        """The bracket's lower end and what it rests on: the largest failed gamma below
+        ``upper`` that the Riccati conditions certify (:func:`certify_lower`)."""
+        failed = [g for g in self.probes if g < self.upper]
+        return certify_lower(self.plant, failed, self.routine)
 
     def lower_evidence(self) -> str:
         """Say what ``lower`` rests on, and which refusals were discarded."""
