@@ -237,3 +237,18 @@ def test_every_argument_of_the_header_is_guarded(tmp_path):
     done = subprocess.run([str(exe)], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["1"] * 11
+
+
+def test_a_step_cut_at_the_sample_cap_says_so(tmp_path, monkeypatch):
+    """Issue 28: the schedule's step is capped (memory); schedule.md says when it cut one."""
+    from sea_hinf import pipeline
+
+    monkeypatch.setattr(pipeline, "MAX_STEPS", 500)  # 50 ms of the 0.3 s at 10 kHz
+    out = tmp_path / "sched"
+    result = CliRunner().invoke(app, ["schedule", str(SPECS / "paper-k3000.yaml"),
+                                      "--stiffness", "300:3000:2", "--out", str(out)])  # fmt: skip
+    assert result.exit_code in (0, 1), result.output
+    assert (
+        "simulated 0.05 s of the spec's 0.3 s: cut at the sample cap"
+        in (out / "schedule.md").read_text()
+    )

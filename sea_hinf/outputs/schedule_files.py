@@ -142,7 +142,9 @@ def _requirement_lines(result: ScheduleDesign, unit: str) -> list[str]:
         "## Requirements, on the loop that runs",
         "",
         "Every member and every midpoint between neighbours (the output map interpolated as "
-        "schedule.h does), in the sampled loop with its delay, under the force step:",
+        "schedule.h does), in the sampled loop with its delay, under the force step"
+        + _cut_note(result)
+        + ":",
         "",
         f"| {parameter} ({unit}) | where | max tracking error | peak {units.force_word} |",
         "|---|---|---|---|",
@@ -162,6 +164,15 @@ def _requirement_lines(result: ScheduleDesign, unit: str) -> list[str]:
         ),
     ]
     return lines
+
+
+def _cut_note(result: ScheduleDesign) -> str:
+    """`` (simulated X s of the spec's Y s)`` when the step was cut at the sample cap."""
+    simulated = len(result.ramp.time) * result.sampled.sample_time
+    asked = result.schedule.spec.simulation.duration
+    if simulated >= asked * (1 - 1e-9) - result.sampled.sample_time:
+        return ""
+    return f" (simulated {simulated:.4g} s of the spec's {asked:g} s: cut at the sample cap)"
 
 
 def _relative(value: float, reference: float) -> str:
