@@ -48,7 +48,8 @@ from sea_hinf.analysis.passivity import (
     driving_point_admittance,
 )
 from sea_hinf.analysis.safety import environment_class
-from sea_hinf.analysis.uncertainty import BoxSafety, assess_box_safety
+from sea_hinf.analysis.uncertainty import BoxSafety, assess_box_safety, box_tolerances
+from sea_hinf.box_stability import BoxRows
 from sea_hinf.errors import InfeasibleError
 from sea_hinf.loop import Evaluation, evaluate_controller
 from sea_hinf.lti import Lti
@@ -79,7 +80,7 @@ undamped walls that grow at 4e-5 1/s (k_des 300 N/m); the exact tests, not the m
 certify the result."""
 RESONANCE_FACTOR = 3.0
 """Coupled mode: passivity is asked up to this factor times ``sqrt(k_max / m_L)``."""
-MAX_ROUNDS = 10
+MAX_ROUNDS = 15
 DISTURBANCES = (1e-3, 1e-2)
 """Observer disturbances tried in turn, as shares of ``max_force``: a slow observer (small
 share) gives innovations of the size of the signals, hence moderate coefficients (2e13 with
@@ -99,7 +100,6 @@ CUT_FLOOR, CUT_CEILING = 1e-4, 1e8
 CUT_POINTS_PER_DECADE = 60
 """Density of the scan of each negative band for its dips."""
 CUT_NEIGHBOURS = (0.99, 1.0, 1.01)
-"""Each dip found is added with these multiples of its frequency."""
 DIP_SCAN = (1e-2, 1e7, 4001)
 """The dense sample of ``Re Y`` each round: lowest, highest rad/s and points (444 a decade)."""
 
@@ -264,7 +264,8 @@ def _design_with(
     sensors = tuple(sensed.weights.sense_names())
     observer = build_observer(sensed, disturbance=disturbance)
     basis = build_basis(observer, poles) + tuple(youla_parameter(observer, k) for k in seeds)
-    problem = Problem.build(sensed, observer, basis, objective, margin, mode == "coupled")
+    problem = Problem.build(sensed, observer, basis, objective, margin, mode == "coupled",
+                            box_tolerances(sensed))  # fmt: skip
     environment = environment_class(sensed.environment)
     omega = np.geomspace(*grid[:2], int(grid[2]))
     limit = np.inf
@@ -273,8 +274,8 @@ def _design_with(
         limit = RESONANCE_FACTOR * np.sqrt(max(stiffest, 1.0))
     passive = omega[omega <= limit]
     solver_time = 0.0
-    rounds = 0
-    while rounds < max_rounds:
+    rounds = box_rounds = 0
+    while rounds - box_rounds < max_rounds:
         rounds += 1
         coefficients, seconds = problem.solve(omega, passive)
         solver_time += seconds
@@ -285,6 +286,12 @@ def _design_with(
         peak = evaluation.metrics.peak_force
         if objective == "step" and peak > (1.0 + FORCE_TOLERANCE) * sensed.sea.max_force:
             problem.cut_force(coefficients, peak)
+            continue
+        unstable = problem.box.unstable(controller) if problem.box else []
+        if unstable:  # unstable on an actuator of the box: the rows' broken frequencies join
+            box_rounds += 1
+            if box_rounds > max_rounds or not problem.box.cut(controller, unstable):
+                raise InfeasibleError(_box_failure(problem.box, unstable), "")
             continue
         dips = _sampled_dips(evaluation.loop) if mode == "passive" else np.zeros(0)
         if dips.size:  # a dense sample first: cheaper, and it catches what the exact test missed
@@ -322,6 +329,12 @@ def _design_with(
         grid_points=len(passive),
         disturbance=disturbance,
     )
+
+
+def _box_failure(box: BoxRows, unstable: list[int]) -> str:
+    """Why the design is not stable over the box: the first actuator it fails on."""
+    factors = ", ".join(f"{n} x{f:.3g}" for n, f in box.factors[unstable[0]].items())
+    return f"unstable on {len(unstable)} actuators of the box ({factors}, ...)"
 
 
 def _reseeded(design: PassiveDesign, arguments: tuple, baseline: tuple[Lti, ...]) -> PassiveDesign:

@@ -18,6 +18,7 @@ import numpy as np
 from scipy import linalg
 
 from sea_hinf.baseline import build_baseline, compute_gains
+from sea_hinf.box_stability import BoxRows
 from sea_hinf.errors import BaselineUnavailableError, InfeasibleError
 from sea_hinf.loop import close_physical_loop
 from sea_hinf.lti import Lti
@@ -75,6 +76,7 @@ class Problem:
     force_limit: float = 0.0
     cones: dict = field(default_factory=dict)
     static: tuple[float, np.ndarray, float] | None = None
+    box: BoxRows | None = None
 
     @classmethod
     def build(
@@ -85,6 +87,7 @@ class Problem:
         objective: str,
         margin: float,
         static: bool = False,
+        box: dict[str, float] | None = None,
     ) -> Problem:
         """The maps sampled for ``spec``; ``static``: hold the static compliance to the
         target's (:data:`STATIC_TOLERANCE`), as the environment-class design does (a fully
@@ -124,6 +127,7 @@ class Problem:
             step_rows(TIME_SAMPLES, STEP_ROWS),
             spec.sea.max_force,
             static=held,
+            box=BoxRows.build(spec, observer, tuple(basis), box) if box else None,
         )
 
     def cut_force(self, coefficients: np.ndarray, peak: float) -> None:
@@ -183,6 +187,9 @@ class Problem:
             gap = (target - value) / abs(target)
             blocks += [(row, np.array([gap + STATIC_TOLERANCE])),
                        (-row, np.array([STATIC_TOLERANCE - gap]))]  # fmt: skip
+        if self.box is not None:  # stable over the box of actuators (sea_hinf.box_stability)
+            rows, bounds = self.box.rows(self.scale)
+            blocks.append((_pad(rows, extra), bounds))
         # a stalled iterate is kept: the exact tests, not the solver, decide (near the spring
         # Clarabel stalled on the step's linear rows at k_des 4500 N/m)
         coefficients, seconds = solve_cones(blocks, cones, cost, stalled=True, factor=factor)

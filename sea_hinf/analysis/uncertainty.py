@@ -196,7 +196,7 @@ def assess_box_safety(
     exact positive-real test (:func:`sea_hinf.analysis.passivity.assess_passivity`).
     """
     if tolerances is None:
-        tolerances = spec.uncertainty.tolerances() if spec.uncertainty else _named(spec)
+        tolerances = box_tolerances(spec)
     names = list(tolerances)
     stable = passive = 0
     unstable = not_passive = None
@@ -216,8 +216,11 @@ def assess_box_safety(
     return BoxSafety(dict(tolerances), len(levels), stable, passive, unstable, not_passive)
 
 
-def _named(spec: Spec) -> dict[str, float]:
-    """:data:`SAFETY_BOX` in the names of the spec's actuator kind."""
+def box_tolerances(spec: Spec) -> dict[str, float]:
+    """The box a safe design keeps stable on: the spec's ``uncertainty``, else
+    :data:`SAFETY_BOX` in the names of the spec's actuator kind."""
+    if spec.uncertainty:
+        return spec.uncertainty.tolerances()
     if spec.actuator.kind == "linear":
         return dict(SAFETY_BOX)
     return {COUNTERPARTS.get(n, n): t for n, t in SAFETY_BOX.items()}
