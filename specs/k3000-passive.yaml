@@ -3,9 +3,10 @@
 # tracking (no causal controller renders a stiffness above the spring's passively: IEEE
 # Transactions on Haptics 2023, doi 10.1109/TOH.2023.3260063).
 # The step objective is the one the issue judges it by. Measured (seahinf synth, Dec 2026):
-# passive, 48.5 % step error, peak force 1.74 N (stable for 8 of the 27 actuators within
-# +-10 % of motor mass, spring and link mass: see report.md), against the baseline's 51.9 % and the
-# unconstrained H-infinity design's 6.5 % (which is not stable against stiff light walls).
+# passive, 48.97 % step error, peak force 1.75 N, stable on all 27 actuators within +-10 %
+# of motor mass, spring and link mass (by construction; passive on 3 of them: see report.md),
+# against the baseline's 51.9 % and the unconstrained H-infinity design's 6.5 % (which is not
+# stable against stiff light walls).
 name: k3000-passive
 description: Paper Fig. 6 target (k_des = 3000 N/m) with a passive controller (synthesis.passive).
 actuator:                # Table I, SI units

@@ -15,6 +15,7 @@ from sea_hinf.analysis.coupled import (
     ISSUE_DAMPINGS,
     ISSUE_MASSES,
     ISSUE_STIFFNESSES,
+    STIFFNESS_CAP,
     EnvironmentClass,
     assess_coupled_stability,
 )
@@ -281,10 +282,56 @@ def check_class_verdicts(seed: int, count: int) -> None:
 
 
 def test_class_verdicts_agree_with_a_dense_grid_of_environments():
-    check_class_verdicts(0, 12)
+    check_class_verdicts(0, 20)  # issue 26: at least 20 environment loops
 
 
 @pytest.mark.oracle
-@pytest.mark.parametrize("seed", range(1, 11))
+@pytest.mark.parametrize("seed", range(1, 21))
 def test_class_verdicts_agree_with_a_dense_grid_of_environments_oracle(seed):
     check_class_verdicts(seed, 20)
+
+
+def line_abscissas(loop: Lti, mass: float, damping: float, stiffness: np.ndarray) -> np.ndarray:
+    """:func:`coupled_abscissa` for many stiffnesses at once (one batched eigenvalue call)."""
+    b, c_q, c_v = loop.B[:, 0], loop.C[0], loop.C[1]
+    g = b / (1.0 + mass * (c_v @ b))
+    base = loop.A - np.outer(g, mass * c_v @ loop.A + damping * c_v)
+    stack = base[None] - stiffness[:, None, None] * np.outer(g, c_q)[None]
+    return np.max(np.linalg.eigvals(stack).real, axis=1)
+
+
+def check_line_limits(seed: int, count: int) -> None:
+    """Issue 26 item 7: a line's stiffest wall is never "none" (inf) while a wall below the
+    search cap destabilizes it, and every stable interval's limit sits where a brute-force
+    stiffness grid turns unstable; the growth rate is never below the grid's worst."""
+    rng = np.random.default_rng(seed)
+    environment = EnvironmentClass(mass=(0.0, 10.0), damping=(0.0, 5.0), stiffness=(0.0, 8e3))
+    stiffness = np.geomspace(1.0, STIFFNESS_CAP * 8e3, 600)
+    checked = 0
+    while checked < count:
+        loop = random_loop(rng)
+        if loop is None:
+            continue
+        checked += 1
+        result = assess_coupled_stability(loop, environment)
+        for line in result.lines:
+            rates = line_abscissas(loop, line.mass, line.damping, stiffness)
+            unstable = np.flatnonzero(rates > 1e-9)
+            if unstable.size:  # the first unstable grid wall bounds the line's limit
+                assert line.limit <= stiffness[unstable[0]], (seed, checked, line)
+            if np.isfinite(line.limit) and line.limit > stiffness[0]:
+                below = stiffness[stiffness < line.limit * (1 - 1e-6)]
+                assert np.all(rates[: len(below)] < 1e-9), (seed, checked, line)
+        inside = max(line_abscissas(loop, m, b, np.geomspace(1.0, 8e3, 30)).max()
+                     for m in (0.0, 5.0, 10.0) for b in (0.0, 5.0))  # fmt: skip
+        assert result.growth_rate >= inside - 1e-9 * max(1.0, abs(inside))
+
+
+def test_line_limits_agree_with_a_brute_force_stiffness_grid():
+    check_line_limits(7, 6)
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("seed", range(100, 110))
+def test_line_limits_agree_with_a_brute_force_stiffness_grid_oracle(seed):
+    check_line_limits(seed, 10)

@@ -169,11 +169,12 @@ def random_loop(rng: np.random.Generator) -> tuple[list[float], list[float]]:
 
 
 def check_crossovers_against_a_dense_grid(seed: int) -> None:
-    """Every sign change of |L(jw)| - 1 on a 400,000-point grid (the transfer function's
-    polynomials, not the state space) is a crossover found, and every one found is one."""
+    """Every sign change of |L(jw)| - 1 on 500,000 points from 1e-3 to 1e8 rad/s (the transfer
+    function's polynomials, not the state space) is a crossover found, and every one found is
+    one (seed 197 has one at 1.4e7 rad/s, beyond the 1e6 of an earlier grid)."""
     num, den = random_loop(np.random.default_rng(seed))
     result = assess_margins(siso_plant(num, den), static_gain(-1.0))  # L = P
-    omega = np.geomspace(1e-3, 1e6, 400_001)
+    omega = np.geomspace(1e-3, 1e8, 500_001)
     s = 1j * omega
     above = np.abs(np.polyval(num, s) / np.polyval(den, s)) > 1.0
     grid = omega[np.flatnonzero(above[:-1] != above[1:])]
@@ -184,12 +185,12 @@ def check_crossovers_against_a_dense_grid(seed: int) -> None:
         assert np.min(np.abs(grid / w - 1)) < 1e-4 if grid.size else False, (seed, w, grid)
 
 
-@pytest.mark.parametrize("seed", range(20))
+@pytest.mark.parametrize("seed", range(200))  # issue 26: at least 200 margin loops
 def test_crossovers_agree_with_a_dense_grid(seed):
     check_crossovers_against_a_dense_grid(seed)
 
 
 @pytest.mark.oracle
-@pytest.mark.parametrize("seed", range(100, 300))
+@pytest.mark.parametrize("seed", range(1000, 3000))
 def test_crossovers_agree_with_a_dense_grid_oracle(seed):
     check_crossovers_against_a_dense_grid(seed)
