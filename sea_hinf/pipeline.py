@@ -12,20 +12,16 @@ import numpy as np
 
 from sea_hinf.analysis.assessment import assess_design, check_deployable
 from sea_hinf.analysis.discretization import MAX_STEPS
-from sea_hinf.analysis.rate_coupling import assess_rate_coupling
 from sea_hinf.analysis.rate_sweep import (
     RateSweep,
     RoutePoint,
-    assess_discretized,
     measure_route,
     run_rate_sweep,
 )
 from sea_hinf.analysis.responses import assess_responses
-from sea_hinf.analysis.safety import assess_safety, environment_class
+from sea_hinf.analysis.safety import assess_safety
 from sea_hinf.analysis.sampled_loop import (
     assess_deployed_encoder_noise,
-    assess_sampled_responses,
-    evaluate_sampled,
 )
 from sea_hinf.analysis.sweep import (
     DEFAULT_MAX_ERROR,
@@ -34,16 +30,23 @@ from sea_hinf.analysis.sweep import (
     measure_point,
     run_sweep,
 )
-from sea_hinf.baseline import BASELINE_SENSORS, BaselineGains, build_baseline, compute_gains
+from sea_hinf.at_rate import (
+    assess_baseline_coupling,
+    assess_deployed_coupling,
+    build_baseline_controller,
+    check_safe_at_rate,
+    design_sampled,
+    measure_routes_at_rate,
+    synthesize_at,
+)
+from sea_hinf.baseline import BASELINE_SENSORS, compute_gains
 from sea_hinf.errors import (
     BaselineUnavailableError,
-    DeploymentError,
     DesignError,
     InfeasibleError,
     SpecError,
 )
-from sea_hinf.loop import Evaluation, close_physical_loop, evaluate_controller
-from sea_hinf.lti import Lti
+from sea_hinf.loop import close_physical_loop, evaluate_controller
 from sea_hinf.outputs.comparison import write_comparison_files
 from sea_hinf.outputs.design_files import write_design_files
 from sea_hinf.outputs.folder import write_folder_atomically
@@ -51,11 +54,11 @@ from sea_hinf.outputs.rate_sweep_files import write_rate_sweep_files
 from sea_hinf.outputs.schedule_files import write_schedule_files
 from sea_hinf.outputs.sweep_files import write_sweep_files
 from sea_hinf.passive_design import PassiveDesign, design_passive
-from sea_hinf.plant import GeneralizedPlant, build_generalized_plant
+from sea_hinf.plant import build_generalized_plant
 from sea_hinf.reproducible import single_threaded_blas
 from sea_hinf.requirements import check_requirements, check_schedule, schedule_refusals
 from sea_hinf.results import BaselineDesign, Comparison, Design, ScheduleDesign
-from sea_hinf.sampled_plant import build_sampled_plant, sample_sea
+from sea_hinf.sampled_plant import sample_sea
 from sea_hinf.sampled_schedule import design_sampled_schedule
 from sea_hinf.schedule import design_schedule
 from sea_hinf.spec import Spec
@@ -67,8 +70,7 @@ from sea_hinf.switching import (
     simulate_sampled,
     simulate_target,
 )
-from sea_hinf.synthesis import SynthesisResult, check_assumptions, synthesize
-from sea_hinf.synthesis.discrete import synthesize_discrete
+from sea_hinf.synthesis import check_assumptions, synthesize
 
 
 @single_threaded_blas  # bit-identical results whatever the BLAS thread count
@@ -87,7 +89,7 @@ def design(spec: Spec, analyze: bool = True) -> Design:
     """
     plant = build_generalized_plant(spec)
     if spec.implementation.design == "sampled":
-        return _design_sampled(spec, plant)
+        return design_sampled(spec, plant)
     result = synthesize(plant, spec.synthesis)
     unconstrained = evaluate_controller(spec, result.controller)
     passive = design_safe(spec) if spec.synthesis.passive else None
@@ -97,20 +99,24 @@ def design(spec: Spec, analyze: bool = True) -> Design:
     analysis = None
     if analyze:
         try:  # the baseline's loop alone: the analyses read no baseline step
-            base = _baseline_controller(spec)
+            base = build_baseline_controller(spec)
             baseline = (base, close_physical_loop(spec, base, BASELINE_SENSORS))
         except BaselineUnavailableError:
             baseline = None
         analysis = assess_design(spec, plant, controller, evaluation, baseline)
         check_deployable(analysis, spec)
-    checks = check_requirements(spec, controller, norm, evaluation, analysis)
+    coupling = assess_deployed_coupling(spec, analysis)
+    if coupling is not None:
+        check_safe_at_rate(spec, coupling)
+    checks = check_requirements(spec, controller, norm, evaluation, analysis, coupling)
     weighted = replace(result, closed_loop=plant.close(controller)) if passive else result
     responses = assess_responses(evaluation, weighted)  # (reads only the weighted loop)
     noise = assess_deployed_encoder_noise(spec, result, analysis.sampling if analysis else None)
-    routes = _routes_at_rate(spec, controller, norm)
+    routes = measure_routes_at_rate(spec, controller, norm)
     return Design(
         spec, plant, result, evaluation, checks, responses, analysis, noise, routes,
-        passive, unconstrained if passive else None,
+        passive, unconstrained if passive else None, coupling,
+        assess_baseline_coupling(spec) if coupling else None,
     )  # fmt: skip
 
 
@@ -141,58 +147,6 @@ def design_safe(spec: Spec) -> PassiveDesign:
         ) from exc
 
 
-def _routes_at_rate(
-    spec: Spec, controller: Lti, norm: float, sampled: RoutePoint | None = None
-) -> tuple[tuple[str, RoutePoint], ...]:
-    """Both routes at the spec's control rate (empty without one), for the report."""
-    impl = spec.implementation
-    if impl.control_rate_hz is None:
-        return ()
-    discretized = assess_discretized(
-        spec, controller, norm, impl.control_rate_hz, impl.discretization,
-        impl.computation_delay,
-    )  # fmt: skip
-    return (("discretized", discretized),) + ((("sampled", sampled),) if sampled else ())
-
-
-def _design_sampled(spec: Spec, plant: GeneralizedPlant) -> Design:
-    """Design in discrete time at the control rate (``implementation.design: sampled``).
-
-    The continuous problem's assumptions are checked first (SB10DD refuses pathological
-    rates). Coupled stability is assessed at the rate; the analyses that assume a continuous
-    controller are not run (``Design.analysis`` is None) and the report says which.
-    """
-    check_assumptions(plant)
-    sampled, result, evaluation = _synthesize_at(spec, spec.implementation.control_rate_hz)
-    if not evaluation.loop.is_stable():
-        raise DeploymentError(
-            f"the sampled SEA closed by the discrete controller is unstable (spectral radius "
-            f"{evaluation.loop.spectral_radius():.6g})",
-            "raise implementation.control_rate_hz or synthesis.sensor_noise",
-        )
-    delay, environment = spec.implementation.computation_delay, environment_class(spec.environment)
-    coupling = assess_rate_coupling(spec, result.controller, result.sample_time, delay, environment)
-    checks = check_requirements(spec, result.controller, result.norm, evaluation, None, coupling)
-    responses = assess_sampled_responses(evaluation, result)
-    noise = assess_deployed_encoder_noise(spec, result, None)
-    continuous = synthesize(plant, spec.synthesis)
-    routes = _routes_at_rate(
-        spec, continuous.controller, continuous.norm, measure_route(evaluation, result.norm)
-    )
-    return Design(spec, sampled, result, evaluation, checks, responses, None, noise, routes,
-                  rate_coupling=coupling)  # fmt: skip
-
-
-def _synthesize_at(
-    spec: Spec, rate_hz: float
-) -> tuple[GeneralizedPlant, SynthesisResult, Evaluation]:
-    """Design in discrete time at ``rate_hz``; return the sampled plant, result and loop."""
-    delay = spec.implementation.computation_delay
-    sampled = build_sampled_plant(spec, rate_hz, delay)
-    result = synthesize_discrete(sampled, 1.0 / rate_hz, spec.synthesis, delay)
-    return sampled, result, evaluate_sampled(spec, result.controller, delay)
-
-
 @single_threaded_blas
 def sweep_rate(spec: Spec, rates: Sequence[float]) -> RateSweep:
     """Measure both routes to a sampled controller at each loop rate (``seahinf sweep --rate``).
@@ -210,7 +164,7 @@ def sweep_rate(spec: Spec, rates: Sequence[float]) -> RateSweep:
 
     def design_sampled(rate_hz: float) -> RoutePoint:
         try:
-            _, result, evaluation = _synthesize_at(spec, rate_hz)
+            _, result, evaluation = synthesize_at(spec, rate_hz)
         except DesignError as exc:
             return RoutePoint(available=False, reason=exc.message)
         return measure_route(evaluation, result.norm)
@@ -238,14 +192,9 @@ def design_baseline(spec: Spec) -> BaselineDesign:
         When the baseline cannot render the target (see :func:`compute_gains`).
     """
     gains = compute_gains(spec)
-    controller = _baseline_controller(spec, gains)
+    controller = build_baseline_controller(spec, gains)
     evaluation = evaluate_controller(spec, controller, BASELINE_SENSORS)
     return BaselineDesign(gains, controller, evaluation)
-
-
-def _baseline_controller(spec: Spec, gains: BaselineGains | None = None) -> Lti:
-    """The baseline's controller (raises :class:`BaselineUnavailableError` like ``gains``)."""
-    return build_baseline(gains or compute_gains(spec), spec.sea.spring_stiffness)
 
 
 @single_threaded_blas

@@ -116,6 +116,8 @@ def check_requirements(
     (:func:`~sea_hinf.analysis.passivity.assess_passivity`); ``min_sample_rate`` closes
     the designed controller, Tustin-discretized, around the ZOH-sampled SEA at that rate
     (:func:`~sea_hinf.analysis.discretization.assess_sampling`) and asks for a stable loop.
+    With ``rate_coupling`` (a control rate), ``coupled_stable`` is held on the discrete loop
+    that runs, with its delay, and on the continuous one when it was analysed.
     """
     req = spec.requirements
     metrics = evaluation.metrics
@@ -145,16 +147,20 @@ def check_requirements(
             Check("passive", result.passive, True, "", result.passive, True, detail,
                   CheckKind.PROPERTY)
         )  # fmt: skip
-    if req.coupled_stable and rate_coupling is not None:  # a sampled design: at its rate
+    if req.coupled_stable and rate_coupling is not None:  # the loop that runs: at its rate
         worst = rate_coupling.worst
         detail = (
             f"at {rate_coupling.rate_hz:g} Hz, {rate_coupling.delay} sample(s) of delay: "
             f"{rate_coupling.unstable} of {rate_coupling.environments} sampled environments "
             f"unstable; worst m = {worst.mass:g}, b = {worst.damping:g}, "
-            f"k = {worst.stiffness:.4g}: spectral radius {rate_coupling.radius:.5g}"
+            f"k = {worst.stiffness:.4g}: spectral radius {rate_coupling.radius:.8g}"
         )
-        checks.append(Check("coupled_stable", rate_coupling.stable, True, "",
-                            rate_coupling.stable, True, detail, CheckKind.PROPERTY))  # fmt: skip
+        stable = rate_coupling.stable
+        if analysis is not None and not analysis.safety.coupled.stable:  # nothing contradicts
+            stable = False
+            detail += "; the continuous loop is not stable in the class"
+        checks.append(Check("coupled_stable", stable, True, "", stable, True, detail,
+                            CheckKind.PROPERTY))  # fmt: skip
     elif req.coupled_stable:
         coupled = (  # design() has already tested it unless analyses were skipped
             analysis.safety.coupled

@@ -62,9 +62,12 @@ class Design:
         and the unconstrained H-infinity optimum's step (``synthesis``), kept for the price
         of passivity. ``evaluation``, ``checks``, ``analysis`` and ``responses`` then
         describe the passive controller. None otherwise.
-    rate_coupling
-        With ``design: sampled``: the discrete loop, with its delay, against the spec's
-        environment class at the rate (:mod:`sea_hinf.analysis.rate_coupling`).
+    rate_coupling, baseline_rate_coupling
+        With ``implementation.control_rate_hz``: the discrete controller that runs (the
+        sampled design, or the continuous one discretized), with its delay, against the
+        spec's environment class at the rate (:mod:`sea_hinf.analysis.rate_coupling`); and
+        the passivity-based baseline's static gains in the same loop (None when the baseline
+        cannot render the target).
     """
 
     spec: Spec
@@ -79,6 +82,7 @@ class Design:
     passive: PassiveDesign | None = None
     unconstrained: Evaluation | None = None
     rate_coupling: RateCoupling | None = None
+    baseline_rate_coupling: RateCoupling | None = None
 
     @property
     def controller(self) -> Lti:

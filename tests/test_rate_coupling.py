@@ -9,9 +9,15 @@ import pytest
 from scipy import linalg
 
 from sea_hinf.analysis.coupled import EnvironmentClass
+from sea_hinf.analysis.discretization import assess_sampling
 from sea_hinf.analysis.rate_coupling import assess_rate_coupling
+from sea_hinf.at_rate import build_baseline_controller, check_safe_at_rate
+from sea_hinf.baseline import BASELINE_SENSORS
+from sea_hinf.errors import DeploymentError
+from sea_hinf.loading import load_spec
 from sea_hinf.pipeline import design
-from tests.conftest import spec_with
+from sea_hinf.spec_fields import SIGNAL_ROWS
+from tests.conftest import SPECS, spec_with
 
 SAMPLED = {"control_rate_hz": 1000, "design": "sampled", "computation_delay": 1}
 
@@ -21,9 +27,15 @@ def sampled_design(k_des: int, rate: float = 1000.0):
     return design(spec_with(k_des, implementation={**SAMPLED, "control_rate_hz": rate}))
 
 
-def oracle_radius(spec, controller, T: float, mass: float, damping: float, k: float) -> float:
+MOTOR_AND_LINK = np.array([[1.0, 0, 0, 0], [0, 0, 1.0, 0]])
+
+
+def oracle_radius(
+    spec, controller, T: float, mass: float, damping: float, k: float, Cy=MOTOR_AND_LINK
+) -> float:
     """The SEA with the environment written out, sampled with scipy's expm, one sample of
-    delay and the controller closed by hand: the spectral radius."""
+    delay and the controller closed by hand: the spectral radius. ``Cy``: the sensor rows
+    (default motor and link position)."""
     a = spec.actuator
     ml, mm, ks = a.link_mass + mass, a.motor_mass, a.spring_stiffness
     A = np.array([[0, 1, 0, 0], [-ks / mm, -a.motor_damping / mm, ks / mm, 0], [0, 0, 0, 1],
@@ -33,7 +45,6 @@ def oracle_radius(spec, controller, T: float, mass: float, damping: float, k: fl
     block[:4, :4], block[:4, 4:] = A * T, B * T
     flow = linalg.expm(block)
     Phi, Gu = flow[:4, :4], flow[:4, 4]
-    Cy = np.array([[1.0, 0, 0, 0], [0, 0, 1.0, 0]])  # motor and link position
     K = controller
     n, nk = 4, K.order
     M = np.zeros((n + 1 + nk, n + 1 + nk))
@@ -83,3 +94,40 @@ def test_a_sampled_design_with_coupled_stable_misses_it_and_says_where():
     result = design(spec)
     (check,) = [c for c in result.checks if c.name == "coupled_stable"]
     assert not check.passed and "at 1000 Hz, 1 sample(s) of delay" in check.detail
+
+
+def test_the_discretized_design_and_the_baseline_are_checked_at_the_rate():
+    """Issue 29: the continuous design discretized (the controller.h that runs) and the
+    baseline's static gains, at 5 kHz with one sample of delay: the H-infinity loop fails
+    against light stiff walls, the baseline at k_des 3000 N/m is unstable alone (so against
+    every environment); both agree with loops sampled and closed by hand."""
+    d = design(spec_with(3000, implementation={"control_rate_hz": 5000, "computation_delay": 1}))
+    ours, base = d.rate_coupling, d.baseline_rate_coupling
+    assert (ours.rate_hz, ours.delay) == (5000, 1) and not ours.stable and ours.unstable > 0
+    discrete = d.analysis.sampling.controller.as_lti()
+    worst = ours.worst
+    radius = oracle_radius(d.spec, discrete, 2e-4, worst.mass, worst.damping, worst.stiffness)
+    assert radius == pytest.approx(ours.radius, rel=1e-9) and radius > 1.0
+    assert base.unstable == base.environments
+    rows = np.array([SIGNAL_ROWS[name] for name in BASELINE_SENSORS])
+    gains = build_baseline_controller(d.spec)
+    assert oracle_radius(d.spec, gains, 2e-4, 0.0, 0.0, 0.0, rows) > 1.0  # unstable alone
+
+
+def test_a_safe_design_unstable_at_its_rate_fails_with_the_worst_wall(k300_passive_design):
+    """The k300 passive design at its 50 kHz, one sample late, against the default class
+    (undamped walls included): spectral radius 1.0000025 at 0 kg, 1.65e5 N/m, so the
+    passive verdict is contradicted and the design fails (the shipped spec narrows the
+    class to 0.1 N s/m and more, where it is stable)."""
+    spec = load_spec(SPECS / "k300-passive.yaml")
+    sampling = assess_sampling(spec, k300_passive_design.controller, 50000, "tustin", 1)
+    K = sampling.controller.as_lti()
+    result = assess_rate_coupling(spec, K, 2e-5, 1, EnvironmentClass())
+    assert not result.stable and 1.0 < result.radius < 1.0001
+    worst = result.worst
+    assert oracle_radius(spec, K, 2e-5, worst.mass, worst.damping, worst.stiffness) >= 1.0
+    with pytest.raises(DeploymentError, match=r"unstable against .* sampled environments"):
+        check_safe_at_rate(spec, result)
+    narrowed = assess_rate_coupling(spec, K, 2e-5, 1, EnvironmentClass(damping=(0.1, 100.0)))
+    assert narrowed.stable
+    check_safe_at_rate(spec, narrowed)  # no error

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -77,17 +77,26 @@ class RateCoupling:
 
 
 def assess_rate_coupling(
-    spec: Spec, controller: Lti, sample_time: float, delay: int, environment: EnvironmentClass
+    spec: Spec,
+    controller: Lti,
+    sample_time: float,
+    delay: int,
+    environment: EnvironmentClass,
+    sensors: Sequence[str] | None = None,
 ) -> RateCoupling:
     """Decide whether the discrete ``controller`` stays stable against the class at its rate.
 
     Parameters
     ----------
     controller
-        ``u[k] = C x[k] + D y[k]``, ``x[k+1] = A x[k] + B y[k]`` on the spec's measurements
+        ``u[k] = C x[k] + D y[k]``, ``x[k+1] = A x[k] + B y[k]`` on the measurements
         (``y_<sensor>``), run every ``sample_time`` s, ``u[k]`` applied ``delay`` samples late.
+        A static controller (order 0, e.g. the passivity-based baseline's gains) is its own
+        discrete form.
+    sensors
+        The measured signals, when they are not the spec's (the baseline's).
     """
-    plant = build_physical_loop_plant(spec)
+    plant = build_physical_loop_plant(spec, sensors)
     columns = [plant.inputs.index(CONTROL), plant.inputs.index("F_ext")]
     Cy = plant.C[[plant.outputs.index(name) for name in controller.inputs]]
     link_mass = spec.sea.link_mass

@@ -168,15 +168,21 @@ def build_report(design: Design, plots: bool = True) -> dict:
 
 def _coupled_documents(design: Design) -> dict:
     analysis, units = design.analysis, design.spec.units
+    at_rate = None
+    if design.rate_coupling is not None:  # the loop that runs, and the baseline at its rate
+        base_rate = design.baseline_rate_coupling
+        at_rate = {
+            **rate_coupling_document(design.rate_coupling, units),
+            "baseline": rate_coupling_document(base_rate, units) if base_rate else None,
+        }
     if analysis is None:
-        coupling = design.rate_coupling
-        document = rate_coupling_document(coupling, units) if coupling is not None else None
-        return {"coupled_stability": document, "margins": None}
+        return {"coupled_stability": at_rate, "margins": None}
     hinf, base = analysis.safety, analysis.baseline_safety
     return {
         "coupled_stability": {
             **coupled_document(hinf.coupled, units),
             "baseline": coupled_document(base.coupled, units) if base is not None else None,
+            "at_rate": at_rate,
         },
         "margins": {
             "hinf": margins_document(hinf.margins),
@@ -329,6 +335,8 @@ def _safety_lines(report: dict, units: Units) -> list[str]:
     if coupled.get("time_domain") == "sampled":
         return [*lines, *rate_coupling_markdown(coupled, units, name)]
     lines += coupled_markdown(coupled, coupled["baseline"], units, name)
+    if coupled.get("at_rate"):
+        lines += rate_coupling_markdown(coupled["at_rate"], units, f"{name}, discretized,")
     lines += margins_markdown(margins["hinf"], margins["baseline"], name)
     if "coupled.png" in report["plots"]:
         lines += [f"![{PLOTS['coupled.png']}](coupled.png)", ""]

@@ -1,0 +1,139 @@
+"""The loop at its rate: the designs and checks of a controller that runs in discrete time.
+
+A robot runs the discrete controller at ``implementation.control_rate_hz``, one or more
+samples late. :mod:`sea_hinf.pipeline` designs the continuous controller; this module holds
+what the rate adds: the design in discrete time (``design: sampled``), both routes measured
+at the rate for the report, and the controller that runs (the sampled design, or the
+continuous one discretized) against the environment class at its rate, beside the
+passivity-based baseline's static gains in the same loop.
+"""
+
+from __future__ import annotations
+
+from sea_hinf.analysis.assessment import Assessment
+from sea_hinf.analysis.rate_coupling import RateCoupling, assess_rate_coupling
+from sea_hinf.analysis.rate_sweep import RoutePoint, assess_discretized, measure_route
+from sea_hinf.analysis.safety import environment_class
+from sea_hinf.analysis.sampled_loop import (
+    assess_deployed_encoder_noise,
+    assess_sampled_responses,
+    evaluate_sampled,
+)
+from sea_hinf.baseline import BASELINE_SENSORS, BaselineGains, build_baseline, compute_gains
+from sea_hinf.errors import BaselineUnavailableError, DeploymentError
+from sea_hinf.loop import Evaluation
+from sea_hinf.lti import Lti
+from sea_hinf.plant import GeneralizedPlant
+from sea_hinf.requirements import check_requirements
+from sea_hinf.results import Design
+from sea_hinf.sampled_plant import build_sampled_plant
+from sea_hinf.spec import Spec
+from sea_hinf.synthesis import SynthesisResult, check_assumptions, synthesize
+from sea_hinf.synthesis.discrete import synthesize_discrete
+
+
+def assess_deployed_coupling(spec: Spec, analysis: Assessment | None) -> RateCoupling | None:
+    """The discretized controller that runs, with its delay, against the class at its rate.
+
+    None without a control rate (or analyses); the controller is the one ``controller.h``
+    exports, already checked stable alone by :func:`check_deployable`.
+    """
+    sampling = analysis.sampling if analysis is not None else None
+    if sampling is None:
+        return None
+    return assess_rate_coupling(
+        spec, sampling.controller.as_lti(), 1.0 / sampling.rate_hz, sampling.delay,
+        environment_class(spec.environment),
+    )  # fmt: skip
+
+
+def check_safe_at_rate(spec: Spec, coupling: RateCoupling) -> None:
+    """Raise :class:`DeploymentError` when a design sold as safe is not, as it runs.
+
+    A ``synthesis.passive`` design's verdicts are for the continuous controller; the one
+    that runs is discretized and late. When that loop is unstable against environments of
+    the class, the verdicts are contradicted, and the design fails with the worst one.
+    """
+    if not spec.synthesis.passive or coupling.stable:
+        return
+    worst = coupling.worst
+    raise DeploymentError(
+        f"the safe design, discretized at {coupling.rate_hz:g} Hz with {coupling.delay} "
+        f"sample(s) of delay, is unstable against {coupling.unstable} of "
+        f"{coupling.environments} sampled environments of the class (worst m = "
+        f"{worst.mass:g}, b = {worst.damping:g}, k = {worst.stiffness:.4g}: spectral radius "
+        f"{coupling.radius:.8g})",
+        "raise implementation.control_rate_hz, lower implementation.computation_delay, or "
+        "narrow the spec's environment class to the contacts the robot makes",
+    )
+
+
+def assess_baseline_coupling(spec: Spec) -> RateCoupling | None:
+    """The passivity-based baseline run at the spec's rate: its static gains, the same delay."""
+    impl = spec.implementation
+    try:
+        baseline = build_baseline_controller(spec)
+    except BaselineUnavailableError:
+        return None
+    return assess_rate_coupling(
+        spec, baseline, 1.0 / impl.control_rate_hz, impl.computation_delay,
+        environment_class(spec.environment), BASELINE_SENSORS,
+    )  # fmt: skip
+
+
+def measure_routes_at_rate(
+    spec: Spec, controller: Lti, norm: float, sampled: RoutePoint | None = None
+) -> tuple[tuple[str, RoutePoint], ...]:
+    """Both routes at the spec's control rate (empty without one), for the report."""
+    impl = spec.implementation
+    if impl.control_rate_hz is None:
+        return ()
+    discretized = assess_discretized(
+        spec, controller, norm, impl.control_rate_hz, impl.discretization,
+        impl.computation_delay,
+    )  # fmt: skip
+    return (("discretized", discretized),) + ((("sampled", sampled),) if sampled else ())
+
+
+def design_sampled(spec: Spec, plant: GeneralizedPlant) -> Design:
+    """Design in discrete time at the control rate (``implementation.design: sampled``).
+
+    The continuous problem's assumptions are checked first (SB10DD refuses pathological
+    rates). Coupled stability is assessed at the rate; the analyses that assume a continuous
+    controller are not run (``Design.analysis`` is None) and the report says which.
+    """
+    check_assumptions(plant)
+    sampled, result, evaluation = synthesize_at(spec, spec.implementation.control_rate_hz)
+    if not evaluation.loop.is_stable():
+        raise DeploymentError(
+            f"the sampled SEA closed by the discrete controller is unstable (spectral radius "
+            f"{evaluation.loop.spectral_radius():.6g})",
+            "raise implementation.control_rate_hz or synthesis.sensor_noise",
+        )
+    delay, environment = spec.implementation.computation_delay, environment_class(spec.environment)
+    coupling = assess_rate_coupling(spec, result.controller, result.sample_time, delay, environment)
+    checks = check_requirements(spec, result.controller, result.norm, evaluation, None, coupling)
+    responses = assess_sampled_responses(evaluation, result)
+    noise = assess_deployed_encoder_noise(spec, result, None)
+    continuous = synthesize(plant, spec.synthesis)
+    routes = measure_routes_at_rate(
+        spec, continuous.controller, continuous.norm, measure_route(evaluation, result.norm)
+    )
+    baseline = assess_baseline_coupling(spec)
+    return Design(spec, sampled, result, evaluation, checks, responses, None, noise, routes,
+                  rate_coupling=coupling, baseline_rate_coupling=baseline)  # fmt: skip
+
+
+def synthesize_at(
+    spec: Spec, rate_hz: float
+) -> tuple[GeneralizedPlant, SynthesisResult, Evaluation]:
+    """Design in discrete time at ``rate_hz``; return the sampled plant, result and loop."""
+    delay = spec.implementation.computation_delay
+    sampled = build_sampled_plant(spec, rate_hz, delay)
+    result = synthesize_discrete(sampled, 1.0 / rate_hz, spec.synthesis, delay)
+    return sampled, result, evaluate_sampled(spec, result.controller, delay)
+
+
+def build_baseline_controller(spec: Spec, gains: BaselineGains | None = None) -> Lti:
+    """The baseline's controller (raises :class:`BaselineUnavailableError` like ``gains``)."""
+    return build_baseline(gains or compute_gains(spec), spec.sea.spring_stiffness)
