@@ -10,7 +10,10 @@ passivity-based baseline's static gains in the same loop.
 
 from __future__ import annotations
 
+import math
+
 from sea_hinf.analysis.assessment import Assessment
+from sea_hinf.analysis.discretization import assess_sampling
 from sea_hinf.analysis.rate_coupling import RateCoupling, assess_rate_coupling
 from sea_hinf.analysis.rate_sweep import RoutePoint, assess_discretized, measure_route
 from sea_hinf.analysis.safety import environment_class
@@ -20,12 +23,12 @@ from sea_hinf.analysis.sampled_loop import (
     evaluate_sampled,
 )
 from sea_hinf.baseline import BASELINE_SENSORS, BaselineGains, build_baseline, compute_gains
-from sea_hinf.errors import BaselineUnavailableError, DeploymentError
+from sea_hinf.errors import BaselineUnavailableError, DeploymentError, DesignError
 from sea_hinf.loop import Evaluation
 from sea_hinf.lti import Lti
 from sea_hinf.plant import GeneralizedPlant
 from sea_hinf.requirements import check_requirements
-from sea_hinf.results import Design
+from sea_hinf.results import Design, RateComparison, RateRow
 from sea_hinf.sampled_plant import build_sampled_plant
 from sea_hinf.spec import Spec
 from sea_hinf.synthesis import SynthesisResult, check_assumptions, synthesize
@@ -137,3 +140,64 @@ def synthesize_at(
 def build_baseline_controller(spec: Spec, gains: BaselineGains | None = None) -> Lti:
     """The baseline's controller (raises :class:`BaselineUnavailableError` like ``gains``)."""
     return build_baseline(gains or compute_gains(spec), spec.sea.spring_stiffness)
+
+
+def compare_at_rate(
+    spec: Spec, rate_hz: float, delay: int, hinf: Lti | None, safe: Lti | None
+) -> RateComparison:
+    """Every controller of ``compare`` in the sampled loop at ``rate_hz``, ``delay`` late.
+
+    The baseline's static gains (its own sensors), the continuous H-infinity design ``hinf``
+    discretized with the spec's method, the H-infinity design in discrete time at the rate
+    (``design: sampled``), and the safe design ``safe`` discretized (None: not asked for);
+    each alone (spectral radius, the step) and against the spec's class at the rate.
+    """
+    timed = spec.model_copy(update={"implementation": spec.implementation.model_copy(
+        update={"control_rate_hz": rate_hz, "computation_delay": delay})})  # fmt: skip
+    method = spec.implementation.discretization
+    rows = []
+    try:
+        baseline = build_baseline_controller(timed)
+        rows.append(_discretized_row("baseline [17]", timed.with_sensors(BASELINE_SENSORS),
+                                     baseline, method))  # fmt: skip
+    except BaselineUnavailableError as exc:
+        rows.append(RateRow("baseline [17]", math.inf, None, None, exc.message))
+    if hinf is not None:
+        rows.append(_discretized_row("H-infinity, discretized", timed, hinf, method))
+    try:
+        _, result, evaluation = synthesize_at(timed, rate_hz)
+        rows.append(_row("H-infinity, designed sampled", timed, result.controller, evaluation))
+    except DesignError as exc:
+        rows.append(RateRow("H-infinity, designed sampled", math.inf, None, None, exc.message))
+    if safe is not None:
+        rows.append(_discretized_row("safe design, discretized", timed, safe, method))
+    return RateComparison(rate_hz, delay, tuple(rows))
+
+
+def _discretized_row(label: str, spec: Spec, controller: Lti, method: str) -> RateRow:
+    """``controller`` discretized at the spec's rate, in its sampled loop with the delay."""
+    impl = spec.implementation
+    sampling = assess_sampling(spec, controller, impl.control_rate_hz, method,
+                               impl.computation_delay)  # fmt: skip
+    if sampling.reason is not None:
+        return RateRow(label, math.inf, None, None, sampling.reason)
+    discrete = sampling.controller.as_lti()
+    if not sampling.stable:
+        return RateRow(label, sampling.spectral_radius, None, None)
+    coupling = assess_rate_coupling(
+        spec, discrete, sampling.controller.sample_time, impl.computation_delay,
+        environment_class(spec.environment), spec.weights.sense_names(),
+    )  # fmt: skip
+    return RateRow(label, sampling.spectral_radius, sampling.metrics, coupling)
+
+
+def _row(label: str, spec: Spec, controller: Lti, evaluation: Evaluation) -> RateRow:
+    """A discrete controller's row from its sampled loop and step (the sampled design)."""
+    radius = evaluation.loop.spectral_radius()
+    if radius >= 1.0:
+        return RateRow(label, radius, None, None)
+    impl, environment = spec.implementation, environment_class(spec.environment)
+    coupling = assess_rate_coupling(
+        spec, controller, 1.0 / impl.control_rate_hz, impl.computation_delay, environment
+    )
+    return RateRow(label, radius, evaluation.metrics, coupling)

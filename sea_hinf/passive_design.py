@@ -216,7 +216,7 @@ def design_passive(
     if mode not in MODES or objective not in OBJECTIVES:
         raise ValueError(f"mode must be one of {MODES} and objective one of {OBJECTIVES}")
     start = time.perf_counter()
-    sensed = spec if sensors is None else _with_sensors(spec, sensors)
+    sensed = spec if sensors is None else spec.with_sensors(sensors)
     baseline, exact = baseline_seed(sensed)
     seeds = (*seeds, *baseline) if exact else tuple(seeds)
     sizes = (disturbance,) if disturbance else [d * spec.sea.max_force for d in DISTURBANCES]
@@ -354,16 +354,6 @@ def _reseeded(design: PassiveDesign, arguments: tuple, baseline: tuple[Lti, ...]
     except InfeasibleError:
         return design
     return again if again.evaluation.metrics.max_tracking_error < error else design
-
-
-def _with_sensors(spec: Spec, sensors: Sequence[str]) -> Spec:
-    """The same spec measuring other signals (e.g. the baseline's, for a fair comparison)."""
-    data = spec.model_dump()
-    data["weights"]["sense"] = list(sensors)
-    noise = data["synthesis"]["sensor_noise"]
-    if isinstance(noise, list):  # one value per sensor no longer fits: keep the smallest
-        data["synthesis"]["sensor_noise"] = min(noise)
-    return Spec.model_validate(data)
 
 
 def _sampled_dips(loop: Lti) -> np.ndarray:

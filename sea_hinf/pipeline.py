@@ -35,6 +35,7 @@ from sea_hinf.at_rate import (
     assess_deployed_coupling,
     build_baseline_controller,
     check_safe_at_rate,
+    compare_at_rate,
     design_sampled,
     measure_routes_at_rate,
     synthesize_at,
@@ -198,12 +199,16 @@ def design_baseline(spec: Spec) -> BaselineDesign:
 
 
 @single_threaded_blas
-def compare(spec: Spec, passive: bool = False) -> Comparison:
+def compare(
+    spec: Spec, passive: bool = False, rate_hz: float | None = None, delay: int = 1
+) -> Comparison:
     """Design the H-infinity controller and the baseline of one spec; neither stops the other.
 
     With ``passive`` (or a spec that sets ``synthesis.passive``) the passive design is the
     third controller (its mode: the spec's ``synthesis.passive``, else ``true``); its failure
-    stops nothing either. The H-infinity side is always the unconstrained design.
+    stops nothing either. The H-infinity side is always the unconstrained design. With
+    ``rate_hz`` every controller is also run in the sampled loop at that rate, ``delay``
+    samples late (:func:`sea_hinf.at_rate.compare_at_rate`).
     """
     mode = spec.synthesis.passive or passive
     unconstrained = _with_synthesis(spec, passive=False)
@@ -231,9 +236,15 @@ def compare(spec: Spec, passive: bool = False) -> Comparison:
             else None
         )
         safety = (None, base)
+    at_rate = None
+    if rate_hz is not None:
+        hinf_controller = hinf.controller if hinf is not None else None
+        at_rate = compare_at_rate(spec, rate_hz, delay, hinf_controller,
+                                  safe.controller if safe is not None else None)  # fmt: skip
     return Comparison(
-        spec, hinf, hinf_error, baseline, baseline_error, *safety, safe, safe_error, safe_safety
-    )
+        spec, hinf, hinf_error, baseline, baseline_error, *safety, safe, safe_error, safe_safety,
+        at_rate,
+    )  # fmt: skip
 
 
 def _with_synthesis(spec: Spec, **fields: object) -> Spec:

@@ -141,6 +141,47 @@ class BaselineDesign:
 
 
 @dataclass(frozen=True)
+class RateRow:
+    """One controller in the sampled loop of ``compare --rate``, as it would run.
+
+    Attributes
+    ----------
+    label
+        Which controller (H-infinity discretized, sampled design, baseline, safe design).
+    radius
+        Spectral radius of the sampled loop alone (no environment), with the delay; inf
+        when there is no controller (``reason``).
+    metrics
+        The force step in that loop (None when it is unstable or missing).
+    coupling
+        Against the spec's environment class at the rate (None when unstable alone or
+        missing: then every environment is unstable).
+    reason
+        Why the controller is missing (its design failed), else None.
+    """
+
+    label: str
+    radius: float
+    metrics: StepMetrics | None
+    coupling: RateCoupling | None
+    reason: str | None = None
+
+    @property
+    def stable(self) -> bool:
+        """True when the loop alone is stable at the rate."""
+        return self.radius < 1.0
+
+
+@dataclass(frozen=True)
+class RateComparison:
+    """Every controller of a comparison at one loop rate and computation delay."""
+
+    rate_hz: float
+    delay: int
+    rows: tuple[RateRow, ...]
+
+
+@dataclass(frozen=True)
 class Comparison:
     """The controllers of one spec, the paper's Figs. 5 to 8; a side may be missing.
 
@@ -157,6 +198,10 @@ class Comparison:
         The third controller (``compare --passive``, or a spec with ``synthesis.passive``):
         the passive design, or the :class:`DesignError` that stopped it; both None when it
         was not asked for.
+    at_rate
+        With ``compare --rate``: every controller in the sampled loop at that rate and
+        delay (the baseline's static gains, the H-infinity design discretized, the design
+        in discrete time, and the safe design discretized when asked for).
     """
 
     spec: Spec
@@ -169,6 +214,7 @@ class Comparison:
     passive: PassiveDesign | None = None
     passive_error: DesignError | None = None
     passive_safety: LoopSafety | None = None
+    at_rate: RateComparison | None = None
 
     @property
     def passive_asked(self) -> bool:

@@ -13,6 +13,7 @@ velocity. ``W_out`` and ``W_sense`` pick among these (plus the spring deflection
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 
 import numpy as np
 from pydantic import (
@@ -177,3 +178,15 @@ class Spec(StrictModel):
     def echo(self) -> dict:
         """Return the resolved spec, defaults included, as plain data for reports."""
         return self.model_dump(mode="json")
+
+    def with_sensors(self, sensors: Sequence[str]) -> Spec:
+        """The same spec measuring other signals (e.g. the baseline's, for a fair comparison).
+
+        A per-sensor ``synthesis.sensor_noise`` list no longer fits: the smallest is kept.
+        """
+        data = self.model_dump()
+        data["weights"]["sense"] = list(sensors)
+        noise = data["synthesis"]["sensor_noise"]
+        if isinstance(noise, list):
+            data["synthesis"]["sensor_noise"] = min(noise)
+        return Spec.model_validate(data)

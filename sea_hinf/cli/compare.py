@@ -44,6 +44,22 @@ def compare(
             "always get it.",
         ),
     ] = False,
+    rate: Annotated[
+        float | None,
+        typer.Option(
+            metavar="HZ",
+            help="Also run every controller in the sampled loop at this rate (Hz): the "
+            "baseline's static gains, the H-infinity design discretized and designed in "
+            "discrete time, and the passive design (with --passive) discretized; each "
+            "alone and against the spec's environment class at the rate (comparison.md, "
+            '"At ... Hz").',
+            show_default=False,
+        ),
+    ] = None,
+    delay: Annotated[
+        int,
+        typer.Option(metavar="N", help="Samples of computation delay with --rate.", min=0, max=8),
+    ] = 1,
     force: ForceOption = False,
     debug: DebugOption = False,
 ) -> None:
@@ -62,6 +78,10 @@ def compare(
     from sea_hinf.outputs.comparison import FILES as COMPARISON_FILES
     from sea_hinf.outputs.folder import check_writable
     from sea_hinf.pipeline import write_comparison
+
+    if rate is not None and not 0 < rate < float("inf"):  # NaN fails too
+        raise typer.BadParameter(f"must be a positive number of Hz, got {rate:g}",
+                                 param_hint="--rate")  # fmt: skip
 
     def body() -> int:
         loaded = load_specs(specs)
@@ -85,7 +105,7 @@ def compare(
             typer.echo(f"[{done}/{len(loaded)}, {elapsed:.0f} s] {comparison_line(comparison)}")
 
         cores = jobs or usable_jobs()
-        comparisons = compare_all(loaded, cores, report, passive)
+        comparisons = compare_all(loaded, cores, report, passive, rate, delay)
         what = "files" if no_plots else "files and plots"
         typer.echo(f"writing {what} of {len(loaded)} cases into {out} ...")
         folder = write_comparison(comparisons, out, force, not no_plots, split_plots=cores > 1)
@@ -103,11 +123,17 @@ def usable_jobs() -> int:
 
 
 def compare_all(
-    loaded: list[Spec], jobs: int, report: Callable[[int, object], None], passive: bool = False
+    loaded: list[Spec],
+    jobs: int,
+    report: Callable[[int, object], None],
+    passive: bool = False,
+    rate: float | None = None,
+    delay: int = 1,
 ) -> list:
     """Compare every spec, up to ``jobs`` at once in forked children (as ``batch`` runs them).
 
-    ``passive``: add the passive design to every case (:func:`sea_hinf.pipeline.compare`).
+    ``passive``: add the passive design to every case; ``rate``, ``delay``: every controller
+    also at that loop rate (:func:`sea_hinf.pipeline.compare`).
 
     ``report(done, comparison)`` is called as each case ends, in the order they end. A
     child that crashes is an internal error (exit 3), named by its spec.
@@ -125,10 +151,12 @@ def compare_all(
 
     if jobs <= 1 or len(loaded) <= 1:  # no fork needed: the same work in this process
         for index, spec in enumerate(loaded):
-            finished(index, compare_spec(spec, passive))
+            finished(index, compare_spec(spec, passive, rate, delay))
     else:
         with StopRequest() as stop:
-            tasks = [(i, compare_spec, (spec, passive)) for i, spec in enumerate(loaded)]
+            tasks = [
+                (i, compare_spec, (spec, passive, rate, delay)) for i, spec in enumerate(loaded)
+            ]
             run_children(tasks, jobs, None, stop, finished)
     return [results[i] for i in range(len(loaded))]
 

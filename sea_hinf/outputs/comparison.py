@@ -33,6 +33,7 @@ from sea_hinf.outputs.comparison_plots import (
 from sea_hinf.outputs.coupled_report import coupled_document, margins_document
 from sea_hinf.outputs.design_files import write_design_files
 from sea_hinf.outputs.documents import duration, gain, metrics_document, percent, value
+from sea_hinf.outputs.rate_comparison import rate_comparison_document, render_rate_lines
 from sea_hinf.quantities import units_for
 from sea_hinf.results import Comparison
 from sea_hinf.spec import Spec
@@ -128,6 +129,9 @@ def _case_document(comparison: Comparison) -> dict:
         "hinf": _hinf_document(comparison),
         "baseline": _baseline_document(comparison),
         "passive": _passive_document(comparison) if comparison.passive_asked else None,
+        "at_rate": rate_comparison_document(comparison.at_rate, spec.units)
+        if comparison.at_rate is not None
+        else None,
     }
 
 
@@ -355,6 +359,7 @@ def render_comparison_markdown(document: dict, plots: bool = True) -> str:
                 f"![Motor force]({case['name']}/compare_force.png)",
                 "",
             ]
+    lines += render_rate_lines(document["cases"])
     return "\n".join(lines)
 
 
