@@ -15,7 +15,7 @@ import numpy as np
 from sea_hinf.analysis.coupled import CoupledStability
 from sea_hinf.analysis.margins import Margins
 from sea_hinf.analysis.rate_coupling import RateCoupling
-from sea_hinf.outputs.documents import duration, frequency, number, rate
+from sea_hinf.outputs.documents import duration, frequency, number, rate, spectral_radius
 from sea_hinf.quantities import Units
 
 TABLE_ROWS = 7
@@ -88,10 +88,10 @@ def rate_coupling_markdown(doc: dict, units: Units, name: str) -> list[str]:
     )
     verdict = (
         f"**stable** against all {doc['environments']} sampled environments of the class "
-        f"(largest spectral radius {_radius(doc['spectral_radius'])})"
+        f"(largest spectral radius {spectral_radius(doc['spectral_radius'])})"
         if doc["stable"]
         else f"**UNSTABLE** against {doc['unstable']} of the {doc['environments']} sampled "
-        f"environments; worst at {where}, spectral radius {_radius(doc['spectral_radius'])}"
+        f"environments; worst at {where}, spectral radius {spectral_radius(doc['spectral_radius'])}"
     )
     undamped = [row for row in doc["boundary"] if row["damping"] == min(
         r["damping"] for r in doc["boundary"])]  # fmt: skip
@@ -116,27 +116,21 @@ def rate_coupling_markdown(doc: dict, units: Units, name: str) -> list[str]:
     return lines
 
 
-def _radius(value: float) -> str:
-    """A spectral radius with the digits that tell it from 1 (``0.9999995``, not ``1``)."""
-    gap = abs(1.0 - value)
-    digits = 5 if gap == 0 or gap >= 1e-3 else min(12, 3 + math.ceil(-math.log10(gap)))
-    return f"{value:.{digits}g}"
-
-
 def _baseline_at_rate(doc: dict, units: Units) -> str:
     """The baseline's verdict at the same rate and delay, one bullet."""
     worst = doc["worst"]
     if doc["stable"]:
+        largest = spectral_radius(doc["spectral_radius"])
         return (f"- The passivity-based baseline [17], its static gains at the same rate and "
                 f"delay: **stable** against all {doc['environments']} sampled environments "
-                f"(largest spectral radius {_radius(doc['spectral_radius'])}).")  # fmt: skip
+                f"(largest spectral radius {largest}).")  # fmt: skip
     return (
         f"- The passivity-based baseline [17], its static gains at the same rate and delay: "
         f"**UNSTABLE** against {doc['unstable']} of the {doc['environments']} sampled "
         f"environments; worst at m = {number(worst['mass'])} {units.mass.unit}, "
         f"b = {number(worst['damping'])} {units.damping.unit}, "
         f"k = {number(worst['stiffness'])} {units.stiffness.unit}, spectral radius "
-        f"{_radius(doc['spectral_radius'])}."
+        f"{spectral_radius(doc['spectral_radius'])}."
     )
 
 

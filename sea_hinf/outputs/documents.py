@@ -8,6 +8,8 @@ frequency or a physical value is printed.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from sea_hinf.quantities import FREQUENCY, RATE, TIME, Quantity, Units
@@ -70,6 +72,14 @@ def percent(share: float | None, digits: int = 3) -> str:
 def rate(hz: float) -> str:
     """Return a loop rate to 3 digits, in kHz from 1 kHz up (``44.4 kHz``, ``950 Hz``)."""
     return f"{number(hz / 1e3, 3)} k{RATE}" if hz >= 1e3 else f"{number(hz, 3)} {RATE}"
+
+
+def spectral_radius(value: float) -> str:
+    """A spectral radius with the digits that tell it from 1 (``0.9999995``, not ``1``)."""
+    gap = abs(1.0 - value)
+    digits = 5 if gap == 0 or gap >= 1e-3 or not math.isfinite(gap) else min(
+        12, 3 + math.ceil(-math.log10(gap)))  # fmt: skip
+    return f"{value:.{digits}g}"
 
 
 def frequency(rad_s: float) -> str:

@@ -6,7 +6,7 @@ comparison's json, csv and md carry it beside the continuous metrics.
 
 from __future__ import annotations
 
-from sea_hinf.outputs.documents import number, rate
+from sea_hinf.outputs.documents import number, rate, spectral_radius
 from sea_hinf.quantities import Units
 from sea_hinf.results import RateComparison, RateRow
 
@@ -92,11 +92,11 @@ def _cells(row: dict, units: dict) -> str:
     where = (
         f"m = {number(worst['mass'])} {units['mass']}, b = {number(worst['damping'])} "
         f"{units['damping']}, k = {number(worst['stiffness'])} {units['stiffness']} "
-        f"({row['worst_spectral_radius']:.5g})"
+        f"({spectral_radius(row['worst_spectral_radius'])})"
     )
     count = f"{row['unstable_environments']} of {row['environments']}"
     return f"{alone} | {error} | **no** | {count} | {where}"
 
 
 def _radius(row: dict) -> str:
-    return f"{row['spectral_radius']:.5g}"
+    return spectral_radius(row["spectral_radius"])
