@@ -14,6 +14,7 @@ import math
 
 from sea_hinf.analysis.assessment import Assessment
 from sea_hinf.analysis.discretization import assess_sampling
+from sea_hinf.analysis.margins import Margins
 from sea_hinf.analysis.rate_coupling import RateCoupling, assess_rate_coupling
 from sea_hinf.analysis.rate_sweep import RoutePoint, assess_discretized, measure_route
 from sea_hinf.analysis.safety import environment_class
@@ -22,6 +23,7 @@ from sea_hinf.analysis.sampled_loop import (
     assess_sampled_responses,
     evaluate_sampled,
 )
+from sea_hinf.analysis.sampled_margins import assess_sampled_margins
 from sea_hinf.baseline import BASELINE_SENSORS, BaselineGains, build_baseline, compute_gains
 from sea_hinf.errors import BaselineUnavailableError, DeploymentError, DesignError
 from sea_hinf.loop import Evaluation
@@ -48,6 +50,26 @@ def assess_deployed_coupling(spec: Spec, analysis: Assessment | None) -> RateCou
         spec, sampling.controller.as_lti(), 1.0 / sampling.rate_hz, sampling.delay,
         environment_class(spec.environment),
     )  # fmt: skip
+
+
+def assess_deployed_margins(spec: Spec, analysis: Assessment | None) -> Margins | None:
+    """The margins of the discretized controller that runs, with its delay (None without)."""
+    sampling = analysis.sampling if analysis is not None else None
+    if sampling is None:
+        return None
+    return assess_sampled_margins(spec, sampling.controller.as_lti(), 1.0 / sampling.rate_hz,
+                                  sampling.delay)  # fmt: skip
+
+
+def assess_baseline_margins(spec: Spec) -> Margins | None:
+    """The baseline's static gains at the spec's rate and delay: their margins."""
+    impl = spec.implementation
+    try:
+        baseline = build_baseline_controller(spec)
+    except BaselineUnavailableError:
+        return None
+    return assess_sampled_margins(spec.with_sensors(BASELINE_SENSORS), baseline,
+                                  1.0 / impl.control_rate_hz, impl.computation_delay)  # fmt: skip
 
 
 def check_safe_at_rate(spec: Spec, coupling: RateCoupling) -> None:
@@ -115,16 +137,20 @@ def design_sampled(spec: Spec, plant: GeneralizedPlant) -> Design:
         )
     delay, environment = spec.implementation.computation_delay, environment_class(spec.environment)
     coupling = assess_rate_coupling(spec, result.controller, result.sample_time, delay, environment)
-    checks = check_requirements(spec, result.controller, result.norm, evaluation, None, coupling)
+    margins = assess_sampled_margins(spec, result.controller, result.sample_time, delay)
+    checks = check_requirements(spec, result.controller, result.norm, evaluation, None, coupling,
+                                margins)  # fmt: skip
     responses = assess_sampled_responses(evaluation, result)
     noise = assess_deployed_encoder_noise(spec, result, None)
     continuous = synthesize(plant, spec.synthesis)
     routes = measure_routes_at_rate(
         spec, continuous.controller, continuous.norm, measure_route(evaluation, result.norm)
     )
-    baseline = assess_baseline_coupling(spec)
-    return Design(spec, sampled, result, evaluation, checks, responses, None, noise, routes,
-                  rate_coupling=coupling, baseline_rate_coupling=baseline)  # fmt: skip
+    return Design(
+        spec, sampled, result, evaluation, checks, responses, None, noise, routes,
+        rate_coupling=coupling, baseline_rate_coupling=assess_baseline_coupling(spec),
+        rate_margins=margins, baseline_rate_margins=assess_baseline_margins(spec),
+    )  # fmt: skip
 
 
 def synthesize_at(

@@ -32,7 +32,9 @@ from sea_hinf.analysis.sweep import (
 )
 from sea_hinf.at_rate import (
     assess_baseline_coupling,
+    assess_baseline_margins,
     assess_deployed_coupling,
+    assess_deployed_margins,
     build_baseline_controller,
     check_safe_at_rate,
     compare_at_rate,
@@ -109,7 +111,8 @@ def design(spec: Spec, analyze: bool = True) -> Design:
     coupling = assess_deployed_coupling(spec, analysis)
     if coupling is not None:
         check_safe_at_rate(spec, coupling)
-    checks = check_requirements(spec, controller, norm, evaluation, analysis, coupling)
+    margins = assess_deployed_margins(spec, analysis)
+    checks = check_requirements(spec, controller, norm, evaluation, analysis, coupling, margins)
     weighted = replace(result, closed_loop=plant.close(controller)) if passive else result
     responses = assess_responses(evaluation, weighted)  # (reads only the weighted loop)
     noise = assess_deployed_encoder_noise(spec, result, analysis.sampling if analysis else None)
@@ -118,6 +121,7 @@ def design(spec: Spec, analyze: bool = True) -> Design:
         spec, plant, result, evaluation, checks, responses, analysis, noise, routes,
         passive, unconstrained if passive else None, coupling,
         assess_baseline_coupling(spec) if coupling else None,
+        margins, assess_baseline_margins(spec) if coupling else None,
     )  # fmt: skip
 
 

@@ -14,7 +14,7 @@ from enum import Enum
 from sea_hinf.analysis.assessment import Assessment
 from sea_hinf.analysis.coupled import assess_coupled_stability
 from sea_hinf.analysis.discretization import assess_sampling
-from sea_hinf.analysis.margins import assess_margins
+from sea_hinf.analysis.margins import Margins, assess_margins
 from sea_hinf.analysis.passivity import assess_passivity
 from sea_hinf.analysis.rate_coupling import RateCoupling
 from sea_hinf.analysis.safety import environment_class
@@ -105,6 +105,7 @@ def check_requirements(
     evaluation: Evaluation,
     analysis: Assessment | None,
     rate_coupling: RateCoupling | None = None,
+    rate_margins: Margins | None = None,
 ) -> tuple[Check, ...]:
     """Return one :class:`Check` per requirement the spec sets, in the spec's field order.
 
@@ -117,7 +118,8 @@ def check_requirements(
     the designed controller, Tustin-discretized, around the ZOH-sampled SEA at that rate
     (:func:`~sea_hinf.analysis.discretization.assess_sampling`) and asks for a stable loop.
     With ``rate_coupling`` (a control rate), ``coupled_stable`` is held on the discrete loop
-    that runs, with its delay, and on the continuous one when it was analysed.
+    that runs, with its delay, and on the continuous one when it was analysed; with
+    ``rate_margins`` the margin requirements are held on the loop that runs.
     """
     req = spec.requirements
     metrics = evaluation.metrics
@@ -179,12 +181,17 @@ def check_requirements(
     margin_limits = (("min_gain_margin", "dB"), ("min_phase_margin", "deg"),
                      ("min_delay_margin", "s"))  # fmt: skip
     if any(getattr(req, name) is not None for name, _ in margin_limits):
-        margins = (  # design() has already computed them unless analyses were skipped
+        margins = rate_margins or (  # design() has computed them unless analyses were skipped
             analysis.safety.margins
             if analysis is not None
             else assess_margins(build_physical_loop_plant(spec, list(
                 s.removeprefix("y_") for s in controller.inputs)), controller)
         )  # fmt: skip
+        detail = "loop broken at the motor force, every crossover"
+        if rate_margins is not None:
+            impl = spec.implementation
+            detail = (f"the loop that runs, at {impl.control_rate_hz:g} Hz with "
+                      f"{impl.computation_delay} sample(s) of delay: {detail}")  # fmt: skip
         for name, unit in margin_limits:
             limit = getattr(req, name)
             if limit is None:
@@ -195,7 +202,6 @@ def check_requirements(
                 "min_delay_margin": margins.delay_margin,
             }[name]
             passed = margins.closed_loop_stable and measured >= limit
-            detail = "loop broken at the motor force, every crossover"
             checks.append(Check(name, float(measured), limit, unit, passed, False, detail))
     if req.min_sample_rate is not None:
         delay = spec.implementation.computation_delay

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sea_hinf.analysis.assessment import Assessment
+from sea_hinf.analysis.margins import Margins
 from sea_hinf.analysis.rate_coupling import RateCoupling
 from sea_hinf.analysis.rate_sweep import RoutePoint
 from sea_hinf.analysis.responses import FrequencyResponses
@@ -68,6 +69,9 @@ class Design:
         spec's environment class at the rate (:mod:`sea_hinf.analysis.rate_coupling`); and
         the passivity-based baseline's static gains in the same loop (None when the baseline
         cannot render the target).
+    rate_margins, baseline_rate_margins
+        The same loops' gain, phase and delay margins at the rate
+        (:mod:`sea_hinf.analysis.sampled_margins`).
     """
 
     spec: Spec
@@ -83,6 +87,8 @@ class Design:
     unconstrained: Evaluation | None = None
     rate_coupling: RateCoupling | None = None
     baseline_rate_coupling: RateCoupling | None = None
+    rate_margins: Margins | None = None
+    baseline_rate_margins: Margins | None = None
 
     @property
     def controller(self) -> Lti:

@@ -38,8 +38,7 @@ from sea_hinf.spec_fields import ADMITTANCE_OUTPUT, SIGNAL_ROWS, FieldError, Str
 from sea_hinf.targets import Target
 from sea_hinf.weights import Weights
 
-SAMPLED_UNSUPPORTED = ("passive", "min_sample_rate", "min_gain_margin", "min_phase_margin",
-                       "min_delay_margin")  # fmt: skip
+SAMPLED_UNSUPPORTED = ("passive", "min_sample_rate")
 """Requirements whose checks assume a continuous controller (not yet for design: sampled)."""
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$(?!\n)")
 """A spec name, which names its output folder; the JSON Schema carries the same pattern.

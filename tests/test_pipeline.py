@@ -65,7 +65,6 @@ def test_sampled_design_writes_the_discrete_controller_it_verified(tmp_path):
 
 SAMPLED_REFUSALS = [
     ({"passive": True}, "requirements.passive: is checked on a continuous controller"),
-    ({"min_gain_margin": 6}, "requirements.min_gain_margin: is checked on a continuous"),
     ({"min_sample_rate": 1000}, "requirements.min_sample_rate: is checked on a continuous"),
 ]
 

@@ -184,10 +184,28 @@ def coupled_markdown(hinf: dict, baseline: dict | None, units: Units, name: str)
     return [*lines, "", note, "", f"Method: {hinf['method']}.", ""]
 
 
-def margins_markdown(hinf: dict, baseline: dict | None, name: str) -> list[str]:
-    """Return the report.md table of gain, phase and delay margins at the motor force."""
+def sampled_margins_document(result: Margins, sample_time: float, delay: int) -> dict:
+    """Return the sampled loop's margins as plain data, the delay margin also in samples."""
+    document = margins_document(result)
+    samples = None if document["delay_margin"] is None else result.delay_margin / sample_time
+    return {**document, "time_domain": "sampled", "rate": 1.0 / sample_time,
+            "computation_delay": delay, "delay_margin_samples": samples}  # fmt: skip
+
+
+def margins_markdown(
+    hinf: dict, baseline: dict | None, name: str, at_rate: bool = False
+) -> list[str]:
+    """Return the report.md table of gain, phase and delay margins at the motor force.
+
+    ``at_rate``: the margins of the sampled loop (their rate and delay in the title, the
+    delay margin also in samples)."""
+    title = "### Margins (loop broken at the motor force)"
+    if at_rate:
+        title = (f"### Margins at the loop rate ({rate(hinf['rate'])}, "
+                 f"{hinf['computation_delay']} sample(s) of delay, loop broken at the "
+                 "commanded motor force)")  # fmt: skip
     lines = [
-        "### Margins (loop broken at the motor force)",
+        title,
         "",
         "| controller | gain margin | phase margin | delay margin |",
         "|---|---|---|---|",
@@ -213,6 +231,10 @@ def _margin_row(label: str, doc: dict) -> str:
         )
     )
     delay = "none (inf)" if doc["delay_margin"] is None else duration(doc["delay_margin"])
+    if doc.get("delay_margin_samples") is not None:
+        delay += f" ({number(doc['delay_margin_samples'], 3)} samples)"
+    if not doc["closed_loop_stable"]:
+        label += " (**unstable loop**: no margin applies)"
     return f"| {label} | {gain} | {phase} | {delay} |"
 
 

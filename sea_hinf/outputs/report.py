@@ -19,6 +19,7 @@ from sea_hinf.outputs.coupled_report import (
     margins_markdown,
     rate_coupling_document,
     rate_coupling_markdown,
+    sampled_margins_document,
 )
 from sea_hinf.outputs.documents import (
     as_text,
@@ -175,8 +176,17 @@ def _coupled_documents(design: Design) -> dict:
             **rate_coupling_document(design.rate_coupling, units),
             "baseline": rate_coupling_document(base_rate, units) if base_rate else None,
         }
+    margins_at_rate = None
+    if design.rate_margins is not None:
+        impl = design.spec.implementation
+        timing = (1.0 / impl.control_rate_hz, impl.computation_delay)
+        base_margins = design.baseline_rate_margins
+        margins_at_rate = {
+            "hinf": sampled_margins_document(design.rate_margins, *timing),
+            "baseline": sampled_margins_document(base_margins, *timing) if base_margins else None,
+        }
     if analysis is None:
-        return {"coupled_stability": at_rate, "margins": None}
+        return {"coupled_stability": at_rate, "margins": margins_at_rate}
     hinf, base = analysis.safety, analysis.baseline_safety
     return {
         "coupled_stability": {
@@ -187,6 +197,7 @@ def _coupled_documents(design: Design) -> dict:
         "margins": {
             "hinf": margins_document(hinf.margins),
             "baseline": margins_document(base.margins) if base is not None else None,
+            "at_rate": margins_at_rate,
         },
     }
 
@@ -333,11 +344,18 @@ def _safety_lines(report: dict, units: Units) -> list[str]:
     lines = ["## Safe to touch?", ""]
     name = _delivered(report)
     if coupled.get("time_domain") == "sampled":
-        return [*lines, *rate_coupling_markdown(coupled, units, name)]
+        lines += rate_coupling_markdown(coupled, units, name)
+        if margins:
+            lines += margins_markdown(margins["hinf"], margins["baseline"], name, at_rate=True)
+        return lines
     lines += coupled_markdown(coupled, coupled["baseline"], units, name)
     if coupled.get("at_rate"):
         lines += rate_coupling_markdown(coupled["at_rate"], units, f"{name}, discretized,")
     lines += margins_markdown(margins["hinf"], margins["baseline"], name)
+    if margins.get("at_rate"):
+        timed = margins["at_rate"]
+        lines += margins_markdown(timed["hinf"], timed["baseline"], f"{name}, discretized",
+                                  at_rate=True)  # fmt: skip
     if "coupled.png" in report["plots"]:
         lines += [f"![{PLOTS['coupled.png']}](coupled.png)", ""]
     return lines

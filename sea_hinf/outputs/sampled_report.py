@@ -48,8 +48,9 @@ def discrete_controller(design: Design) -> dict:
         "stable": syn.controller.is_stable(),
         "spectral_radius": syn.controller.spectral_radius(),
         "encoder_noise": encoder_noise(design),
-        "not_analyzed": "passivity, margins, reduction, saturation and "
-        "uncertainty assume a continuous controller: not run for design: sampled",
+        "not_analyzed": "passivity, reduction, saturation and uncertainty assume a "
+        "continuous controller: not run for design: sampled (coupled stability and the "
+        "margins are analyzed at the rate)",
     }
 
 

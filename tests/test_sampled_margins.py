@@ -1,0 +1,79 @@
+"""Margins of the sampled loop, against dense unit-circle grids and loops closed by hand."""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+import pytest
+
+from sea_hinf.analysis.sampled_margins import assess_sampled_margins, sampled_loop_transfer
+from sea_hinf.pipeline import design
+from sea_hinf.sampled_plant import SampledLti
+from tests.conftest import spec_with
+
+SAMPLED = {"control_rate_hz": 1000, "design": "sampled", "computation_delay": 1}
+
+
+@cache
+def sampled_design(k_des: int, requirements: tuple = ()):
+    return design(spec_with(k_des, implementation=SAMPLED, requirements=dict(requirements)))
+
+
+def closed_radius(loop: SampledLti, factor: float) -> float:
+    """Spectral radius of ``1 / (1 + factor L)``: the loop closed by hand at a gain."""
+    return float(np.max(np.abs(np.linalg.eigvals(loop.A - factor * loop.B @ loop.C))))
+
+
+@pytest.mark.parametrize("k_des", [300, 3000, 4500])
+def test_crossovers_agree_with_a_dense_unit_circle_grid(k_des):
+    """Every sign change of |L| - 1 on 200,000 points up to the Nyquist frequency (python-
+    control's own state-space evaluation) is a crossover found, and the converse; python-
+    control's stability_margins, which goes through a transfer function, misses them on
+    these 60-state loops (at k_des 4500 N/m it reports crossovers at 318, 438 and 444 rad/s
+    where |L| is 0.70 and 0.65)."""
+    d = sampled_design(k_des)
+    K, T = d.synthesis.controller, 1e-3
+    margins = assess_sampled_margins(d.spec, K, T, 1)
+    loop = sampled_loop_transfer(d.spec, K, T, 1).to_control()
+    omega = np.linspace(0.05, np.pi / T, 200_001)
+    magnitude = np.abs(np.squeeze(loop(np.exp(1j * omega * T))))
+    above = magnitude > 1.0
+    grid = omega[np.flatnonzero(above[:-1] != above[1:])]
+    found = np.array(margins.gain_crossovers)
+    assert len(found) == len(grid)
+    assert np.allclose(found, grid, rtol=2e-4)
+    assert margins.closed_loop_stable
+
+
+@pytest.mark.parametrize("k_des", [300, 3000, 4500])
+def test_the_gain_margin_is_where_the_loop_closed_by_hand_turns_unstable(k_des):
+    d = sampled_design(k_des)
+    K, T = d.synthesis.controller, 1e-3
+    margins = assess_sampled_margins(d.spec, K, T, 1)
+    loop = sampled_loop_transfer(d.spec, K, T, 1)
+    assert closed_radius(loop, 1.0) < 1.0
+    factor = margins.gain_margin
+    assert np.isfinite(factor) and factor > 1.0
+    assert (
+        closed_radius(loop, factor * (1 - 1e-4)) < 1.0 <= closed_radius(loop, factor * (1 + 1e-4))
+    )
+    # the phase margin sits where |L| = 1, at the angle L has there
+    w = margins.phase_margin_frequency
+    value = loop.freqresp(np.array([w]))[0, 0, 0]
+    assert abs(value) == pytest.approx(1.0, abs=1e-6)
+    assert np.remainder(np.angle(value, deg=True), 360) - 180 == pytest.approx(
+        margins.phase_margin, abs=1e-6
+    )
+
+
+def test_a_margin_requirement_is_held_on_the_loop_that_runs():
+    """With design: sampled the margin requirements are checked at the rate (they were
+    refused): the k_des 3000 N/m sampled design has 26.4 degrees at 1 kHz, so 45 is missed."""
+    d = sampled_design(3000, (("min_phase_margin", 45.0), ("min_delay_margin", 1e-3)))
+    checks = {c.name: c for c in d.checks}
+    phase, delay = checks["min_phase_margin"], checks["min_delay_margin"]
+    assert not phase.passed and phase.measured == pytest.approx(26.42, abs=0.05)
+    assert delay.passed and delay.measured == pytest.approx(1.34e-3, rel=1e-2)
+    assert "the loop that runs, at 1000 Hz" in phase.detail
+    assert d.rate_margins.delay_margin == pytest.approx(delay.measured)
