@@ -32,6 +32,7 @@ from sea_hinf.plant import GeneralizedPlant
 from sea_hinf.requirements import check_requirements
 from sea_hinf.results import Design, RateComparison, RateRow
 from sea_hinf.sampled_plant import build_sampled_plant
+from sea_hinf.sampled_schedule import SampledSchedule
 from sea_hinf.spec import Spec
 from sea_hinf.synthesis import SynthesisResult, check_assumptions, synthesize
 from sea_hinf.synthesis.discrete import synthesize_discrete
@@ -70,6 +71,17 @@ def assess_baseline_margins(spec: Spec) -> Margins | None:
         return None
     return assess_sampled_margins(spec.with_sensors(BASELINE_SENSORS), baseline,
                                   1.0 / impl.control_rate_hz, impl.computation_delay)  # fmt: skip
+
+
+def assess_member_couplings(spec: Spec, schedule: SampledSchedule) -> tuple[RateCoupling, ...]:
+    """Each sampled member of a schedule, as ``schedule.h`` runs it there, against the class."""
+    environment = environment_class(spec.environment)
+    return tuple(
+        assess_rate_coupling(
+            spec, schedule.controller(m.C, m.D), schedule.sample_time, schedule.delay, environment
+        )
+        for m in schedule.members
+    )
 
 
 def check_safe_at_rate(spec: Spec, coupling: RateCoupling) -> None:

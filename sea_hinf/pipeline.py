@@ -35,6 +35,7 @@ from sea_hinf.at_rate import (
     assess_baseline_margins,
     assess_deployed_coupling,
     assess_deployed_margins,
+    assess_member_couplings,
     build_baseline_controller,
     check_safe_at_rate,
     compare_at_rate,
@@ -402,8 +403,10 @@ def schedule(spec: Spec, parameter: str, values: Sequence[float]) -> ScheduleDes
     nearest = nearest_members(values, trajectory)
     independent = simulate_sampled(sea, [sampled.optima[i] for i in nearest], spec.simulation.step)
     target = simulate_target(spec, parameter, trajectory, sampled.sample_time, spec.simulation.step)
+    couplings = assess_member_couplings(spec, sampled)
     return ScheduleDesign(family, sampled, tuple(errors), tuple(forces), trajectory, target, ramp,
-                          independent, points, check_schedule(spec, parameter, points))  # fmt: skip
+                          independent, points, check_schedule(spec, parameter, points),
+                          couplings)  # fmt: skip
 
 
 def write_schedule(result: ScheduleDesign, out: Path, force: bool = False) -> Path:

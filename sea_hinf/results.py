@@ -256,6 +256,10 @@ class ScheduleDesign:
     checks
         The spec's requirements, each held by its worst point
         (:func:`sea_hinf.requirements.check_schedule`).
+    couplings
+        Each sampled member (``schedule.h`` at that grid value) against the spec's
+        environment class at the loop rate, with its delay
+        (:func:`sea_hinf.analysis.rate_coupling.assess_rate_coupling`).
     """
 
     schedule: Schedule
@@ -268,3 +272,4 @@ class ScheduleDesign:
     ramp_independent: SwitchedRun
     points: tuple[SchedulePoint, ...] = ()
     checks: tuple[Check, ...] = ()
+    couplings: tuple[RateCoupling, ...] = ()

@@ -158,6 +158,8 @@ def test_cli_writes_the_schedule_folder(tmp_path):
     assert [m["value"] for m in document["members"]] == [300.0, 3000.0]
     report = (out / "schedule.md").read_text()
     assert "ratio" in report and "| max_peak_force |" in report and "midpoint" in report
+    assert "## Coupled stability of the members at the loop rate" in report
+    assert "| 300 | **UNSTABLE** against" in report  # issue 29: stiff light walls at 10 kHz
 
 
 def write_spec(tmp_path, **sections) -> str:

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from sea_hinf.analysis.sweep import swept_spec
+from sea_hinf.at_rate import assess_member_couplings
 from sea_hinf.sampled_plant import build_sampled_plant, sample_sea, sampled_loop_matrices
 from sea_hinf.sampled_schedule import (
     SampledSchedule,
@@ -33,6 +34,7 @@ from sea_hinf.switching import (
 from sea_hinf.synthesis import hinf_norm
 from sea_hinf.synthesis.discrete import synthesize_discrete
 from tests.conftest import paper_spec
+from tests.test_rate_coupling import oracle_radius
 
 RATE_HZ = 10_000.0
 STEPS = 3000  # 0.3 s at 10 kHz
@@ -190,3 +192,23 @@ def test_a_long_interpolated_run_keeps_its_memory_bounded():
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     assert peak < 20e6  # was about 280 MB (5000 loops of 75 x 75 doubles, and their copies)
+
+
+def test_member_couplings_agree_with_loops_closed_by_hand():
+    """Issue 29: each member of schedule.h at its grid value against the class at the rate;
+    the worst environment named is unstable in a loop sampled and closed by hand, with the
+    same spectral radius, and just below its line's stiffest wall the loop is stable."""
+    schedule = sampled_of(SAMPLED)
+    couplings = assess_member_couplings(schedule.spec, schedule)
+    assert len(couplings) == len(schedule.members)
+    T = schedule.sample_time
+    for member, coupling in zip(schedule.members, couplings, strict=True):
+        controller = schedule.controller(member.C, member.D)
+        worst = coupling.worst
+        radius = oracle_radius(schedule.spec, controller, T, worst.mass, worst.damping,
+                               worst.stiffness)  # fmt: skip
+        assert radius == pytest.approx(coupling.radius, rel=1e-9)
+        assert coupling.stable == (radius < 1.0)
+        mass, damping, wall = coupling.walls[0]
+        if np.isfinite(wall) and wall > 0:
+            assert oracle_radius(schedule.spec, controller, T, mass, damping, 0.99 * wall) < 1.0

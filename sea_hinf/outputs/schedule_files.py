@@ -19,6 +19,8 @@ import numpy as np
 from sea_hinf.analysis.sweep import PARAMETERS
 from sea_hinf.outputs.c_header import c_array
 from sea_hinf.outputs.controller_files import shaft_conversion, sign_convention
+from sea_hinf.outputs.documents import number, spectral_radius
+from sea_hinf.outputs.documents import rate as show_rate
 from sea_hinf.outputs.plots import Panel, Trace, plot_columns
 from sea_hinf.results import ScheduleDesign
 from sea_hinf.sampled_schedule import SampledSchedule, interpolation_coordinate
@@ -116,6 +118,7 @@ def render_schedule_report(result: ScheduleDesign) -> str:
         "",
         *_requirement_lines(result, unit),
         "",
+        *_coupling_lines(result, unit),
         "## Ramp",
         "",
         "![ramp](schedule-ramp.png)",
@@ -164,6 +167,36 @@ def _requirement_lines(result: ScheduleDesign, unit: str) -> list[str]:
         ),
     ]
     return lines
+
+
+def _coupling_lines(result: ScheduleDesign, unit: str) -> list[str]:
+    """Each member as it runs (schedule.h at its grid value) against the environment class."""
+    if not result.couplings:
+        return []
+    units = result.schedule.spec.units
+    first = result.couplings[0]
+    lines = [
+        "## Coupled stability of the members at the loop rate",
+        "",
+        f"Each member at {show_rate(first.rate_hz)} with {first.delay} sample(s) of delay, the SEA "
+        "and each environment of the spec's class ZOH-sampled together (sampled: "
+        f"{first.environments} environments; between the members it is not checked):",
+        "",
+        f"| {result.schedule.parameter} ({unit}) | against the class | worst environment "
+        "(spectral radius) |",
+        "|---|---|---|",
+    ]
+    for member, coupling in zip(result.sampled.members, result.couplings, strict=True):
+        worst = coupling.worst
+        verdict = ("stable" if coupling.stable else
+                   f"**UNSTABLE** against {coupling.unstable}")  # fmt: skip
+        where = (
+            f"m = {number(worst.mass)} {units.mass.unit}, b = {number(worst.damping)} "
+            f"{units.damping.unit}, k = {number(worst.stiffness)} {units.stiffness.unit} "
+            f"({spectral_radius(coupling.radius)})"
+        )
+        lines.append(f"| {member.value:g} | {verdict} | {where} |")
+    return [*lines, ""]
 
 
 def _cut_note(result: ScheduleDesign) -> str:
