@@ -293,6 +293,11 @@ def _design_with(
             if box_rounds > max_rounds or not problem.box.cut(controller, unstable):
                 raise InfeasibleError(_box_failure(problem.box, unstable), "")
             continue
+        if problem.margins is not None and problem.margins.cut(controller):
+            box_rounds += 1  # a margin broken between the cones' frequencies: they join
+            if box_rounds > max_rounds:
+                raise InfeasibleError("the margin requirements are still broken", "")
+            continue
         dips = _sampled_dips(evaluation.loop) if mode == "passive" else np.zeros(0)
         if dips.size:  # a dense sample first: cheaper, and it catches what the exact test missed
             passive = np.union1d(passive, np.concatenate([dips * f for f in CUT_NEIGHBOURS]))

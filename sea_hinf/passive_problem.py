@@ -22,6 +22,7 @@ from sea_hinf.box_stability import BoxRows
 from sea_hinf.errors import BaselineUnavailableError, InfeasibleError
 from sea_hinf.loop import close_physical_loop
 from sea_hinf.lti import Lti
+from sea_hinf.margin_cones import MarginCones
 from sea_hinf.plant import (
     build_desired,
     build_generalized_plant,
@@ -77,6 +78,7 @@ class Problem:
     cones: dict = field(default_factory=dict)
     static: tuple[float, np.ndarray, float] | None = None
     box: BoxRows | None = None
+    margins: MarginCones | None = None
 
     @classmethod
     def build(
@@ -128,6 +130,7 @@ class Problem:
             spec.sea.max_force,
             static=held,
             box=BoxRows.build(spec, observer, tuple(basis), box) if box else None,
+            margins=MarginCones.build(spec, observer, tuple(basis)),
         )
 
     def cut_force(self, coefficients: np.ndarray, peak: float) -> None:
@@ -190,6 +193,12 @@ class Problem:
         if self.box is not None:  # stable over the box of actuators (sea_hinf.box_stability)
             rows, bounds = self.box.rows(self.scale)
             blocks.append((_pad(rows, extra), bounds))
+        if self.margins is not None:  # margins by construction (sea_hinf.margin_cones)
+            shaped = self.margins.cones(self.scale, extra)
+            n = len(self.scale)
+            factor = np.linalg.qr(np.vstack([factor, *(a[:, :n] for a, _, _, _ in shaped)]),
+                                  mode="r")  # fmt: skip
+            cones = [*cones, *shaped]
         # a stalled iterate is kept: the exact tests, not the solver, decide (near the spring
         # Clarabel stalled on the step's linear rows at k_des 4500 N/m)
         coefficients, seconds = solve_cones(blocks, cones, cost, stalled=True, factor=factor)

@@ -189,17 +189,20 @@ class Requirements(StrictModel):
     min_gain_margin: NonNegative | None = Field(
         None,
         description="Smallest accepted gain margin of the loop broken at the motor force, dB "
-        "(6 is a common floor): how much motor-force gain error the loop tolerates.",
+        "(6 is a common floor): how much motor-force gain error the loop tolerates. A "
+        "synthesis.passive design is designed to meet it (a bound on the sensitivity).",
     )
     min_phase_margin: NonNegative | None = Field(
         None,
         description="Smallest accepted phase margin at the motor force, degrees (45 is a "
-        "common floor), over every gain crossover.",
+        "common floor), over every gain crossover. A synthesis.passive design is designed "
+        "to meet it.",
     )
     min_delay_margin: Positive | None = Field(
         None,
         description="Smallest accepted delay margin at the motor force, s: the loop delay "
-        "(sampling, computation, amplifier) it must survive; several samples of the loop rate.",
+        "(sampling, computation, amplifier) it must survive; several samples of the loop rate. "
+        "A synthesis.passive design is designed to meet it.",
     )
     min_sample_rate: Annotated[float, Field(ge=MIN_RATE_HZ, le=MAX_MAGNITUDE)] | None = Field(
         None,
