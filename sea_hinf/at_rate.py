@@ -62,17 +62,6 @@ def assess_deployed_margins(spec: Spec, analysis: Assessment | None) -> Margins 
                                   sampling.delay)  # fmt: skip
 
 
-def assess_baseline_margins(spec: Spec) -> Margins | None:
-    """The baseline's static gains at the spec's rate and delay: their margins."""
-    impl = spec.implementation
-    try:
-        baseline = build_baseline_controller(spec)
-    except BaselineUnavailableError:
-        return None
-    return assess_sampled_margins(spec.with_sensors(BASELINE_SENSORS), baseline,
-                                  1.0 / impl.control_rate_hz, impl.computation_delay)  # fmt: skip
-
-
 def assess_member_couplings(spec: Spec, schedule: SampledSchedule) -> tuple[RateCoupling, ...]:
     """Each sampled member of a schedule, as ``schedule.h`` runs it there, against the class."""
     environment = environment_class(spec.environment)
@@ -105,17 +94,19 @@ def check_safe_at_rate(spec: Spec, coupling: RateCoupling) -> None:
     )
 
 
-def assess_baseline_coupling(spec: Spec) -> RateCoupling | None:
-    """The passivity-based baseline run at the spec's rate: its static gains, the same delay."""
+def assess_baseline_at_rate(spec: Spec) -> tuple[RateCoupling | None, Margins | None]:
+    """The passivity-based baseline run at the spec's rate, its static gains with the same
+    delay: against the class, and its margins (both None when it cannot render the target)."""
     impl = spec.implementation
     try:
         baseline = build_baseline_controller(spec)
     except BaselineUnavailableError:
-        return None
-    return assess_rate_coupling(
-        spec, baseline, 1.0 / impl.control_rate_hz, impl.computation_delay,
-        environment_class(spec.environment), BASELINE_SENSORS,
-    )  # fmt: skip
+        return None, None
+    T, delay = 1.0 / impl.control_rate_hz, impl.computation_delay
+    coupling = assess_rate_coupling(spec, baseline, T, delay, environment_class(spec.environment),
+                                    BASELINE_SENSORS)  # fmt: skip
+    margins = assess_sampled_margins(spec.with_sensors(BASELINE_SENSORS), baseline, T, delay)
+    return coupling, margins
 
 
 def measure_routes_at_rate(
@@ -158,10 +149,11 @@ def design_sampled(spec: Spec, plant: GeneralizedPlant) -> Design:
     routes = measure_routes_at_rate(
         spec, continuous.controller, continuous.norm, measure_route(evaluation, result.norm)
     )
+    base_coupling, base_margins = assess_baseline_at_rate(spec)
     return Design(
         spec, sampled, result, evaluation, checks, responses, None, noise, routes,
-        rate_coupling=coupling, baseline_rate_coupling=assess_baseline_coupling(spec),
-        rate_margins=margins, baseline_rate_margins=assess_baseline_margins(spec),
+        rate_coupling=coupling, baseline_rate_coupling=base_coupling,
+        rate_margins=margins, baseline_rate_margins=base_margins,
     )  # fmt: skip
 
 

@@ -31,8 +31,7 @@ from sea_hinf.analysis.sweep import (
     run_sweep,
 )
 from sea_hinf.at_rate import (
-    assess_baseline_coupling,
-    assess_baseline_margins,
+    assess_baseline_at_rate,
     assess_deployed_coupling,
     assess_deployed_margins,
     assess_member_couplings,
@@ -118,11 +117,11 @@ def design(spec: Spec, analyze: bool = True) -> Design:
     responses = assess_responses(evaluation, weighted)  # (reads only the weighted loop)
     noise = assess_deployed_encoder_noise(spec, result, analysis.sampling if analysis else None)
     routes = measure_routes_at_rate(spec, controller, norm)
+    base_coupling, base_margins = assess_baseline_at_rate(spec) if coupling else (None, None)
     return Design(
         spec, plant, result, evaluation, checks, responses, analysis, noise, routes,
-        passive, unconstrained if passive else None, coupling,
-        assess_baseline_coupling(spec) if coupling else None,
-        margins, assess_baseline_margins(spec) if coupling else None,
+        passive, unconstrained if passive else None, coupling, base_coupling, margins,
+        base_margins,
     )  # fmt: skip
 
 

@@ -264,18 +264,23 @@ def random_loop(rng: np.random.Generator) -> Lti | None:
     return Lti(Acl, B, C, np.zeros((3, 1)), ("F_ext",), ("link_position", "link_velocity", "u"))
 
 
+def random_loops(rng: np.random.Generator, count: int):
+    """``count`` stable loops of :func:`random_loop` (the unstable draws skipped)."""
+    found = 0
+    while found < count:
+        loop = random_loop(rng)
+        if loop is not None:
+            found += 1
+            yield loop
+
+
 def check_class_verdicts(seed: int, count: int) -> None:
     """No loop called stable in the class has an unstable environment on a dense 3-D grid."""
     rng = np.random.default_rng(seed)
     environment = EnvironmentClass(mass=(0.0, 5.0), damping=(0.0, 10.0), stiffness=(0.0, 1e5))
     grid = [(m, b, k) for m in np.linspace(0.0, 5.0, 11) for b in (0.0, 0.5, 2.0, 10.0)
             for k in np.concatenate([[0.0], np.geomspace(1.0, 1e5, 26)])]  # fmt: skip
-    checked = 0
-    while checked < count:
-        loop = random_loop(rng)
-        if loop is None:
-            continue
-        checked += 1
+    for checked, loop in enumerate(random_loops(rng, count), 1):
         verdict = assess_coupled_stability(loop, environment).stable
         unstable = [env for env in grid if coupled_abscissa(loop, *env) > 1e-9]
         assert not (verdict and unstable), (seed, checked, unstable[:3])
@@ -307,12 +312,7 @@ def check_line_limits(seed: int, count: int) -> None:
     rng = np.random.default_rng(seed)
     environment = EnvironmentClass(mass=(0.0, 10.0), damping=(0.0, 5.0), stiffness=(0.0, 8e3))
     stiffness = np.geomspace(1.0, STIFFNESS_CAP * 8e3, 600)
-    checked = 0
-    while checked < count:
-        loop = random_loop(rng)
-        if loop is None:
-            continue
-        checked += 1
+    for checked, loop in enumerate(random_loops(rng, count), 1):
         result = assess_coupled_stability(loop, environment)
         for line in result.lines:
             rates = line_abscissas(loop, line.mass, line.damping, stiffness)

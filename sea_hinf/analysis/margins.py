@@ -124,12 +124,29 @@ def assess_margins(plant: Lti, controller: Lti) -> Margins:
     gains = _gain_factors(loop, phase_crossovers)
     gain_crossovers = _gain_crossovers(loop)
 
+    closed = Lti(loop.A - loop.B @ loop.C, loop.B, loop.C, loop.D)  # 1/(1 + L), D_L = 0
+    response = _response(loop, gain_crossovers)
+    return collect_margins(gains, gain_crossovers, response, phase_crossovers,
+                           closed.is_stable(), METHOD)  # fmt: skip
+
+
+def collect_margins(
+    gains: list[tuple[float, float]],
+    gain_crossovers: np.ndarray,
+    response: np.ndarray,
+    phase_crossovers: np.ndarray,
+    closed_loop_stable: bool,
+    method: str,
+) -> Margins:
+    """The margins from the crossovers found (continuous or sampled loop alike).
+
+    ``gains``: ``(-1/L, w)`` at the negative real-axis crossings; ``response``: ``L`` at each
+    gain crossover.
+    """
     upper = [(k, w) for k, w in gains if k > 1.0]
     lower = [(k, w) for k, w in gains if k < 1.0]
     gm, w_gm = min(upper) if upper else (np.inf, np.nan)
     lgm, w_lgm = max(lower) if lower else (0.0, np.nan)
-
-    response = _response(loop, gain_crossovers)
     margins = np.remainder(np.angle(response, deg=True), 360.0) - 180.0
     if margins.size:
         best = int(np.argmin(np.abs(margins)))
@@ -139,10 +156,9 @@ def assess_margins(plant: Lti, controller: Lti) -> Margins:
         dm, w_dm = float(delays[first]), float(gain_crossovers[first])
     else:
         pm, w_pm, dm, w_dm = np.inf, np.nan, np.inf, np.nan
-    closed = Lti(loop.A - loop.B @ loop.C, loop.B, loop.C, loop.D)  # 1/(1 + L), D_L = 0
     with np.errstate(divide="ignore"):
         return Margins(
-            closed_loop_stable=closed.is_stable(),
+            closed_loop_stable=closed_loop_stable,
             gain_margin=float(gm),
             gain_margin_db=float(20 * np.log10(gm)),
             gain_margin_frequency=float(w_gm),
@@ -156,7 +172,7 @@ def assess_margins(plant: Lti, controller: Lti) -> Margins:
             gain_crossovers=tuple(float(w) for w in gain_crossovers),
             phase_crossovers=tuple(float(w) for w in phase_crossovers),
             gain_factors=tuple(k for k, _ in sorted(gains)),
-            method=METHOD,
+            method=method,
         )
 
 

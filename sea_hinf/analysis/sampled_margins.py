@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from sea_hinf.analysis.crossings import find_roots, scan_around
-from sea_hinf.analysis.margins import CHECK_TOLERANCE, Margins
+from sea_hinf.analysis.margins import CHECK_TOLERANCE, Margins, collect_margins
 from sea_hinf.lti import Lti
 from sea_hinf.sampled_plant import SampledLti, sample_sea
 from sea_hinf.spec import Spec
@@ -73,38 +73,9 @@ def assess_sampled_margins(spec: Spec, controller: Lti, sample_time: float, dela
     values = response(phase_crossovers).real
     gains = [(float(-1.0 / v), float(w)) for v, w in zip(values, phase_crossovers, strict=True)
              if v < 0]  # fmt: skip
-    upper = [(k, w) for k, w in gains if k > 1.0]
-    lower = [(k, w) for k, w in gains if k < 1.0]
-    gm, w_gm = min(upper) if upper else (np.inf, np.nan)
-    lgm, w_lgm = max(lower) if lower else (0.0, np.nan)
-    margins = np.remainder(np.angle(response(gain_crossovers), deg=True), 360.0) - 180.0
-    if margins.size:
-        best = int(np.argmin(np.abs(margins)))
-        pm, w_pm = float(margins[best]), float(gain_crossovers[best])
-        delays = np.radians(np.remainder(margins, 360.0)) / gain_crossovers
-        first = int(np.argmin(delays))
-        dm, w_dm = float(delays[first]), float(gain_crossovers[first])
-    else:
-        pm, w_pm, dm, w_dm = np.inf, np.nan, np.inf, np.nan
     closed = SampledLti(loop.A - loop.B @ loop.C, loop.B, loop.C, loop.D, sample_time=sample_time)
-    with np.errstate(divide="ignore"):
-        return Margins(
-            closed_loop_stable=closed.is_stable(),
-            gain_margin=float(gm),
-            gain_margin_db=float(20 * np.log10(gm)),
-            gain_margin_frequency=float(w_gm),
-            lower_gain_margin=float(lgm),
-            lower_gain_margin_db=float(20 * np.log10(lgm)),
-            lower_gain_margin_frequency=float(w_lgm),
-            phase_margin=pm,
-            phase_margin_frequency=w_pm,
-            delay_margin=dm,
-            delay_margin_frequency=w_dm,
-            gain_crossovers=tuple(float(w) for w in gain_crossovers),
-            phase_crossovers=tuple(float(w) for w in phase_crossovers),
-            gain_factors=tuple(k for k, _ in sorted(gains)),
-            method=METHOD,
-        )
+    return collect_margins(gains, gain_crossovers, response(gain_crossovers), phase_crossovers,
+                           closed.is_stable(), METHOD)  # fmt: skip
 
 
 def sampled_loop_transfer(
