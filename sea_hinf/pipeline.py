@@ -129,6 +129,33 @@ PASSIVE_MODES = {True: "passive", "environment": "coupled"}
 """``synthesis.passive`` -> the mode of :func:`sea_hinf.passive_design.design_passive`."""
 
 
+def check_passive_bound(spec: Spec) -> None:
+    """Refuse ``passive: true`` for a target stiffer than the series spring (no damper).
+
+    No causal controller renders a stiffness above the series spring's passively (IEEE
+    Transactions on Haptics 2023, doi 10.1109/TOH.2023.3260063); designed anyway, an
+    8000 N/m target on a 5500 N/m spring tracked with 201 % error and was delivered.
+
+    Raises
+    ------
+    InfeasibleError
+        Before anything passive is designed, with the bound and the ways around it.
+    """
+    if spec.synthesis.passive is not True or spec.sea.spring_damping > 0:
+        return
+    k_des, k_s = spec.target.static_stiffness(), spec.actuator.spring_stiffness
+    if k_des > k_s:
+        unit = spec.units.stiffness.unit
+        raise InfeasibleError(
+            f"no passive controller renders a stiffness above the series spring's (target "
+            f"{k_des:g} {unit} > spring {k_s:g} {unit}; IEEE Transactions on Haptics 2023, "
+            "doi 10.1109/TOH.2023.3260063)",
+            "lower target.stiffness to the spring's or less, use synthesis.passive: "
+            "environment (stable against the spec's environment class only), or add "
+            "actuator.spring_damping",
+        )
+
+
 def design_safe(spec: Spec) -> PassiveDesign:
     """Design the controller ``synthesis.passive`` asks for (passive or class-coupled-stable).
 
@@ -137,6 +164,7 @@ def design_safe(spec: Spec) -> PassiveDesign:
     InfeasibleError
         When the passive design fails; the message says which mode and objective failed.
     """
+    check_passive_bound(spec)
     mode = PASSIVE_MODES[spec.synthesis.passive]
     objective = spec.synthesis.passive_objective
     try:

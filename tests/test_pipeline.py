@@ -97,3 +97,44 @@ def test_encoder_resolution_sets_the_noise_unless_sensor_noise_is_given():
     from_encoder = spec_from_data(data)
     assert np.allclose(design(from_encoder, analyze=False).plant.noise, 1e-6 / np.sqrt(12))
     assert np.array_equal(design(given, analyze=False).plant.noise, given.synthesis.noise_levels(2))
+
+
+@pytest.mark.parametrize(
+    ("target", "synthesis", "actuator", "refused"),
+    [
+        ({"stiffness": 8000.0}, {"passive": True}, {}, True),  # issue 32: was 201 % error
+        ({"stiffness": 5500.0}, {"passive": True}, {}, False),  # at the spring: allowed
+        ({"stiffness": 8000.0}, {"passive": "environment"}, {}, False),  # the class only
+        ({"stiffness": 8000.0}, {"passive": True}, {"spring_damping": 10.0}, False),
+        ({"stiffness": 8000.0}, {"passive": False}, {}, False),
+    ],
+)
+def test_a_passive_target_stiffer_than_the_spring_is_refused(target, synthesis, actuator, refused):
+    from sea_hinf.errors import InfeasibleError
+    from sea_hinf.pipeline import check_passive_bound
+    from tests.conftest import spec_with
+
+    spec = spec_with(3000, target=target, synthesis=synthesis, actuator=actuator)
+    if not refused:
+        check_passive_bound(spec)
+        return
+    with pytest.raises(InfeasibleError, match="above the series spring's") as caught:
+        check_passive_bound(spec)
+    assert "8000 N/m > spring 5500 N/m" in caught.value.message
+    assert "passive: environment" in caught.value.hint
+
+
+def test_synth_says_a_stiff_passive_target_cannot_be_rendered(tmp_path):
+    import yaml
+    from typer.testing import CliRunner
+
+    from sea_hinf.cli import app
+    from tests.conftest import spec_with
+
+    path = tmp_path / "stiff.yaml"
+    data = spec_with(3000, target={"stiffness": 8000.0}, synthesis={"passive": True})
+    path.write_text(yaml.safe_dump(data.model_dump(mode="json", exclude_unset=True)))
+    result = CliRunner().invoke(app, ["synth", str(path), "--out", str(tmp_path / "out")])
+    assert result.exit_code == 1
+    assert "no passive controller renders a stiffness above the series spring's" in result.output
+    assert not (tmp_path / "out").exists()
