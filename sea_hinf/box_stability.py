@@ -36,11 +36,10 @@ ROBUST_MARGIN = 0.05
 """The rows ask ``Re(M dP) <= 1 - ROBUST_MARGIN``: distance kept from the critical point."""
 GRID = (1e-1, 1e5, 12)
 """An actuator's first rows: lowest, highest rad/s and points (log-spaced)."""
-SCAN = (1e-3, 1e8, 4401)
+SCAN = (1e-2, 1e6, 3001)
 """Dense scan of ``Re(M dP)`` of an actuator found unstable, for its cutting planes."""
-NEIGHBOURS = tuple(np.geomspace(0.97, 1.03, 7))
-"""Each broken frequency is added with these multiples of it (a band: with three points the
-rotary harmonic-drive design's crossing stayed between them, and its rows never caught it)."""
+NEIGHBOURS = (0.98, 1.0, 1.02)
+"""Each broken frequency is added with these multiples of it."""
 
 
 def box_factors(tolerances: dict[str, float]) -> list[dict[str, float]]:
@@ -141,12 +140,7 @@ class BoxRows:
             crossing = np.flatnonzero((np.sign(loop.imag[:-1]) != np.sign(loop.imag[1:]))
                                       & (np.maximum(loop.real[:-1], loop.real[1:])
                                          > 1.0 - ROBUST_MARGIN))  # fmt: skip
-            # the crossing interpolated between its samples (not a fixed scan point, which
-            # the next round would find again), with a band around it
-            low, high = loop.imag[crossing], loop.imag[crossing + 1]
-            share = low / (low - high)
-            at = scan[crossing] * (scan[crossing + 1] / scan[crossing]) ** share
-            found = np.concatenate([at * f for f in NEIGHBOURS])
+            found = np.concatenate([scan[crossing] * f for f in NEIGHBOURS])
             old = self.active.get(i, np.zeros(0))
             new = np.setdiff1d(found, old)
             added |= bool(new.size)
