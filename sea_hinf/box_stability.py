@@ -73,6 +73,8 @@ class BoxRows:
         Motor force -> sensors of the nominal SEA and of each actuator.
     active
         Actuator index -> the frequencies of its rows so far.
+    cache
+        Each actuator's rows on its current frequencies (computed once per cut).
     """
 
     spec: Spec
@@ -81,6 +83,7 @@ class BoxRows:
     nominal: Lti
     perturbed: list[Lti]
     active: dict[int, np.ndarray] = field(default_factory=dict)
+    cache: dict = field(default_factory=dict)
 
     @classmethod
     def build(
@@ -106,14 +109,22 @@ class BoxRows:
 
     def rows(self, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(A, b)`` with ``A (q / scale) <= b``: the half-plane rows of the active actuators."""
-        names = [f"d_{s}" for s in self.spec.weights.sense_names()]
         rows, bounds = [np.zeros((0, len(scale)))], [np.zeros(0)]
         for i, omega in self.active.items():
-            offset, terms = self.injection.freqresp(omega, [CONTROL], names)  # M: 1 x n_y
-            delta = self.perturbed[i].freqresp(omega) - self.nominal.freqresp(omega)
-            rows.append((terms @ delta)[:, :, 0, 0].real.T * scale)  # (w, n_q)
-            bounds.append(1.0 - ROBUST_MARGIN - (offset @ delta)[:, 0, 0].real)
+            key = (i, omega.tobytes())
+            if key not in self.cache:  # an actuator's rows change only when it is cut
+                self.cache[key] = self._rows(i, omega)
+            loop, offset = self.cache[key]
+            rows.append(loop * scale)
+            bounds.append(1.0 - ROBUST_MARGIN - offset)
         return np.vstack(rows), np.concatenate(bounds)
+
+    def _rows(self, i: int, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``Re(M_k dP_i)`` per coefficient (w, n_q) and ``Re(M_0 dP_i)`` on ``omega``."""
+        names = [f"d_{s}" for s in self.spec.weights.sense_names()]
+        offset, terms = self.injection.freqresp(omega, [CONTROL], names)  # M: 1 x n_y
+        delta = self.perturbed[i].freqresp(omega) - self.nominal.freqresp(omega)
+        return (terms @ delta)[:, :, 0, 0].real.T, (offset @ delta)[:, 0, 0].real
 
     def unstable(self, controller: Lti) -> list[int]:
         """Indices of the box's actuators on which ``controller``'s loop is unstable."""

@@ -60,13 +60,15 @@ def margin_bounds(requirements: Requirements) -> tuple[float, float]:
 
 @dataclass
 class MarginCones:
-    """The injection map's affine terms and the bounds; :meth:`cones` builds the rows."""
+    """The injection map's affine terms and the bounds; :meth:`cones` builds the rows
+    (``cache``: ``S`` and its terms on the current frequencies)."""
 
     spec: Spec
     injection: AffineMaps
     peak: float
     delay: float
     omega: np.ndarray = field(default_factory=lambda: np.geomspace(*GRID[:2], GRID[2]))
+    cache: dict = field(default_factory=dict)
 
     @classmethod
     def build(cls, spec: Spec, observer: Observer, basis: tuple[Lti, ...]) -> MarginCones | None:
@@ -83,9 +85,12 @@ class MarginCones:
 
     def cones(self, scale: np.ndarray, extra: int) -> list[tuple[np.ndarray, np.ndarray, int, int]]:
         """Clarabel's ``(A, b, count, 3)`` blocks: ``(bound, Re, Im)`` per frequency."""
-        offset, terms = self.injection.freqresp(self.omega, [CONTROL], [INJECTED])
-        sensitivity = offset[:, 0, 0] + 1.0  # applied force = command + d_u
-        gains = terms[:, :, 0, 0] * scale[:, None]  # (n, w)
+        key = self.omega.tobytes()
+        if key not in self.cache:  # the frequencies change only when a cut adds to them
+            offset, terms = self.injection.freqresp(self.omega, [CONTROL], [INJECTED])
+            self.cache = {key: (offset[:, 0, 0] + 1.0, terms[:, :, 0, 0])}
+        sensitivity, terms = self.cache[key]  # S: applied force = command + d_u
+        gains = terms * scale[:, None]  # (n, w)
         blocks = []
         if math.isfinite(self.peak):
             blocks.append(_cone(sensitivity, gains, SLACK * self.peak * np.ones(len(self.omega)),

@@ -81,6 +81,9 @@ certify the result."""
 RESONANCE_FACTOR = 3.0
 """Coupled mode: passivity is asked up to this factor times ``sqrt(k_max / m_L)``."""
 MAX_ROUNDS = 15
+"""Rounds of the exact tests' cutting planes (the box's and the margins' rounds are counted
+apart, with the same cap): the environment designs of the paper's cases took 12 to 19 rounds
+in all with the box rows, and failed at 10."""
 DISTURBANCES = (1e-3, 1e-2)
 """Observer disturbances tried in turn, as shares of ``max_force``: a slow observer (small
 share) gives innovations of the size of the signals, hence moderate coefficients (2e13 with
@@ -100,6 +103,7 @@ CUT_FLOOR, CUT_CEILING = 1e-4, 1e8
 CUT_POINTS_PER_DECADE = 60
 """Density of the scan of each negative band for its dips."""
 CUT_NEIGHBOURS = (0.99, 1.0, 1.01)
+"""Each dip found is added with these multiples of its frequency."""
 DIP_SCAN = (1e-2, 1e7, 4001)
 """The dense sample of ``Re Y`` each round: lowest, highest rad/s and points (444 a decade)."""
 
@@ -274,8 +278,8 @@ def _design_with(
         limit = RESONANCE_FACTOR * np.sqrt(max(stiffest, 1.0))
     passive = omega[omega <= limit]
     solver_time = 0.0
-    rounds = box_rounds = 0
-    while rounds - box_rounds < max_rounds:
+    rounds = row_rounds = 0  # row_rounds: those that only added box or margin rows
+    while rounds - row_rounds < max_rounds:
         rounds += 1
         coefficients, seconds = problem.solve(omega, passive)
         solver_time += seconds
@@ -289,13 +293,13 @@ def _design_with(
             continue
         unstable = problem.box.unstable(controller) if problem.box else []
         if unstable:  # unstable on an actuator of the box: the rows' broken frequencies join
-            box_rounds += 1
-            if box_rounds > max_rounds or not problem.box.cut(controller, unstable):
+            row_rounds += 1
+            if row_rounds > max_rounds or not problem.box.cut(controller, unstable):
                 raise InfeasibleError(_box_failure(problem.box, unstable), "")
             continue
         if problem.margins is not None and problem.margins.cut(controller):
-            box_rounds += 1  # a margin broken between the cones' frequencies: they join
-            if box_rounds > max_rounds:
+            row_rounds += 1  # a margin broken between the cones' frequencies: they join
+            if row_rounds > max_rounds:
                 raise InfeasibleError("the margin requirements are still broken", "")
             continue
         dips = _sampled_dips(evaluation.loop) if mode == "passive" else np.zeros(0)

@@ -93,7 +93,10 @@ class Problem:
     ) -> Problem:
         """The maps sampled for ``spec``; ``static``: hold the static compliance to the
         target's (:data:`STATIC_TOLERANCE`), as the environment-class design does (a fully
-        passive one near the spring found no design with it at k_des 4500 N/m)."""
+        passive one near the spring found no design with it at k_des 4500 N/m); ``box``:
+        the tolerances of the actuator box the design keeps stable on
+        (:mod:`sea_hinf.box_stability`). The spec's margin requirements become cones
+        (:mod:`sea_hinf.margin_cones`)."""
         plant = build_generalized_plant(spec)
         weighted = build_affine_maps(plant.system, observer, basis)
         sensors = spec.weights.sense_names()
