@@ -88,7 +88,8 @@ environment:                 # passive environments m s^2 + b s + k the report c
 #                            # control_rate_hz for the ZOH-sampled SEA (slow loops)
 #   computation_delay: 1     # samples from reading the sensors to applying the force
 #   encoder_resolution: 1.0e-6  # m per count (or one per sensor): noise q/sqrt(12)
-#                            # unless synthesis.sensor_noise is given; force noise in the report
+#                            # unless synthesis.sensor_noise is given (delete the line above
+#                            # to use it); force noise in the report
 #   anti_windup: true        # observer form fed the applied (clipped) force: for steps that
 #                            # saturate; controller.h's step then takes u_applied
 
