@@ -282,10 +282,6 @@ class Implementation(StrictModel):
             raise ValueError("give either reduce_to or reduction_tolerance, not both")
         if self.design == "sampled" and self.control_rate_hz is None:
             raise ValueError("design: sampled needs control_rate_hz: the rate it designs at")
-        if self.design == "sampled" and (self.c_header or self.reduces):
-            raise ValueError("design: sampled does not yet write c_header or reduce the controller")
-        if self.design == "sampled" and self.anti_windup:
-            raise ValueError("design: sampled does not yet analyze anti_windup")
         if self.anti_windup and self.c_header and self.discretization == "zoh":
             raise ValueError("anti_windup with c_header needs discretization: tustin")
         if self.c_header and self.control_rate_hz is None:

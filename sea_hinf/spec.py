@@ -109,13 +109,7 @@ class Spec(StrictModel):
                 )
         if self.target.matches_admittance:
             self._match_velocity()
-        self._check_sampled_requirements()
-        if self.synthesis.passive and self.implementation.design == "sampled":
-            raise FieldError(
-                ("synthesis", "passive"),
-                "designs a continuous controller; it cannot be combined with "
-                "implementation.design: sampled",
-            )
+        self._check_sampled_combinations()
         self._encoder_noise(n_sensors)
         max_force = self.sea.max_force
         if self.weights.control is None:
@@ -128,17 +122,29 @@ class Spec(StrictModel):
             object.__setattr__(self, "requirements", requirements)
         return self
 
-    def _check_sampled_requirements(self) -> None:
-        """Refuse requirements whose checks assume a continuous controller, when sampled."""
+    def _check_sampled_combinations(self) -> None:
+        """Refuse, all in one message, what ``design: sampled`` does not yet do.
+
+        Every refused field is named at once (a user fixing them one run at a time met the
+        next only on the next run).
+        """
         if self.implementation.design != "sampled":
             return
-        for name in SAMPLED_UNSUPPORTED:
-            if getattr(self.requirements, name):
-                raise FieldError(
-                    ("requirements", name),
-                    "is checked on a continuous controller; it is not yet available with "
-                    "implementation.design: sampled",
-                )
+        impl = self.implementation
+        refused = [f"requirements.{name}" for name in SAMPLED_UNSUPPORTED
+                   if getattr(self.requirements, name)]  # fmt: skip
+        if self.synthesis.passive:
+            refused.append("synthesis.passive")
+        if impl.reduces:
+            refused.append("implementation.reduce_to/reduction_tolerance")
+        if impl.anti_windup:
+            refused.append("implementation.anti_windup")
+        if refused:
+            raise FieldError(
+                ("implementation", "design"),
+                "sampled cannot yet be combined with " + ", ".join(refused) + " (each "
+                "assumes a continuous controller; use design: discretize for them)",
+            )
 
     def _encoder_noise(self, n_sensors: int) -> None:
         """Fill the sensor noise from the encoders' quantization, q/sqrt(12), when not given."""

@@ -158,3 +158,38 @@ def test_anti_windup_header_in_a_clipped_c_simulation_of_the_sampled_sea(tmp_pat
     assert np.allclose(run_anti_windup(d, ys, limit), expected, rtol=1e-12, atol=1e-9)
     assert np.allclose(forces, expected, rtol=1e-9, atol=1e-9 * np.max(np.abs(expected)))
     assert np.allclose(link, ys[:, 1], rtol=1e-9, atol=1e-9 * np.max(np.abs(ys[:, 1])))
+
+
+@pytest.mark.skipif(COMPILER is None, reason="no C compiler (cc, gcc or clang) on PATH")
+def test_a_sampled_design_writes_the_header_of_the_controller_that_runs(tmp_path):
+    """Issue 32: ``c_header`` was refused with ``design: sampled``, whose discrete controller is
+    the one that runs. The header is written, listed in the report, and steps like it."""
+    from sea_hinf import pipeline
+    from sea_hinf.analysis.discretization import DiscreteController
+    from sea_hinf.outputs.design_files import write_design_files
+    from tests.conftest import spec_with
+
+    implementation = {"control_rate_hz": 1000, "design": "sampled", "computation_delay": 1,
+                      "c_header": True}  # fmt: skip
+    design = pipeline.design(spec_with(3000, implementation=implementation))
+    folder = tmp_path / "out"
+    folder.mkdir()
+    report = write_design_files(design, folder, plots=False)
+    assert report["controller"]["files"] == ["controller.h"]
+    assert "`controller.h`" in (folder / "report.md").read_text()
+    K = design.controller
+    steps = 30
+    ys = np.random.default_rng(1).normal(size=(steps, 2)) * 1e-4
+    rows = ",\n".join("{" + ", ".join(f"{v:.17g}" for v in y) + "}" for y in ys)
+    (folder / "main.c").write_text(
+        '#include <stdio.h>\n#include "controller.h"\n'
+        f"static const double ys[{steps}][SEAHINF_P] = {{{rows}}};\n"
+        "int main(void) {\n    double x[SEAHINF_N] = {0};\n    double u;\n"
+        f"    for (int k = 0; k < {steps}; ++k) {{\n"
+        '        seahinf_step(x, ys[k], &u);\n        printf("%.17g\\n", u);\n    }\n'
+        "    return 0;\n}\n"
+    )
+    forces = np.array([float(v) for v in compile_and_run(folder / "main.c").split()])
+    discrete = DiscreteController(K.A, K.B, K.C, K.D, K.inputs, 1e-3, "designed sampled")
+    expected = run_controller(discrete, ys)
+    assert np.allclose(forces, expected, rtol=1e-12, atol=1e-12 * np.max(np.abs(expected)))

@@ -56,7 +56,9 @@ class DiscreteController:
     D: np.ndarray
     inputs: tuple[str, ...]
     sample_time: float
-    method: Method
+    method: Method | Literal["designed sampled"]
+    """How the discrete form was found: a discretization of the continuous controller, or
+    the design in discrete time (``implementation.design: sampled``)."""
 
     @property
     def order(self) -> int:

@@ -15,6 +15,7 @@ from sea_hinf.outputs.analysis_report import (
     REDUCED_FILE,
     analysis_files,
 )
+from sea_hinf.analysis.discretization import DiscreteController
 from sea_hinf.outputs.c_header import write_c_header
 from sea_hinf.outputs.controller_files import controller_document
 from sea_hinf.outputs.documents import frequency, number, rate
@@ -28,8 +29,14 @@ def write_analysis_files(design: Design, folder: Path) -> list[Path]:
     The files are those :func:`~sea_hinf.outputs.analysis_report.analysis_files` lists.
     """
     analysis, spec = design.analysis, design.spec
-    if analysis is None:
-        return []
+    if analysis is None:  # a sampled design: its own controller is the one that runs
+        if not spec.implementation.c_header:
+            return []
+        syn = design.synthesis
+        controller = syn.controller
+        discrete = DiscreteController(controller.A, controller.B, controller.C, controller.D,
+                                      controller.inputs, syn.sample_time, "designed sampled")  # fmt: skip
+        return [write_c_header(discrete, spec, folder / HEADER_FILE, delivered_name(design))]
     written = []
     names = analysis_files(analysis, spec.implementation.c_header)
     if REDUCED_FILE in names:

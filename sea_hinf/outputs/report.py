@@ -307,7 +307,9 @@ def render_markdown(report: dict) -> str:
         "",
         f"Order {ctl['order']}, inputs {', '.join(ctl['inputs'])}, output u, motor {force}. "
         + timing_sentence(ctl),
-        "Matrices: `controller.json`, `controller.npz`, `controller.mat`.",
+        "Matrices: `controller.json`, `controller.npz`, `controller.mat`"
+        + "".join(f", `{name}`" for name in ctl.get("files", []))
+        + ".",
         *encoder_lines(ctl["encoder_noise"], units),
         *route_lines(report.get("routes_at_rate"), units),
         "",

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 
+from sea_hinf.outputs.analysis_report import HEADER_FILE
 from sea_hinf.outputs.documents import duration, frequency, gain, number, percent, rate, value
 from sea_hinf.quantities import Units
 from sea_hinf.results import Design
@@ -48,6 +49,7 @@ def discrete_controller(design: Design) -> dict:
         "stable": syn.controller.is_stable(),
         "spectral_radius": syn.controller.spectral_radius(),
         "encoder_noise": encoder_noise(design),
+        "files": [HEADER_FILE] if design.spec.implementation.c_header else [],
         "not_analyzed": "passivity, reduction, saturation and uncertainty assume a "
         "continuous controller: not run for design: sampled (coupled stability and the "
         "margins are analyzed at the rate)",

@@ -1,4 +1,4 @@
-# expect: {file}:12: synthesis.passive: designs a continuous controller; it cannot be combined with implementation.design: sampled
+# expect: {file}:15: implementation.design: sampled cannot yet be combined with synthesis.passive (each assumes a continuous controller; use design: discretize for them)
 # schema: not structural (only the loader's checks catch it)
 actuator:
   spring_stiffness: 5500

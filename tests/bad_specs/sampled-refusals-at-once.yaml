@@ -1,0 +1,18 @@
+# expect: {file}:14: implementation.design: sampled cannot yet be combined with requirements.passive, requirements.min_sample_rate, synthesis.passive, implementation.reduce_to/reduction_tolerance, implementation.anti_windup (each assumes a continuous controller; use design: discretize for them)
+# schema: not structural (only the loader's checks catch it)
+actuator:
+  spring_stiffness: 5500
+  link_damping: 0
+  motor_damping: 10
+  link_mass: 0.2
+  motor_mass: 0.45
+  max_force: 22
+target: {mass: 0.2, damping: 49, stiffness: 3000}
+synthesis: {passive: true}
+implementation:
+  control_rate_hz: 1000
+  design: sampled
+  c_header: true
+  reduce_to: 4
+  anti_windup: true
+requirements: {passive: true, min_sample_rate: 2000}
