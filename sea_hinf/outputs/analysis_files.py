@@ -9,13 +9,13 @@ from pathlib import Path
 
 import numpy as np
 
+from sea_hinf.analysis.discretization import DiscreteController
 from sea_hinf.outputs.analysis_report import (
     DISCRETE_FILE,
     HEADER_FILE,
     REDUCED_FILE,
     analysis_files,
 )
-from sea_hinf.analysis.discretization import DiscreteController
 from sea_hinf.outputs.c_header import write_c_header
 from sea_hinf.outputs.controller_files import controller_document
 from sea_hinf.outputs.documents import frequency, number, rate
@@ -32,10 +32,8 @@ def write_analysis_files(design: Design, folder: Path) -> list[Path]:
     if analysis is None:  # a sampled design: its own controller is the one that runs
         if not spec.implementation.c_header:
             return []
-        syn = design.synthesis
-        controller = syn.controller
-        discrete = DiscreteController(controller.A, controller.B, controller.C, controller.D,
-                                      controller.inputs, syn.sample_time, "designed sampled")  # fmt: skip
+        K, sample_time = design.synthesis.controller, design.synthesis.sample_time
+        discrete = DiscreteController(K.A, K.B, K.C, K.D, K.inputs, sample_time, "designed sampled")
         return [write_c_header(discrete, spec, folder / HEADER_FILE, delivered_name(design))]
     written = []
     names = analysis_files(analysis, spec.implementation.c_header)
