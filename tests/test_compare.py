@@ -7,6 +7,7 @@ import json
 from dataclasses import replace
 from functools import cache
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -200,6 +201,18 @@ def test_passive_design_is_a_third_controller_in_every_table(tmp_path):
     assert f"| paper-k300 | 1/(0.2s² + 15s + 300) | passive design | {error} |" in table
     labels = [[trace.label for trace in position_traces(c)] for c in comparisons]
     assert labels[0][-1] == "passive design" and "passive design" not in labels[1]
+    # issue 32: the passive controller's matrices are written, and read back as designed
+    from sea_hinf.outputs.controller_files import read_controller
+
+    assert soft["passive"]["files"] == ["passive/controller.json", "passive/controller.npz",
+                                        "passive/controller.mat"]  # fmt: skip
+    assert "`passive/controller.json`" in table
+    assert not (tmp_path / "paper-k3000" / "passive").exists()
+    written = comparisons[0].passive.controller
+    for name in soft["passive"]["files"]:
+        back = read_controller(tmp_path / "paper-k300" / name)
+        omega = np.geomspace(1.0, 1e4, 7)
+        assert np.allclose(back.freqresp(omega), written.freqresp(omega), rtol=1e-9), name
 
 
 def test_compare_without_passive_has_no_third_controller():

@@ -31,6 +31,7 @@ from sea_hinf.outputs.comparison_plots import (
     write_summary_plots,
 )
 from sea_hinf.outputs.coupled_report import coupled_document, margins_document
+from sea_hinf.outputs.controller_files import FORMATS, write_controller
 from sea_hinf.outputs.design_files import write_design_files
 from sea_hinf.outputs.documents import duration, gain, metrics_document, percent, value
 from sea_hinf.outputs.rate_comparison import rate_comparison_document, render_rate_lines
@@ -46,6 +47,8 @@ SUMMARY_PLOTS = ("summary.png", "summary_force.png")
 FILES = ("comparison.json", "comparison.csv", "comparison.md", "comparison.html", *SUMMARY_PLOTS)
 """The files of a comparison folder beside its cases' folders."""
 CASE_PLOTS = ("compare_step.png", "compare_force.png")
+PASSIVE_FOLDER = "passive"
+"""Sub-folder of a case with the passive controller's matrices (``compare --passive``)."""
 CSV_FIELDS = (
     "case",
     "target",
@@ -81,6 +84,9 @@ def write_comparison_files(
         case.mkdir()
         if comparison.design is not None:
             write_design_files(comparison.design, case, plots, split_plots)
+        if comparison.passive is not None:  # the third controller's matrices, beside
+            (case / PASSIVE_FOLDER).mkdir()
+            write_controller(comparison.passive.controller, comparison.spec, case / PASSIVE_FOLDER)
         if plots:
             write_case_plots(comparison, case)
     if plots:
@@ -162,6 +168,7 @@ def _passive_document(comparison: Comparison) -> dict:
         "objective": passive.objective,
         "verified": passive.verified,
         "controller_order": passive.controller.order,
+        "files": [f"{PASSIVE_FOLDER}/{name}" for name in FORMATS],
         "sensors": list(passive.sensors),
         "verified_norm": passive.weighted_norm,
         "rounds": passive.rounds,
@@ -374,5 +381,7 @@ def _passive_lines(passive: dict | None) -> list[str]:
         f"- {PASSIVE_LABEL}: mode {passive['mode']} ({verdict} by the exact test), objective "
         f"{passive['objective']}, order {passive['controller_order']}, sensors "
         f"{', '.join(passive['sensors'])}, verified norm {gain(passive['verified_norm'])}, "
-        f"{passive['rounds']} cone programs."
+        f"{passive['rounds']} cone programs. Matrices: "
+        + ", ".join(f"`{name}`" for name in passive["files"])
+        + "."
     ]
