@@ -30,8 +30,8 @@ from sea_hinf.outputs.comparison_plots import (
     write_case_plots,
     write_summary_plots,
 )
-from sea_hinf.outputs.coupled_report import coupled_document, margins_document
 from sea_hinf.outputs.controller_files import FORMATS, write_controller
+from sea_hinf.outputs.coupled_report import coupled_document, margins_document
 from sea_hinf.outputs.design_files import write_design_files
 from sea_hinf.outputs.documents import duration, gain, metrics_document, percent, value
 from sea_hinf.outputs.rate_comparison import rate_comparison_document, render_rate_lines
