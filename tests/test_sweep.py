@@ -202,6 +202,23 @@ def test_cli_sweeps_spring_damping(tmp_path):
     doc = json.loads((out / "sweep.json").read_text())
     assert doc["parameters"] == ["spring_damping"] and doc["units"]["spring_damping"] == "N s/m"
     assert [p["value"] for p in doc["points"]] == [0.0, 20.0]
+    # issue 32: the actuator's field said as such, and no "largest rendered" damping
+    text = (out / "sweep.md").read_text()
+    assert text.startswith("# Sweep of actuator spring_damping")
+    assert "target spring_damping" not in text and "Largest spring_damping" not in text
+    assert "- spring_damping with which H-infinity renders the target: **" in text
+
+
+def test_cli_spring_damping_sweep_has_its_own_default_folder(tmp_path, monkeypatch):
+    """Issue 32: ``--spring-damping`` wrote into ``out/<name>-sweep``, over the stiffness sweep."""
+    monkeypatch.chdir(tmp_path)
+    spec = str(SPECS / "paper-k300.yaml")
+    for option, folder in (("--stiffness", "paper-k300-sweep"),
+                           ("--spring-damping", "paper-k300-spring-damping-sweep")):  # fmt: skip
+        value = "300:300:1" if option == "--stiffness" else "0:0:1"
+        result = CliRunner().invoke(app, ["sweep", spec, option, value])
+        assert result.exit_code == 0, result.output
+        assert (tmp_path / "out" / folder / "sweep.json").is_file()
 
 
 def test_passive_spec_sweeps_the_passive_design_beside_the_unconstrained(

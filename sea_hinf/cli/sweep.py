@@ -69,7 +69,10 @@ def sweep(
             show_default=False,
         ),
     ] = None,
-    out: Annotated[Path | None, out_option(f"{OUT_ROOT}/<name>-sweep")] = None,
+    out: Annotated[
+        Path | None,
+        out_option(f"{OUT_ROOT}/<name>-sweep (<name>-spring-damping-sweep with --spring-damping)"),
+    ] = None,
     force: ForceOption = False,
     debug: DebugOption = False,
 ) -> None:
@@ -123,7 +126,9 @@ def sweep(
 
     def body() -> int:
         (loaded,) = load_specs([spec])
-        folder = out or OUT_ROOT / f"{loaded.name}-sweep"
+        # a spring-damping sweep gets its own folder: it overwrote the target sweep's
+        kind = "-spring-damping-sweep" if "spring_damping" in given else "-sweep"
+        folder = out or OUT_ROOT / f"{loaded.name}{kind}"
         check_writable(folder, force, SWEEP_FILES)  # before designing
         default = loaded.requirements.max_tracking_error or DEFAULT_MAX_ERROR
         bound = default if max_error is None else max_error

@@ -20,6 +20,15 @@ FILES = ("sweep.json", "sweep.md", "sweep.png")
 """The files of a sweep folder."""
 
 
+ACTUATOR_FIELD = "spring_damping"
+"""The one swept field that is the actuator's (``--spring-damping``), not the target's."""
+
+
+def swept_field(name: str) -> str:
+    """The swept field in words: ``target stiffness`` or ``actuator spring_damping``."""
+    return f"actuator {name}" if name == ACTUATOR_FIELD else f"target {name}"
+
+
 def sides(passive: bool) -> tuple[tuple[str, str], ...]:
     """Return the (key, label) of each controller a sweep holds."""
     return SIDES + ((PASSIVE_SIDE,) if passive else ())
@@ -80,7 +89,7 @@ def sweep_markdown(doc: dict) -> str:
     first = names[0]
     force_unit = units["peak_force"]
     lines = [
-        f"# Sweep of target {' and '.join(names)} (`{doc['spec']}`)",
+        f"# Sweep of {' and '.join(swept_field(n) for n in names)} (`{doc['spec']}`)",
         "",
         f"Spring stiffness of the actuator: {number(doc['spring_stiffness'])} "
         f"{units['spring_stiffness']}. A controller *renders* a target when: {doc['renders']} "
@@ -93,6 +102,11 @@ def sweep_markdown(doc: dict) -> str:
     for limit in doc["largest_rendered"]:
         where = "".join(f" at {p} {number(v)} {units[p]}" for p, v in limit["at"].items())
         for key, label in described:
+            if first == ACTUATOR_FIELD:  # the damper is a means, not a target to render
+                dampings = [number(p["setting"][first]) for p in doc["points"] if p[key]["renders"]]
+                shown = ", ".join(dampings) + f" {units[first]}" if dampings else "none swept"
+                lines.append(f"- {first} with which {label} renders the target: **{shown}**")
+                continue
             lines.append(
                 f"- Largest {first} rendered by {label}{where}: "
                 f"**{_value(limit[key], units[first])}**"
@@ -191,8 +205,9 @@ def plot_sweep(result: SweepResult, path: Path) -> Path:
             ("max tracking error (%)", error, True),
             (f"peak motor {units.force_word} ({units.force.unit})", force, False),
         ],
-        f"target {first} ({result.unit(first)})",
-        f"{result.spec.name}: sweep of target {' and '.join(result.parameters)}" + damper,
+        f"{swept_field(first)} ({result.unit(first)})",
+        f"{result.spec.name}: sweep of {' and '.join(map(swept_field, result.parameters))}"
+        + damper,
         path,
         vlines=marks,
         log_x=_log_spaced(x),
