@@ -60,6 +60,19 @@ class Units:
     compliance: Quantity
     force_word: str
     position_word: str
+    mass_word: str = "mass"
+
+    def words(self, text: str) -> str:
+        """Return ``text`` (written for a linear SEA) in this kind's words.
+
+        Reports and plot captions are written once, in a linear SEA's words; a rotary one's
+        say torque, inertia and ``max_torque`` instead (:data:`ROTARY_WORDS`).
+        """
+        if self.kind != "rotary":
+            return text
+        for linear, rotary in ROTARY_WORDS:
+            text = text.replace(linear, rotary)
+        return text
 
     def signal(self, name: str) -> Quantity:
         """Return the quantity of a sensed signal (``motor_velocity`` -> velocity)."""
@@ -98,9 +111,17 @@ TABLE = {
         compliance=Quantity("rad/(N m)"),
         force_word="torque",
         position_word="angle",
+        mass_word="inertia",
     ),
 }
 """The quantities of each actuator kind."""
+ROTARY_WORDS = (
+    ("Motor force", "Motor torque"), ("motor force", "motor torque"),
+    ("peak force", "peak torque"), ("max_force", "max_torque"),
+    ("environment mass", "environment inertia"),
+    ("Environment class: mass", "Environment class: inertia"),
+)  # fmt: skip
+"""A linear SEA's words and a rotary one's, in the order :meth:`Units.words` replaces them."""
 
 
 def units_for(kind: str) -> Units:

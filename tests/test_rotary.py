@@ -70,6 +70,10 @@ def test_rotary_synth_speaks_rotary_units(tmp_path):
     markdown = (folder / "report.md").read_text().split("## Spec (resolved")[0]
     assert "N m" in markdown and "mrad" in markdown
     assert not LINEAR_UNITS.search(markdown), LINEAR_UNITS.search(markdown)
+    # issue 32: a rotary report's words are torque and inertia, not force and mass
+    for word in ("motor force", "Motor force", "max_force", "environment mass", "peak force"):
+        assert word not in markdown, word
+    assert "Motor torque during the step" in markdown and "environment inertia" in markdown
     controller = json.loads((folder / "controller.json").read_text())
     assert controller["units"] == {"inputs": ["rad", "rad"], "outputs": ["N m"], "time": "s"}
     assert controller["shaft_conversion"]["gear_ratio"] == 100

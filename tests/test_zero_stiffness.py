@@ -74,6 +74,20 @@ def test_report_names_the_admittance(damper, tmp_path):
     text = (tmp_path / "transparent-damper" / "report.md").read_text()
     assert "matched as the admittance Y_des(s) = 1/(0.2 s + 15)" in text
     assert "| desired final velocity | 0.06667 m/s |" in text
+    # issue 32: the residual stiffness is stated, and no second, contradicting quantity
+    assert "a residual stiffness b r = 0.015 N/m." in text
+    assert "(F_ext to link position" not in text
+
+
+def test_impedance_plot_compares_the_same_quantity(damper):
+    """Issue 32: impedance.png drew the desired F_ext -> velocity against the rendered
+    F_ext -> position, both as N/m. Both are the matched signal's now: they agree where the
+    design tracks (1.69 % step error), and differ from the rendered compliance."""
+    fr = damper.responses
+    low = fr.omega < 50.0
+    assert np.allclose(np.abs(fr.rendered[low]), np.abs(fr.desired[low]), rtol=0.05)
+    position = damper.evaluation.loop.select(["link_position"], ["F_ext"]).freqresp(fr.omega)
+    assert not np.allclose(np.abs(position[low, 0, 0]), np.abs(fr.desired[low]), rtol=0.5)
 
 
 def target(**fields) -> dict:

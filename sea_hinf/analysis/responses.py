@@ -23,7 +23,8 @@ class FrequencyResponses:
     omega
         Grid of the impedance responses, rad/s.
     desired, rendered
-        Complex compliance F_ext -> q of the target and of the closed loop.
+        Complex response F_ext -> matched signal (the link position, or its velocity for
+        a zero-stiffness target) of the target and of the closed loop: the same quantity.
     sigma_omega
         Grid of the weighted closed loop's responses, rad/s.
     sigma, sigma_noise_free
@@ -57,7 +58,7 @@ def responses_on(
     return FrequencyResponses(
         omega=omega,
         desired=compliance(evaluation.desired, omega, output=evaluation.desired.outputs[0]),
-        rendered=compliance(evaluation.loop, omega),
+        rendered=compliance(evaluation.loop, omega, output=evaluation.metrics.matched),
         sigma_omega=sigma_omega,
         sigma=largest_singular_value(response),
         sigma_noise_free=largest_singular_value(noise_free),

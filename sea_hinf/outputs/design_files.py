@@ -57,6 +57,7 @@ def plan_design_plots(design: Design, folder: Path) -> list[Callable[[], Path]]:
     q_des = ev.desired_response.outputs[:, 0] * position.scale
     q = ev.response.signal(matched) * position.scale
     label, role = delivered_name(design), delivered_role(design)
+    velocity = matched.endswith("velocity")  # a zero-stiffness target: F_ext -> velocity
     shown = []
     if design.unconstrained is not None:  # the price of passivity, on the paper's figures
         response = design.unconstrained.response
@@ -91,10 +92,19 @@ def plan_design_plots(design: Design, folder: Path) -> list[Callable[[], Path]]:
                 Trace(fr.omega, 1 / np.abs(fr.desired), "desired", "desired"),
                 Trace(fr.omega, 1 / np.abs(fr.rendered), f"rendered ({label})", role),
             ],
-            f"|F_ext / q| ({units.stiffness.unit})",
-            f"Dynamic stiffness, {title}",
+            f"|F_ext / q'| ({units.damping.unit})"
+            if velocity
+            else f"|F_ext / q| ({units.stiffness.unit})",
+            f"{'Impedance' if velocity else 'Dynamic stiffness'}, {title}",
             folder / "impedance.png",
-            hlines=[(spec.sea.spring_stiffness, "passive spring k")],
+            hlines=[]
+            if velocity
+            else [
+                (
+                    spec.sea.spring_stiffness,
+                    f"spring stiffness {spec.sea.spring_stiffness:g} {units.stiffness.unit}",
+                )
+            ],
             phase=[
                 Trace(fr.omega, -np.degrees(np.unwrap(np.angle(fr.desired))), "desired", "desired"),
                 Trace(fr.omega, -np.degrees(np.unwrap(np.angle(fr.rendered))), "rendered", role),
@@ -151,7 +161,7 @@ def write_coupled_plot(design: Design, path: Path) -> Path:
         traces,
         (env.mass[0], env.mass[1], env.stiffness[1]),
         (
-            f"environment mass ({units.mass.unit})",
+            f"environment {units.mass_word} ({units.mass.unit})",
             f"stiffest wall survived ({units.stiffness.unit})",
         ),
         f"{design.spec.name}: {word} {verdict} (triangles: no limit found)",

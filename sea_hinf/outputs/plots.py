@@ -46,6 +46,10 @@ FORCE_ZOOM = 0.02
 2 ms or so, a sliver on the full run's axis."""
 WIDE_LOG_RANGE = 100.0
 """A log axis spanning at least this ratio gets plain decade labels and no minor ticks."""
+NARROW_LOG_RANGE = 1e3
+"""A log magnitude axis of :func:`plot_frequency` spanning less than this ratio is labelled at
+1, 2 and 5 times each decade: with decade labels alone a rotary design's 150 and 400 N m/rad
+could not be read off."""
 _SUPERSCRIPTS = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
@@ -142,6 +146,9 @@ def plot_frequency(
         axes[0].loglog(trace.x, trace.y, label=trace.label, **STYLES[trace.role])
     for value, label in hlines:
         axes[0].axhline(value, label=label, **STYLES["limit"])
+    low, high = axes[0].get_ylim()
+    if high < NARROW_LOG_RANGE * low:  # two decades: 1, 2 and 5 labelled, so values can be read
+        _log_ticks(axes[0].yaxis, "y")
     axes[0].set_ylabel(ylabel)
     axes[0].set_title(title, fontsize=10)
     axes[0].legend(fontsize=8)

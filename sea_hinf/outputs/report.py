@@ -56,7 +56,7 @@ from sea_hinf.spec_fields import DEFAULT_DRIFT_RATE
 PLOTS = {
     "step.png": "Step response of the link position against the desired model (Figs. 5-7)",
     "force.png": "Motor force during the step (Fig. 8)",
-    "impedance.png": "Rendered dynamic stiffness F_ext/q against the desired one",
+    "impedance.png": "Rendered impedance (F_ext over the matched signal) against the desired one",
     "sigma.png": "Largest singular value of the weighted closed loop against gamma",
     "coupled.png": "Stiffest wall survived against environment mass (stable below the curves)",
 }
@@ -262,11 +262,13 @@ def render_markdown(report: dict) -> str:
         if target.get("stiffness") is not None
         else f"num {target['numerator']} / den {target['denominator']}"
     )
-    if admittance:
+    if admittance:  # the residual stiffness b r the drift rate leaves (README, zero stiffness)
+        drift = target["drift_rate"] or DEFAULT_DRIFT_RATE
         target_text += (
             f"; stiffness 0, matched as the admittance Y_des(s) = 1/({target['mass']:g} s + "
-            f"{target['damping']:g}) (F_ext to link velocity, {units.admittance.unit}; "
-            f"drift rate {target['drift_rate'] or DEFAULT_DRIFT_RATE:g} 1/s)"
+            f"{target['damping']:g}) (F_ext to link velocity, {units.admittance.unit}), on "
+            f"q' + r q with drift rate r = {drift:g} 1/s: a residual stiffness b r = "
+            f"{value(target['damping'] * drift, units.stiffness)}"
         )
     final, final_label = (
         (units.velocity, "desired final velocity") if admittance
@@ -279,8 +281,12 @@ def render_markdown(report: dict) -> str:
         "",
         as_text(spec.get("description") or ""),
         "",
-        f"Desired impedance P_des(s) = {target_text} (F_ext to link {units.position_word}, "
-        f"{units.compliance.unit}).",
+        f"Desired impedance P_des(s) = {target_text}"
+        + (
+            "."
+            if admittance
+            else f" (F_ext to link {units.position_word}, {units.compliance.unit})."
+        ),
         "",
         "## Verification" + (" (unconstrained H-infinity optimum)" if report["passive"] else ""),
         "",
@@ -334,6 +340,7 @@ def render_markdown(report: dict) -> str:
         *(["## Frequency responses", ""] if set(report["plots"]) & set(FREQUENCY_PLOTS) else []),
         *_plot_lines([n for n in report["plots"] if n in FREQUENCY_PLOTS], PLOTS),
     ]
+    lines = [units.words(line) for line in lines]  # a rotary SEA's says torque and inertia
     lines += ["## Spec (resolved, defaults included)", "", "```json", json.dumps(spec, indent=2),
               "```", ""]  # fmt: skip
     return "\n".join(lines)
