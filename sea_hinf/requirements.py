@@ -17,6 +17,7 @@ from sea_hinf.analysis.discretization import assess_sampling
 from sea_hinf.analysis.margins import Margins, assess_margins
 from sea_hinf.analysis.passivity import assess_passivity
 from sea_hinf.analysis.rate_coupling import RateCoupling
+from sea_hinf.analysis.rate_sweep import RoutePoint
 from sea_hinf.analysis.safety import environment_class
 from sea_hinf.errors import SpecIssue
 from sea_hinf.loop import Evaluation
@@ -97,6 +98,32 @@ class Check:
         }
 
 
+def _held_as_it_runs(
+    spec: Spec,
+    name: str,
+    measured: float | None,
+    limit: float,
+    unit: str,
+    running: RoutePoint | None,
+) -> Check:
+    """An upper limit held on the continuous loop and, for a step figure, on the loop that
+    runs at the rate (the worse one is the measured value)."""
+    sampled = {"max_tracking_error": "max_tracking_error", "max_peak_force": "peak_force"}
+    if running is None or name not in sampled:
+        return Check(name, measured, limit, unit, measured is not None and measured <= limit)
+    at_rate = getattr(running, sampled[name]) if running.stable else None
+    shown = (
+        "unstable" if at_rate is None else f"{at_rate:.4g}" + ("" if unit == "1" else f" {unit}")
+    )
+    impl = spec.implementation
+    detail = (
+        f"the loop that runs, at {impl.control_rate_hz:g} Hz with "
+        f"{impl.computation_delay} sample(s) of delay: {shown}; continuous: {measured:.4g}"
+    )
+    worst = None if measured is None or at_rate is None else max(measured, at_rate)
+    return Check(name, worst, limit, unit, worst is not None and worst <= limit, True, detail)
+
+
 @single_threaded_blas  # see sea_hinf.reproducible
 def check_requirements(
     spec: Spec,
@@ -106,6 +133,7 @@ def check_requirements(
     analysis: Assessment | None,
     rate_coupling: RateCoupling | None = None,
     rate_margins: Margins | None = None,
+    running: RoutePoint | None = None,
 ) -> tuple[Check, ...]:
     """Return one :class:`Check` per requirement the spec sets, in the spec's field order.
 
@@ -119,7 +147,11 @@ def check_requirements(
     (:func:`~sea_hinf.analysis.discretization.assess_sampling`) and asks for a stable loop.
     With ``rate_coupling`` (a control rate), ``coupled_stable`` is held on the discrete loop
     that runs, with its delay, and on the continuous one when it was analysed; with
-    ``rate_margins`` the margin requirements are held on the loop that runs.
+    ``rate_margins`` the margin requirements are held on the loop that runs. With
+    ``running`` (the continuous design discretized at the spec's rate, with its delay: the
+    loop that runs) ``max_tracking_error`` and ``max_peak_force`` are held on the worse of
+    the two loops (a 99.85 N continuous peak passed a 100 N limit while the loop that runs
+    peaked at 107 N).
     """
     req = spec.requirements
     metrics = evaluation.metrics
@@ -134,8 +166,7 @@ def check_requirements(
     for name, measured, unit in upper_limits:
         limit = getattr(req, name)
         if limit is not None:
-            passed = measured is not None and measured <= limit
-            checks.append(Check(name, measured, limit, unit, passed))
+            checks.append(_held_as_it_runs(spec, name, measured, limit, unit, running))
     if req.passive:
         result = (  # design() has already tested it unless analyses were skipped
             analysis.safety.passivity if analysis is not None else assess_passivity(evaluation.loop)

@@ -163,3 +163,28 @@ def test_the_paper_k3000_design_misses_a_45_degree_phase_margin():
     judged = replace(base, spec=spec_with(3000, requirements={"min_phase_margin": 45}))
     (check,) = [c for c in judge(judged) if c.name == "min_phase_margin"]
     assert not check.passed and check.describe().startswith("min_phase_margin: 40.4")
+
+
+@pytest.mark.parametrize("name", ["max_peak_force", "max_tracking_error"])
+def test_step_limits_are_held_on_the_loop_that_runs(name):
+    """Issue 32: with a control rate the peak-force limit was checked on the continuous loop
+    only (99.85 N passed a 100 N limit while the loop that runs peaked at 107 N). A limit
+    between the two figures now fails, and the check says both."""
+    from sea_hinf import pipeline
+
+    implementation = {"control_rate_hz": 1000, "computation_delay": 1}
+    plain = pipeline.design(spec_with(3000, implementation=implementation))
+    running = dict(plain.routes)["discretized"]
+    continuous = MEASURED[name](plain)
+    sampled = running.peak_force if name == "max_peak_force" else running.max_tracking_error
+    assert sampled > 1.05 * continuous  # measured: 8.42 against 7.32 N, 11.9 against 6.5 %
+    limit = (continuous + sampled) / 2
+    spec = spec_with(3000, implementation=implementation, requirements={name: limit})
+    checks = check_requirements(spec, plain.controller, plain.norm, plain.evaluation,
+                                plain.analysis, running=running)  # fmt: skip
+    check = next(c for c in checks if c.name == name)
+    assert not check.passed and check.measured == pytest.approx(sampled)
+    assert "the loop that runs, at 1000 Hz with 1 sample(s) of delay" in check.detail
+    without = check_requirements(spec, plain.controller, plain.norm, plain.evaluation,
+                                 plain.analysis)  # fmt: skip
+    assert next(c for c in without if c.name == name).passed  # the continuous loop alone

@@ -134,5 +134,20 @@ def summary_line(result) -> str:
             else ""
         )
         + f"max tracking error {m.max_tracking_error * 100:.2f} %, "
-        f"peak {units.force_word} {units.force.show(m.peak_force, 3)}"
+        f"peak {units.force_word} {units.force.show(m.peak_force, 3)}" + _as_it_runs(result)
     )
+
+
+def _as_it_runs(result) -> str:
+    """The loop that runs, when the continuous design is discretized at a rate (else '')."""
+    running = dict(result.routes).get("discretized")
+    if running is None or result.spec.implementation.design == "sampled":
+        return ""  # a sampled design's figures above are already those of the loop that runs
+    impl, units = result.spec.implementation, result.spec.units
+    where = (
+        f"; as it runs at {impl.control_rate_hz:g} Hz, {impl.computation_delay} sample(s) late: "
+    )
+    if not running.stable:
+        return where + "UNSTABLE"
+    return (where + f"max tracking error {running.max_tracking_error * 100:.2f} %, peak "
+            f"{units.force_word} {units.force.show(running.peak_force, 3)}")  # fmt: skip

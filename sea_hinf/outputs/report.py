@@ -211,7 +211,8 @@ def requirements_markdown(requirements: dict) -> list[str]:
         measured, limit = (_check_value(v, check) for v in (check["measured"], check["limit"]))
         result = "pass" if check["passed"] else "**FAIL**"
         lines.append(f"| {check['name']} | {measured} | {limit} | {result} |")
-    return [*lines, ""]
+    details = [f"- {c['name']}: {c['detail']}." for c in requirements["checks"] if c["detail"]]
+    return [*lines, "", *details, *([""] if details else [])]
 
 
 def _check_value(amount: float | bool | None, check: dict) -> str:
