@@ -18,9 +18,10 @@ def test_unsaturated_step_equals_the_linear_simulation():
     q_linear = design.evaluation.response.signal("link_position")
     assert np.allclose(q, q_linear, rtol=0, atol=1e-9 * np.max(np.abs(q_linear)))
     assert result.linear == design.evaluation.metrics
-    # The linear metrics are refined between samples; the clipped ones are read from the
-    # samples (sea_hinf.simulate.measure_step), hence a difference below the sampling error.
-    assert result.degradation == pytest.approx(0.0, abs=1e-6)
+    # Issue 32: never clipped, the clipped loop is the linear one and its table says so (the
+    # figures read from the sub-step grid differed: 7.315 N against the exact 7.319 N peak)
+    assert result.clipped == result.linear
+    assert result.degradation == 0.0
 
 
 def test_large_step_saturates_and_degrades_tracking():

@@ -107,7 +107,11 @@ def assess_saturation(
         first_saturation=intervals[0][0] if intervals else None,
         last_saturation=intervals[-1][1] if intervals else None,
         peak_command=peak,
-        clipped=measure_step(loop, desired, response, desired_response, limit, band),
+        # never clipped: the clipped loop is the linear one, so are its figures (measured on
+        # the sub-step grid, they read 7.315 N against the exact 7.319 N peak)
+        clipped=measure_step(loop, desired, response, desired_response, limit, band)
+        if intervals
+        else evaluation.metrics,
         linear=evaluation.metrics,
         response=response,
         linear_response=linear_response,
