@@ -141,10 +141,10 @@ def design_sampled(spec: Spec, plant: GeneralizedPlant) -> Design:
     delay, environment = spec.implementation.computation_delay, environment_class(spec.environment)
     coupling = assess_rate_coupling(spec, result.controller, result.sample_time, delay, environment)
     margins = assess_sampled_margins(spec, result.controller, result.sample_time, delay)
-    checks = check_requirements(spec, result.controller, result.norm, evaluation, None, coupling,
-                                margins)  # fmt: skip
-    responses = assess_sampled_responses(evaluation, result)
     noise = assess_deployed_encoder_noise(spec, result, None)
+    checks = check_requirements(spec, result.controller, result.norm, evaluation, None, coupling,
+                                margins, encoder_noise=noise)  # fmt: skip
+    responses = assess_sampled_responses(evaluation, result)
     continuous = synthesize(plant, spec.synthesis)
     routes = measure_routes_at_rate(
         spec, continuous.controller, continuous.norm, measure_route(evaluation, result.norm)

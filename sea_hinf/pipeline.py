@@ -113,11 +113,11 @@ def design(spec: Spec, analyze: bool = True) -> Design:
         check_safe_at_rate(spec, coupling)
     margins = assess_deployed_margins(spec, analysis)
     routes = measure_routes_at_rate(spec, controller, norm)  # the loop that runs, with delay
+    noise = assess_deployed_encoder_noise(spec, result, analysis.sampling if analysis else None)
     checks = check_requirements(spec, controller, norm, evaluation, analysis, coupling, margins,
-                                dict(routes).get("discretized"))  # fmt: skip
+                                dict(routes).get("discretized"), noise)  # fmt: skip
     weighted = replace(result, closed_loop=plant.close(controller)) if passive else result
     responses = assess_responses(evaluation, weighted)  # (reads only the weighted loop)
-    noise = assess_deployed_encoder_noise(spec, result, analysis.sampling if analysis else None)
     base_coupling, base_margins = assess_baseline_at_rate(spec) if coupling else (None, None)
     return Design(
         spec, plant, result, evaluation, checks, responses, analysis, noise, routes,

@@ -19,6 +19,7 @@ from sea_hinf.analysis.passivity import assess_passivity
 from sea_hinf.analysis.rate_coupling import RateCoupling
 from sea_hinf.analysis.rate_sweep import RoutePoint
 from sea_hinf.analysis.safety import environment_class
+from sea_hinf.analysis.sampled_loop import EncoderNoise
 from sea_hinf.errors import SpecIssue
 from sea_hinf.loop import Evaluation
 from sea_hinf.lti import Lti
@@ -134,6 +135,7 @@ def check_requirements(
     rate_coupling: RateCoupling | None = None,
     rate_margins: Margins | None = None,
     running: RoutePoint | None = None,
+    encoder_noise: EncoderNoise | None = None,
 ) -> tuple[Check, ...]:
     """Return one :class:`Check` per requirement the spec sets, in the spec's field order.
 
@@ -151,7 +153,8 @@ def check_requirements(
     ``running`` (the continuous design discretized at the spec's rate, with its delay: the
     loop that runs) ``max_tracking_error`` and ``max_peak_force`` are held on the worse of
     the two loops (a 99.85 N continuous peak passed a 100 N limit while the loop that runs
-    peaked at 107 N).
+    peaked at 107 N). ``max_force_noise_rms`` is held on ``encoder_noise``, the loop that
+    runs with the spec's encoders (a missing figure misses it).
     """
     req = spec.requirements
     metrics = evaluation.metrics
@@ -234,6 +237,14 @@ def check_requirements(
             }[name]
             passed = margins.closed_loop_stable and measured >= limit
             checks.append(Check(name, float(measured), limit, unit, passed, False, detail))
+    if req.max_force_noise_rms is not None:
+        rms = encoder_noise.rms_force if encoder_noise is not None else None
+        detail = ("the encoders' quantization through the loop that runs" if rms is not None
+                  else "not computed: the loop that runs is unstable")  # fmt: skip
+        limit = req.max_force_noise_rms
+        passed = rms is not None and rms <= limit
+        unit = spec.units.force.unit
+        checks.append(Check("max_force_noise_rms", rms, limit, unit, passed, True, detail))
     if req.min_sample_rate is not None:
         delay = spec.implementation.computation_delay
         sampled = assess_sampling(spec, controller, req.min_sample_rate, delay=delay)
@@ -253,7 +264,7 @@ def missed_requirements(checks: tuple[Check, ...]) -> list[Check]:
 
 SCHEDULE_UNCHECKED = ("max_overshoot", "max_settling_time", "passive", "coupled_stable",
                       "min_gain_margin", "min_phase_margin", "min_delay_margin",
-                      "min_sample_rate")  # fmt: skip
+                      "min_sample_rate", "max_force_noise_rms")  # fmt: skip
 """Requirements ``seahinf schedule`` does not check (yet): it refuses a spec that sets one."""
 
 

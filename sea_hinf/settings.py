@@ -175,6 +175,13 @@ class Requirements(StrictModel):
         description="Largest accepted peak motor force |u| during the step, N. Default: the "
         "actuator's max_force, so a design that would saturate the motor fails.",
     )
+    max_force_noise_rms: Positive | None = Field(
+        None,
+        description="Largest accepted RMS motor-force noise from the encoders' quantization "
+        "in the loop that runs, N (needs implementation.encoder_resolution and "
+        "control_rate_hz). A fine encoder and a high-gain controller can make the motor "
+        "buzz: the report warns above a tenth of max_force.",
+    )
     passive: bool = Field(
         False,
         description="Require a passive rendered impedance (the loop as seen from F_ext is "

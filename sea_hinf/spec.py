@@ -110,6 +110,15 @@ class Spec(StrictModel):
         if self.target.matches_admittance:
             self._match_velocity()
         self._check_sampled_combinations()
+        impl = self.implementation
+        if self.requirements.max_force_noise_rms is not None and (
+            impl.encoder_resolution is None or impl.control_rate_hz is None
+        ):
+            raise FieldError(
+                ("requirements", "max_force_noise_rms"),
+                "needs implementation.encoder_resolution and implementation.control_rate_hz: "
+                "it bounds the encoders' quantization noise in the loop that runs",
+            )
         self._encoder_noise(n_sensors)
         max_force = self.sea.max_force
         if self.weights.control is None:

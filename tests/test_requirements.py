@@ -188,3 +188,47 @@ def test_step_limits_are_held_on_the_loop_that_runs(name):
     without = check_requirements(spec, plain.controller, plain.norm, plain.evaluation,
                                  plain.analysis)  # fmt: skip
     assert next(c for c in without if c.name == name).passed  # the continuous loop alone
+
+
+@pytest.mark.parametrize("design_route", ["sampled", "discretize"])
+def test_force_noise_requirement_is_held_on_the_loop_that_runs(design_route, tmp_path):
+    """Issue 32: 3.5 to 62 N of encoder force noise went by without a word. The new
+    requirement bounds it (on the controller that runs, with its delay) and the report warns
+    above a tenth of max_force."""
+    from sea_hinf import pipeline
+    from sea_hinf.analysis.sampled_loop import assess_encoder_noise
+    from sea_hinf.sampled_plant import as_sampled
+
+    implementation = {"control_rate_hz": 1000, "design": design_route, "computation_delay": 1,
+                      "encoder_resolution": 1e-5}  # fmt: skip
+    result = pipeline.design(spec_with(3000, implementation=implementation,
+                                       requirements={"max_force_noise_rms": 1.0}))  # fmt: skip
+    check = next(c for c in result.checks if c.name == "max_force_noise_rms")
+    rms = result.encoder_noise.rms_force
+    assert rms > 0.1 * result.spec.sea.max_force and check.measured == rms and not check.passed
+    if design_route == "discretize":  # the discretized controller, with the spec's delay
+        discrete = result.analysis.sampling.controller
+        again = assess_encoder_noise(result.spec, as_sampled(discrete.as_lti(), 1e-3), 1)
+        assert again.rms_force == pytest.approx(rms, rel=1e-9)
+    folder = pipeline.write_design(result, tmp_path, plots=False)
+    assert (
+        "**Warning**: the encoders' quantization alone moves the motor force"
+        in (folder / "report.md").read_text()
+    )
+
+
+@pytest.mark.parametrize(
+    ("implementation", "message"),
+    [
+        ({}, "requirements.max_force_noise_rms: needs implementation.encoder_resolution and "
+             "implementation.control_rate_hz"),
+        ({"encoder_resolution": 1e-6}, "needs implementation.encoder_resolution"),
+        ({"control_rate_hz": 1000}, "needs implementation.encoder_resolution"),
+    ],
+)  # fmt: skip
+def test_force_noise_requirement_needs_encoders_and_a_rate(implementation, message):
+    data = paper_spec(3000).model_dump(exclude_unset=True)
+    data["implementation"] = implementation
+    data["requirements"] = {"max_force_noise_rms": 1.0}
+    with pytest.raises(SpecError, match=message):
+        spec_from_data(data)

@@ -160,14 +160,14 @@ def assess_deployed_encoder_noise(
     """Return the encoders' force noise on the controller that will run, if there is one.
 
     A sampled design's own controller (with its computation delay), else the continuous
-    design discretized at ``implementation.control_rate_hz`` when that loop is stable (as
-    sampled there: no computation delay); None without encoders or a discrete controller.
+    design discretized at ``implementation.control_rate_hz`` when that loop is stable (with
+    the same computation delay); None without encoders or a discrete controller.
     """
     if synthesis.sample_time is not None:
         controller, delay = synthesis.controller, synthesis.computation_delay
     elif sampling is not None and sampling.stable:
         discrete = sampling.controller
-        controller, delay = as_sampled(discrete.as_lti(), discrete.sample_time), 0
+        controller, delay = as_sampled(discrete.as_lti(), discrete.sample_time), sampling.delay
     else:
         return None
     return assess_encoder_noise(spec, controller, delay)

@@ -103,6 +103,10 @@ def encoder_noise(design: Design) -> dict | None:
     }
 
 
+NOISE_WARNING = 0.1
+"""Share of ``max_force`` above which the encoders' RMS force noise is warned about."""
+
+
 def encoder_lines(doc: dict | None, units: Units) -> list[str]:
     if doc is None:
         return []
@@ -110,12 +114,21 @@ def encoder_lines(doc: dict | None, units: Units) -> list[str]:
         f"{value(f, units.force)} per count of {name}"
         for name, f in zip(doc["sensors"], doc["force_per_count"], strict=True)
     )
-    return [
+    lines = [
         "",
         f"Encoder quantization: motor {units.force_word} noise "
         f"{value(doc['rms_force'], units.force)} RMS (max_force "
         f"{value(doc['max_force'], units.force)}); {steps}.",
     ]
+    if doc["rms_force"] > NOISE_WARNING * doc["max_force"]:
+        lines += [
+            "",
+            f"**Warning**: the encoders' quantization alone moves the motor "
+            f"{units.force_word} by {percent(doc['rms_force'] / doc['max_force'])} of max_force "
+            "RMS. Bound it with requirements.max_force_noise_rms, or use finer encoders, a "
+            "larger synthesis.sensor_noise (a gentler controller) or a lower control rate.",
+        ]
+    return lines
 
 
 ROUTE_LABELS = {
