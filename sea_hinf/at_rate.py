@@ -86,9 +86,9 @@ def check_safe_at_rate(spec: Spec, coupling: RateCoupling) -> None:
     raise DeploymentError(
         f"the safe design, discretized at {coupling.rate_hz:g} Hz with {coupling.delay} "
         f"sample(s) of delay, is unstable against {coupling.unstable} of "
-        f"{coupling.environments} sampled environments of the class (worst m = "
-        f"{worst.mass:g}, b = {worst.damping:g}, k = {worst.stiffness:.4g}: spectral radius "
-        f"{coupling.radius:.8g})",
+        f"{coupling.environments} sampled environments of the class (worst "
+        f"{spec.units.environment(worst.mass, worst.damping, worst.stiffness)}: spectral "
+        f"radius {coupling.radius:.8g})",
         "raise implementation.control_rate_hz, lower implementation.computation_delay, or "
         "narrow the spec's environment class to the contacts the robot makes",
     )

@@ -62,6 +62,11 @@ class Units:
     position_word: str
     mass_word: str = "mass"
 
+    def environment(self, mass: float, damping: float, stiffness: float) -> str:
+        """``m = 0 kg, b = 0 N s/m, k = 8.505e+05 N/m``: an environment, in its units."""
+        return (f"m = {mass:g} {self.mass.unit}, b = {damping:g} {self.damping.unit}, "
+                f"k = {stiffness:.4g} {self.stiffness.unit}")  # fmt: skip
+
     def words(self, text: str) -> str:
         """Return ``text`` (written for a linear SEA) in this kind's words.
 

@@ -188,8 +188,8 @@ def check_requirements(
         detail = (
             f"at {rate_coupling.rate_hz:g} Hz, {rate_coupling.delay} sample(s) of delay: "
             f"{rate_coupling.unstable} of {rate_coupling.environments} sampled environments "
-            f"unstable; worst m = {worst.mass:g}, b = {worst.damping:g}, "
-            f"k = {worst.stiffness:.4g}: spectral radius {rate_coupling.radius:.8g}"
+            f"unstable; worst {spec.units.environment(worst.mass, worst.damping, worst.stiffness)}"
+            f": spectral radius {rate_coupling.radius:.8g}"
         )
         stable = rate_coupling.stable
         if analysis is not None and not analysis.safety.coupled.stable:  # nothing contradicts
@@ -204,10 +204,8 @@ def check_requirements(
             else assess_coupled_stability(evaluation.loop, environment_class(spec.environment))
         )
         worst = coupled.worst
-        detail = (
-            f"worst environment m = {worst.mass:g}, b = {worst.damping:g}, "
-            f"k = {worst.stiffness:.4g}: growth rate {coupled.growth_rate:.3g} 1/s"
-        )
+        where = spec.units.environment(worst.mass, worst.damping, worst.stiffness)
+        detail = f"worst environment {where}: growth rate {coupled.growth_rate:.3g} 1/s"
         checks.append(
             Check("coupled_stable", coupled.stable, True, "", coupled.stable, True, detail,
                   CheckKind.PROPERTY)

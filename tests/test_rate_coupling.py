@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from functools import cache
 
 import numpy as np
@@ -94,6 +95,8 @@ def test_a_sampled_design_with_coupled_stable_misses_it_and_says_where():
     result = design(spec)
     (check,) = [c for c in result.checks if c.name == "coupled_stable"]
     assert not check.passed and "at 1000 Hz, 1 sample(s) of delay" in check.detail
+    assert re.search(r"worst m = [\d.e+-]+ kg, b = [\d.e+-]+ N s/m, k = [\d.e+-]+ N/m:",
+                     check.detail), check.detail  # issue 32: the units said  # fmt: skip
 
 
 def test_the_discretized_design_and_the_baseline_are_checked_at_the_rate():
