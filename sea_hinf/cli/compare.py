@@ -107,7 +107,8 @@ def compare(
         cores = jobs or usable_jobs()
         comparisons = compare_all(loaded, cores, report, passive, rate, delay)
         what = "files" if no_plots else "files and plots"
-        typer.echo(f"writing {what} of {len(loaded)} cases into {out} ...")
+        cases = f"{len(loaded)} case" + ("" if len(loaded) == 1 else "s")
+        typer.echo(f"writing {what} of {cases} into {out} ...")
         folder = write_comparison(comparisons, out, force, not no_plots, split_plots=cores > 1)
         typer.echo(f"comparison -> {folder / 'comparison.md'}, {folder / 'comparison.html'}")
         return EXIT_DESIGN_FAILED if any(c.hinf_error for c in comparisons) else EXIT_OK

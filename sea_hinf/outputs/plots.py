@@ -50,6 +50,8 @@ NARROW_LOG_RANGE = 1e3
 """A log magnitude axis of :func:`plot_frequency` spanning less than this ratio is labelled at
 1, 2 and 5 times each decade: with decade labels alone a rotary design's 150 and 400 N m/rad
 could not be read off."""
+NO_LIMIT_STRIP = 0.12
+"""Share of the boundary plot's height above the data where "no limit found" is marked."""
 _SUPERSCRIPTS = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
@@ -185,12 +187,14 @@ def plot_grid(
     axes[0][0].set_ylabel(ylabel)
     labels = [{t.label: t.role for t in traces} for _, traces in panels]
     roles = [{role: label for label, role in names.items()} for names in labels]
+    # with limit lines, the legend sits just below the upper one (it crossed the 22 N line)
+    place = {"loc": "upper right", "bbox_to_anchor": (1.0, 0.92)} if limits else {}
     if all(r.items() <= max(roles, key=len).items() for r in roles):
         fullest = max(range(len(panels)), key=lambda i: len(panels[i][1]))  # first on a tie
-        axes[0][fullest].legend(fontsize=8)
+        axes[0][fullest].legend(fontsize=8, **place)
     else:
         for ax in axes[0]:
-            ax.legend(fontsize=7)
+            ax.legend(fontsize=7, **place)
     # A one-case comparison is one panel wide: wrap the title to the figure, not past it.
     fig.suptitle(textwrap.fill(title, int(TITLE_CHARS_PER_INCH * 4.2 * len(panels))), fontsize=11)
     return _save(fig, path)
@@ -234,7 +238,8 @@ def plot_signed_frequency(
     ax.set_xlabel("frequency (rad/s)")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
-    ax.legend(fontsize=8)
+    # upper right: where Re Y has decayed (the legend sat on the dips below zero)
+    ax.legend(fontsize=8, loc="upper right")
     return _save(fig, path)
 
 
@@ -318,13 +323,22 @@ def plot_boundary(
         y = np.where(np.isfinite(trace.y), trace.y, np.nan)
         ax.plot(trace.x, y, marker=".", label=trace.label, **STYLES[trace.role])
         unbounded = ~np.isfinite(trace.y)
-        if np.any(unbounded):  # one row of triangles per curve, so none hides another
-            row = np.full(int(unbounded.sum()), top * 1.8**i)
-            ax.plot(trace.x[unbounded], row, "^", color=STYLES[trace.role]["color"], markersize=6)
+        if np.any(unbounded):  # one row of triangles per curve in a strip above the data,
+            # in axes coordinates: at heights on the log axis they read as walls (3e7, 5e7 N/m)
+            row = np.full(int(unbounded.sum()), 1.0 - (i + 1) * NO_LIMIT_STRIP / (len(traces) + 1))
+            ax.plot(trace.x[unbounded], row, "^", color=STYLES[trace.role]["color"], markersize=6,
+                    transform=ax.get_xaxis_transform())  # fmt: skip
     positive = [x for t in traces for x in t.x if x > 0]
     ax.set_xscale("symlog", linthresh=min(positive) if positive else 1.0)
     ax.set_yscale("log")
-    ax.set_ylim(min([box[2] / 1e3, *finite]) / 2, top * 1.8 ** len(traces))
+    low = min([box[2] / 1e3, *finite]) / 2
+    if any(not np.all(np.isfinite(t.y)) for t in traces):  # room for the strip, ticks below it
+        ax.set_ylim(low, low * (top / low) ** (1.0 / (1.0 - NO_LIMIT_STRIP)))
+        decades = 10.0 ** np.arange(np.ceil(np.log10(low)), np.floor(np.log10(top)) + 1)
+        ax.yaxis.set_major_locator(ticker.FixedLocator(decades))
+        ax.axhline(top, color="0.5", linewidth=0.6, linestyle=":")
+    else:
+        ax.set_ylim(low, top)
     ax.set_xlabel(labels[0])
     ax.set_ylabel(labels[1])
     ax.set_title(title, fontsize=10)
