@@ -139,6 +139,9 @@ def test_readme_commands_keep_each_others_results(tmp_path, monkeypatch):
         result = invoke(*args)
         assert result.exit_code == 0, result.output
         assert (tmp_path / written).is_file(), written
+        assert "1 cases" not in result.output and ("of 1 case into" in result.output) is (
+            args[0] == "compare"
+        )  # issue 32
     for _, written in steps:  # every command's result is still there
         assert (tmp_path / written).is_file(), written
     assert not list((tmp_path / "out" / "paper-k300").glob("*.png"))  # --no-plots
