@@ -8,6 +8,7 @@ trajectory: bounded, and the forces of the Python simulation.
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 
 import numpy as np
@@ -160,6 +161,12 @@ def test_cli_writes_the_schedule_folder(tmp_path):
     assert "ratio" in report and "| max_peak_force |" in report and "midpoint" in report
     assert "## Coupled stability of the members at the loop rate" in report
     assert "| 300 | **UNSTABLE** against" in report  # issue 29: stiff light walls at 10 kHz
+    # issue 32: what schedule.h costs per sample, counted from the header's own arrays
+    header = (out / "schedule.h").read_text()
+    n = int(re.search(r"#define SEAHINF_SCHEDULE_N (\d+)", header).group(1))
+    p = int(re.search(r"#define SEAHINF_SCHEDULE_P (\d+)", header).group(1))
+    operations = n * (n + p + 1) + 2 * (n + p) + 2
+    assert f"Cost of `schedule.h` per sample: {operations} multiply-adds" in report
 
 
 def write_spec(tmp_path, **sections) -> str:

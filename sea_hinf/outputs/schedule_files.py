@@ -45,6 +45,24 @@ GUARANTEE = (
 )
 
 
+def cost_sentence(n: int, p: int, members: int, rate: float) -> str:
+    """What ``schedule.h`` costs per sample and in memory (doubles), said for the embedded reader.
+
+    Per sample: the state update ``x <- A x + B [y; u]`` takes ``n (n + p + 1)``
+    multiply-adds and the interpolated output ``2 (n + p) + 2``; the arrays are ``A``,
+    ``B``, every member's ``C`` and ``D`` and the grid (two values per member).
+    """
+    operations = n * (n + p + 1) + 2 * (n + p) + 2
+    doubles = n * n + n * (p + 1) + members * (n + p) + 2 * members
+    return (
+        f"Cost of `schedule.h` per sample: {operations} multiply-adds "
+        f"({operations * rate / 1e6:.3g} million a second at {rate:g} Hz); "
+        f"{doubles * 8 / 1024:.1f} KiB of constant arrays (double) and {n} states. The members "
+        "share one realization, which is what keeps any switching stable; a reduced schedule "
+        "is not offered (a reduction per member would lose that)."
+    )
+
+
 def schedule_document(schedule: Schedule) -> dict:
     """Return the JSON document: parameter, the shared ``A`` and ``B`` (once: they were
     written per member, 10.8 MB for 16), members ``{value, C, D}``, names, units."""
@@ -90,6 +108,8 @@ def render_schedule_report(result: ScheduleDesign) -> str:
         f"Continuous realization (schedule.json): {schedule.A.shape[0]} states; sampled "
         f"(schedule.h, {rate:g} Hz, {sampled.delay} sample(s) of computation delay): "
         f"{sampled.A.shape[0]} states; {len(schedule.members)} members.",
+        "",
+        cost_sentence(sampled.A.shape[0], sampled.B.shape[1] - 1, len(sampled.members), rate),
         "",
         f"| {schedule.parameter} ({unit}) | weighted norm | own optimum | ratio | "
         f"max tracking error | peak {units.force_word} | fit time | sampled norm | "
