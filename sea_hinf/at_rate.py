@@ -29,6 +29,7 @@ from sea_hinf.errors import BaselineUnavailableError, DeploymentError, DesignErr
 from sea_hinf.loop import Evaluation
 from sea_hinf.lti import Lti
 from sea_hinf.plant import GeneralizedPlant
+from sea_hinf.quantities import loop_rate
 from sea_hinf.requirements import check_requirements
 from sea_hinf.results import Design, RateComparison, RateRow
 from sea_hinf.sampled_plant import build_sampled_plant
@@ -84,7 +85,7 @@ def check_safe_at_rate(spec: Spec, coupling: RateCoupling) -> None:
         return
     worst = coupling.worst
     raise DeploymentError(
-        f"the safe design, discretized at {coupling.rate_hz:g} Hz with {coupling.delay} "
+        f"the safe design, discretized at {loop_rate(coupling.rate_hz)} with {coupling.delay} "
         f"sample(s) of delay, is unstable against {coupling.unstable} of "
         f"{coupling.environments} sampled environments of the class (worst "
         f"{spec.units.environment(worst.mass, worst.damping, worst.stiffness)}: spectral "

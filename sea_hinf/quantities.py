@@ -132,3 +132,8 @@ ROTARY_WORDS = (
 def units_for(kind: str) -> Units:
     """Return the units of an actuator kind (``linear`` or ``rotary``)."""
     return TABLE[kind]
+
+
+def loop_rate(hz: float) -> str:
+    """A loop rate in messages, in kHz from 1 kHz up (``50 kHz``, ``800 Hz``), as reports say it."""
+    return f"{hz / 1e3:.4g} kHz" if hz >= 1e3 else f"{hz:.4g} Hz"

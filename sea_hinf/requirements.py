@@ -24,6 +24,7 @@ from sea_hinf.errors import SpecIssue
 from sea_hinf.loop import Evaluation
 from sea_hinf.lti import Lti
 from sea_hinf.plant import build_physical_loop_plant
+from sea_hinf.quantities import loop_rate
 from sea_hinf.reproducible import single_threaded_blas
 from sea_hinf.spec import Spec
 from sea_hinf.switching import SchedulePoint
@@ -118,7 +119,7 @@ def _held_as_it_runs(
     )
     impl = spec.implementation
     detail = (
-        f"the loop that runs, at {impl.control_rate_hz:g} Hz with "
+        f"the loop that runs, at {loop_rate(impl.control_rate_hz)} with "
         f"{impl.computation_delay} sample(s) of delay: {shown}; continuous: {measured:.4g}"
     )
     worst = None if measured is None or at_rate is None else max(measured, at_rate)
@@ -186,7 +187,7 @@ def check_requirements(
     if req.coupled_stable and rate_coupling is not None:  # the loop that runs: at its rate
         worst = rate_coupling.worst
         detail = (
-            f"at {rate_coupling.rate_hz:g} Hz, {rate_coupling.delay} sample(s) of delay: "
+            f"at {loop_rate(rate_coupling.rate_hz)}, {rate_coupling.delay} sample(s) of delay: "
             f"{rate_coupling.unstable} of {rate_coupling.environments} sampled environments "
             f"unstable; worst {spec.units.environment(worst.mass, worst.damping, worst.stiffness)}"
             f": spectral radius {rate_coupling.radius:.8g}"
@@ -222,7 +223,7 @@ def check_requirements(
         detail = "loop broken at the motor force, every crossover"
         if rate_margins is not None:
             impl = spec.implementation
-            detail = (f"the loop that runs, at {impl.control_rate_hz:g} Hz with "
+            detail = (f"the loop that runs, at {loop_rate(impl.control_rate_hz)} with "
                       f"{impl.computation_delay} sample(s) of delay: {detail}")  # fmt: skip
         for name, unit in margin_limits:
             limit = getattr(req, name)

@@ -64,8 +64,11 @@ def test_sampled_design_writes_the_discrete_controller_it_verified(tmp_path):
 
 
 SAMPLED_REFUSALS = [
-    ({"passive": True}, "requirements.passive: is checked on a continuous controller"),
-    ({"min_sample_rate": 1000}, "requirements.min_sample_rate: is checked on a continuous"),
+    (
+        {"passive": True},
+        "implementation.design: sampled cannot yet be combined with requirements.passive",
+    ),
+    ({"min_sample_rate": 1000}, "sampled cannot yet be combined with requirements.min_sample_rate"),
 ]
 
 

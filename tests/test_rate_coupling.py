@@ -94,7 +94,7 @@ def test_a_sampled_design_with_coupled_stable_misses_it_and_says_where():
     spec = spec_with(3000, implementation=SAMPLED, requirements={"coupled_stable": True})
     result = design(spec)
     (check,) = [c for c in result.checks if c.name == "coupled_stable"]
-    assert not check.passed and "at 1000 Hz, 1 sample(s) of delay" in check.detail
+    assert not check.passed and "at 1 kHz, 1 sample(s) of delay" in check.detail
     assert re.search(r"worst m = [\d.e+-]+ kg, b = [\d.e+-]+ N s/m, k = [\d.e+-]+ N/m:",
                      check.detail), check.detail  # issue 32: the units said  # fmt: skip
 

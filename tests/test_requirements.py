@@ -184,7 +184,7 @@ def test_step_limits_are_held_on_the_loop_that_runs(name):
                                 plain.analysis, running=running)  # fmt: skip
     check = next(c for c in checks if c.name == name)
     assert not check.passed and check.measured == pytest.approx(sampled)
-    assert "the loop that runs, at 1000 Hz with 1 sample(s) of delay" in check.detail
+    assert "the loop that runs, at 1 kHz with 1 sample(s) of delay" in check.detail
     without = check_requirements(spec, plain.controller, plain.norm, plain.evaluation,
                                  plain.analysis)  # fmt: skip
     assert next(c for c in without if c.name == name).passed  # the continuous loop alone

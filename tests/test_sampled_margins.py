@@ -75,5 +75,5 @@ def test_a_margin_requirement_is_held_on_the_loop_that_runs():
     phase, delay = checks["min_phase_margin"], checks["min_delay_margin"]
     assert not phase.passed and phase.measured == pytest.approx(26.42, abs=0.05)
     assert delay.passed and delay.measured == pytest.approx(1.34e-3, rel=1e-2)
-    assert "the loop that runs, at 1000 Hz" in phase.detail
+    assert "the loop that runs, at 1 kHz" in phase.detail
     assert d.rate_margins.delay_margin == pytest.approx(delay.measured)
