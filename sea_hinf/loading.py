@@ -93,6 +93,19 @@ def load_spec(path: str | Path) -> Spec:
     return parse_spec(text, source=str(path), default_name=_default_name(path))
 
 
+def load_spec_data(path: str | Path) -> tuple[Spec, dict]:
+    """Read one spec file as :func:`load_spec` does; return the spec and its data as read.
+
+    For a caller that writes the spec back with some fields changed (``seahinf tune``'s
+    ``tuned.yaml``): the data has the user's fields only, the defaults left out.
+    """
+    path = Path(path)
+    data, lines = _parse_yaml(_read_text(path), str(path))
+    if isinstance(data, dict) and "name" not in data:
+        data = {"name": _default_name(path), **data}
+    return spec_from_data(data, source=str(path), lines=lines), data
+
+
 def parse_spec(text: str, source: str | None = None, default_name: str | None = None) -> Spec:
     """Validate a spec given as YAML text; ``source`` names it in messages."""
     data, lines = _parse_yaml(text, source)

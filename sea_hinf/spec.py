@@ -36,6 +36,7 @@ from sea_hinf.settings import (
 )
 from sea_hinf.spec_fields import ADMITTANCE_OUTPUT, SIGNAL_ROWS, FieldError, StrictModel
 from sea_hinf.targets import Target
+from sea_hinf.tune_spec import Tune
 from sea_hinf.weights import Weights
 
 SAMPLED_UNSUPPORTED = ("passive", "min_sample_rate")
@@ -81,6 +82,9 @@ class Spec(StrictModel):
     baseline: Baseline = Field(
         default_factory=Baseline, description="The passivity-based controller of compare."
     )
+    tune: Tune | None = Field(
+        None, description="What seahinf tune minimizes and turns; absent: the defaults."
+    )
 
     @field_validator("name")
     @classmethod
@@ -110,6 +114,16 @@ class Spec(StrictModel):
         if self.target.matches_admittance:
             self._match_velocity()
         self._check_sampled_combinations()
+        if (
+            self.tune is not None
+            and self.tune.objective == "force_noise"
+            and (
+                self.implementation.encoder_resolution is None
+                or self.implementation.control_rate_hz is None
+            )
+        ):
+            raise FieldError(("tune", "objective"), "force_noise needs implementation."
+                             "encoder_resolution and implementation.control_rate_hz")  # fmt: skip
         impl = self.implementation
         if self.requirements.max_force_noise_rms is not None and (
             impl.encoder_resolution is None or impl.control_rate_hz is None

@@ -13,7 +13,7 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before any import of numpy
 
 from sea_hinf.cli import design  # noqa: I001, F401  (registers synth, validate, init, schema first)
-from sea_hinf.cli import compare, batch, sweep, schedule  # noqa: F401  (then these, in this order)
+from sea_hinf.cli import compare, batch, sweep, schedule, tune  # noqa: F401  (then these, in order)
 from sea_hinf.cli.common import app, main
 
 __all__ = ["app", "main"]

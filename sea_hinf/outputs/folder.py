@@ -45,7 +45,7 @@ from sea_hinf.outputs.journal import JOURNAL, Journal, do, move, replay, undo
 from sea_hinf.version import __version__
 
 MARKER = ".seahinf.json"
-KINDS = ("design", "comparison", "sweep", "batch", "schedule")
+KINDS = ("design", "comparison", "sweep", "batch", "schedule", "tune")
 TEMPORARY = "temporary"
 """The kind of a staging folder's marker, which also carries ``pid`` and ``host``."""
 T = TypeVar("T")

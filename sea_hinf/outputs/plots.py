@@ -346,6 +346,46 @@ def plot_boundary(
     return _save(fig, path)
 
 
+def plot_front(
+    points: Sequence[tuple[float, float, float, bool]],
+    front: Sequence[tuple[float, float]],
+    marked: Sequence[tuple[str, tuple[float, float]]],
+    limits: tuple[float | None, float | None],
+    labels: tuple[str, str, str],
+    title: str,
+    path: Path,
+) -> Path:
+    """Scatter ``(x, y, colour, feasible)`` points (hollow when not feasible), the front as a
+    line, labelled marks and the limits ``(x_max, y_max)`` as dotted lines (log y)."""
+    fig, ax = _subplots(figsize=(6.4, 4.4))
+    x, y, c = (np.array([p[i] for p in points], dtype=float) for i in range(3))
+    ok = np.array([p[3] for p in points], dtype=bool)
+    if ok.any():  # the colour's range in the legend (a colour bar would need its own axes)
+        span = f"{labels[2]} {c[ok].min():.3g} (dark) to {c[ok].max():.3g} (light)"
+        ax.scatter(x[ok], y[ok], c=c[ok], cmap="viridis", s=18, zorder=3,
+                   label=f"meets every requirement; {span}")  # fmt: skip
+    if (~ok).any():
+        ax.scatter(x[~ok], y[~ok], facecolors="none", edgecolors="0.6", s=18, zorder=2,
+                   label="misses a requirement")  # fmt: skip
+    if front:
+        fx, fy = zip(*front, strict=True)
+        ax.plot(fx, fy, color="0.3", linewidth=1.0, label="trade-off front", zorder=2)
+    for (label, (mx, my)), marker in zip(marked, ("*", "D"), strict=False):
+        ax.plot(mx, my, marker, color="tab:red", markersize=12 if marker == "*" else 7,
+                label=label, zorder=4, linestyle="none")  # fmt: skip
+    if limits[0] is not None:
+        ax.axvline(limits[0], label="requirement", **STYLES["limit"])
+    if limits[1] is not None:
+        ax.axhline(limits[1], label=None if limits[0] is not None else "requirement",
+                   **STYLES["limit"])  # fmt: skip
+    ax.set_yscale("log")
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
 def _subplots(*args, **kwargs) -> tuple[Figure, np.ndarray]:
     """``plt.subplots`` without pyplot (no figure manager to close), at the PNG's resolution.
 

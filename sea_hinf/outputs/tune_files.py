@@ -1,0 +1,160 @@
+"""The output folder of ``seahinf tune``: ``tuned.yaml``, ``tune.json``, ``tune.md``, ``front.png``.
+
+Written from a finished :class:`~sea_hinf.tuning.TuneResult` (the best trial's full ``synth``
+folder beside them is written by :func:`sea_hinf.outputs.design_files.write_design_files`).
+``tuned.yaml`` is the spec as read with the knobs found, headed by a comment that says how
+they were found, so that ``seahinf synth tuned.yaml`` gives the best trial's design.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import yaml
+
+from sea_hinf.outputs.documents import number, percent
+
+if TYPE_CHECKING:  # the result type only: tuning imports the pipeline
+    from sea_hinf.tuning import TuneResult, TuneTrial
+
+FILES = ("tuned.yaml", "tune.json", "tune.md", "front.png")
+METRICS = ("max_tracking_error", "peak_force", "gamma", "force_noise")
+
+
+def tune_document(result: TuneResult) -> dict:
+    """Every trial with its knobs, metrics and verdicts, the best one and the front."""
+    return {
+        "spec": result.spec.name,
+        "force_unit": result.spec.units.force.unit,
+        "objective": result.tune.objective,
+        "seed": result.seed,
+        "knobs": [k.model_dump() for k in result.tune.knobs],
+        "method": "Optuna TPE sampler with constraints (the spec's requirements), seeded; "
+        "every trial a full verified design (seahinf synth's)",
+        "best": result.best.number if result.best else None,
+        "front": list(result.front),
+        "trials": [
+            {
+                "number": t.number,
+                "knobs": t.knobs,
+                "metrics": t.metrics,
+                "feasible": t.feasible,
+                "failure": t.failure,
+                "checks": list(t.checks),
+            }
+            for t in result.trials
+        ],
+    }
+
+
+def tuned_yaml(result: TuneResult) -> str:
+    """The spec with the best knobs, commented with how they were found."""
+    from sea_hinf.tuning import tuned_data
+
+    best = result.best
+    knobs = ", ".join(f"{field} = {value:.6g}" for field, value in best.knobs.items())
+    reached = _metric(best, result.tune.objective, result.spec.units.force.unit)
+    header = [
+        f"# Tuned by seahinf tune: trial {best.number} of {len(result.trials)} (seed "
+        f"{result.seed}), the least {result.tune.objective} ({reached})",
+        "# among the designs meeting every requirement.",
+        f"# Knobs found: {knobs}.",
+        "# seahinf synth on this file gives that design (tune.md lists every trial).",
+    ]
+    body = yaml.safe_dump(tuned_data(result.data, best.knobs), sort_keys=False)
+    return "\n".join(header) + "\n" + body
+
+
+def tune_markdown(doc: dict, plots: bool = True) -> str:
+    """The trials as a table, the best and the front first."""
+    knobs = [k["field"] for k in doc["knobs"]]
+    best = doc["best"]
+    lines = [
+        f"# Tune of `{doc['spec']}`",
+        "",
+        f"Objective: least {doc['objective']} among the designs meeting every requirement "
+        f"of the spec. Method: {doc['method']}; seed {doc['seed']}, {len(doc['trials'])} trials.",
+        "",
+        f"Best: trial {best} (`tuned.yaml`, its design in the folder beside)."
+        if best is not None
+        else "No trial met every requirement.",
+        f"Trade-off front (tracking error against peak force): trials "
+        f"{', '.join(map(str, doc['front'])) or 'none'}.",
+        "",
+        "| trial | " + " | ".join(knobs) + " | max tracking error | peak force | gamma | "
+        "force noise | verdict |",
+        "|" + "---|" * (len(knobs) + 6),
+    ]
+    for t in doc["trials"]:
+        m = t["metrics"]
+        missed = ", ".join(c["name"] for c in t["checks"] if not c["passed"])
+        verdict = (
+            ("**best**" if t["number"] == best else "meets all") if t["feasible"]
+            else f"failed: {t['failure']}" if t["failure"] else f"misses {missed}"
+        )  # fmt: skip
+        cells = [number(t["knobs"][k]) for k in knobs]
+        lines.append(
+            f"| {t['number']} | "
+            + " | ".join(cells)
+            + " | "
+            + " | ".join(_cell(m.get(name), name, doc["force_unit"]) for name in METRICS)
+            + f" | {verdict} |"
+        )
+    if plots:
+        lines += ["", "![tracking error against peak force of every trial](front.png)"]
+    return "\n".join(lines) + "\n"
+
+
+def write_tune_files(result: TuneResult, folder: Path, plots: bool = True) -> dict:
+    """Write tune.json, tune.md, tuned.yaml (when a trial met every requirement), front.png."""
+    doc = tune_document(result)
+    (folder / "tune.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    (folder / "tune.md").write_text(tune_markdown(doc, plots), encoding="utf-8")
+    if result.best is not None:
+        (folder / "tuned.yaml").write_text(tuned_yaml(result), encoding="utf-8")
+    if plots:
+        _plot(result, folder / "front.png")
+    return doc
+
+
+def _plot(result: TuneResult, path: Path) -> Path:
+    """front.png: every trial's max tracking error against its peak force (the front joined),
+    coloured by force noise (or gamma), the requirement limits, the best and the spec's own."""
+    from sea_hinf.outputs.plots import plot_front
+
+    units, req = result.spec.units, result.spec.requirements
+    designed = [t for t in result.trials if t.failure is None]
+    noise = all(t.metrics.get("force_noise") is not None for t in designed)
+    colour = "force_noise" if noise and designed else "gamma"
+    points = [(t.metrics["peak_force"], t.metrics["max_tracking_error"] * 100,
+               t.metrics[colour], t.feasible) for t in designed]  # fmt: skip
+    front = sorted((t.metrics["peak_force"], t.metrics["max_tracking_error"] * 100)
+                   for t in designed if t.number in result.front)  # fmt: skip
+    marks = []
+    if result.best is not None:
+        marks.append(("chosen", result.best))
+    own = [t for t in designed if t.number == 0]
+    if own:
+        marks.append(("the spec's own knobs", own[0]))
+    marked = [(label, (t.metrics["peak_force"], t.metrics["max_tracking_error"] * 100))
+              for label, t in marks]  # fmt: skip
+    limits = (req.max_peak_force, req.max_tracking_error * 100 if req.max_tracking_error else None)
+    force = f"peak motor {units.force_word} ({units.force.unit})"
+    label = f"force noise ({units.force.unit} RMS)" if colour == "force_noise" else "gamma"
+    title = f"{result.spec.name}: {len(result.trials)} trials (hollow: misses a requirement)"
+    return plot_front(points, front, marked, limits, (force, "max tracking error (%)", label),
+                      title, path)  # fmt: skip
+
+
+def _metric(trial: TuneTrial, name: str, unit: str) -> str:
+    return _cell(trial.metrics.get(name), name, unit)
+
+
+def _cell(value: float | None, name: str, unit: str) -> str:
+    if value is None:
+        return "-"
+    if name == "max_tracking_error":
+        return percent(value)
+    return number(value) + (f" {unit}" if name in ("peak_force", "force_noise") else "")

@@ -1,0 +1,296 @@
+"""``seahinf tune``: the weights found from the requirements, by a kept optimizer, not by hand.
+
+The paper picks its weights by hand and says they "could be refined". Here every trial is a
+full verified design (:func:`sea_hinf.pipeline.design`) of the spec with the knobs of its
+``tune:`` section set (:mod:`sea_hinf.tune_spec`; default the three weights the paper chose);
+the spec's requirements are the constraints and the section's objective is minimized over
+the designs that meet them all. The search is Optuna's TPE sampler with constraints (T. Akiba
+et al., "Optuna: a next-generation hyperparameter optimization framework", KDD 2019; the
+constrained TPE of Y. Ozaki et al., "Multiobjective tree-structured Parzen estimator", JAIR
+75, 2022): seeded, so that the same spec, seed and number of trials give the same result on
+one machine, and stored in SQLite beside the output folder, so that an interrupted study
+resumes (``--resume``) without redoing finished trials. The spec's own knob values are the
+first trial: the result is never worse than the hand-picked weights.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sea_hinf.errors import DesignError, OutputError, SpecError
+from sea_hinf.loading import spec_from_data
+from sea_hinf.pipeline import design
+from sea_hinf.reproducible import single_threaded_blas
+from sea_hinf.requirements import CheckKind
+from sea_hinf.results import Design
+from sea_hinf.spec import Spec
+from sea_hinf.tune_spec import Tune
+
+STUDY = "tune"
+"""The study's name in its SQLite file (one study per file)."""
+
+
+@dataclass(frozen=True)
+class TuneTrial:
+    """One trial: the knobs set, what the design measured, and whether it met the requirements.
+
+    Attributes
+    ----------
+    number
+        Optuna's trial number (0: the spec's own knob values, when inside the ranges).
+    knobs
+        Field -> value.
+    metrics
+        ``max_tracking_error``, ``peak_force``, ``gamma``, ``force_noise`` (None where not
+        measured); empty when the design failed.
+    checks
+        The requirement checks as dictionaries (:meth:`sea_hinf.requirements.Check.as_dict`).
+    failure
+        Why no design came out (the design error's message), else None.
+    """
+
+    number: int
+    knobs: dict[str, float]
+    metrics: dict[str, float | None]
+    checks: tuple[dict, ...]
+    failure: str | None
+
+    @property
+    def feasible(self) -> bool:
+        """A design came out and met every requirement."""
+        return self.failure is None and all(c["passed"] for c in self.checks)
+
+    def violations(self) -> dict[str, float]:
+        """Relative amount by which each missed requirement is missed (a property: 1)."""
+        return {c["name"]: _violation(c) for c in self.checks if not c["passed"]}
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    """A finished study: every trial, the best feasible one and its design, and the front.
+
+    Attributes
+    ----------
+    spec, data, tune, seed
+        The spec tuned, its data as read (what ``tuned.yaml`` is written from), the section
+        used and the seed.
+    trials
+        Every finished trial, in order.
+    best
+        The feasible trial of least objective (None when none met every requirement).
+    design
+        The best trial's design with every analysis (what ``synth tuned.yaml`` gives).
+    front
+        Numbers of the feasible trials no other feasible trial beats in both max tracking
+        error and peak force.
+    """
+
+    spec: Spec
+    data: dict
+    tune: Tune
+    seed: int
+    trials: tuple[TuneTrial, ...]
+    best: TuneTrial | None
+    design: Design | None
+    front: tuple[int, ...]
+
+    def closest(self) -> TuneTrial | None:
+        """The trial that came closest to the requirements (least total violation)."""
+        designed = [t for t in self.trials if t.failure is None]
+        return min(designed, key=lambda t: sum(t.violations().values()), default=None)
+
+
+def tuned_data(data: dict, knobs: dict[str, float]) -> dict:
+    """The spec data with each knob's field set (nested: ``weights.error.cutoff``)."""
+    tuned = copy.deepcopy(data)
+    for field, value in knobs.items():
+        *path, last = field.split(".")
+        node = tuned
+        for part in path:
+            node = node.setdefault(part, {})
+        node[last] = float(value)
+    return tuned
+
+
+def own_knobs(spec: Spec, tune: Tune) -> dict[str, float] | None:
+    """The spec's own values of the knobs, when each is one number inside its range."""
+    values = {}
+    for knob in tune.knobs:
+        node: Any = spec
+        for part in knob.field.split("."):
+            node = getattr(node, part)
+        if isinstance(node, list | tuple):
+            if len(set(node)) != 1:
+                return None
+            node = node[0]
+        if node is None or not knob.low <= float(node) <= knob.high:
+            return None
+        values[knob.field] = float(node)
+    return values
+
+
+@single_threaded_blas
+def run_tune(
+    spec: Spec,
+    data: dict,
+    trials: int,
+    seed: int,
+    storage: Path,
+    resume: bool = False,
+    report: Callable[[TuneTrial, TuneTrial | None, int], None] | None = None,
+) -> TuneResult:
+    """Run (or, with ``resume``, continue) the study of ``spec`` up to ``trials`` trials.
+
+    ``data`` is the spec as read (the trials are built from it, as ``tuned.yaml`` is);
+    ``storage`` the SQLite file of the study; ``report(trial, best, total)`` is called after
+    every trial (progress lines).
+
+    Raises
+    ------
+    OutputError
+        ``storage`` holds a study and ``resume`` is not set, or ``resume`` is set and the
+        study was of other knobs.
+    """
+    import optuna  # loaded only here: a second to import
+
+    optuna.logging.set_verbosity(optuna.logging.ERROR)
+    tune = spec.tune or Tune()
+    if storage.exists() and not resume:
+        raise OutputError(
+            f"{storage} holds a study already: pass --resume to continue it, or remove it"
+        )
+    sampler = optuna.samplers.TPESampler(seed=seed, multivariate=True)  # reads the constraints
+    study = optuna.create_study(
+        study_name=STUDY, storage=f"sqlite:///{storage}", sampler=sampler,
+        direction="minimize", load_if_exists=resume,
+    )  # fmt: skip
+    names = {k.field for k in tune.knobs}
+    if study.trials and set(study.trials[0].params) != names:
+        raise OutputError(f"{storage} is a study of other knobs; remove it to start again")
+    if not study.trials:
+        own = own_knobs(spec, tune)
+        if own is not None:
+            study.enqueue_trial(own)
+
+    def objective(trial: optuna.Trial) -> float:
+        knobs = {k.field: trial.suggest_float(k.field, k.low, k.high, log=k.log)
+                 for k in tune.knobs}  # fmt: skip
+        result = evaluate_knobs(data, knobs, trial.number, tune.objective)
+        trial.set_user_attr("record", _record(result))
+        for name, value in _constraints(result).items():
+            trial.set_constraint(name, value)
+        value = result.metrics.get(tune.objective) if result.failure is None else None
+        return float("nan") if value is None else float(value)  # nan: a failed trial
+
+    def after(study: optuna.Study, frozen: optuna.trial.FrozenTrial) -> None:
+        if report is not None:
+            done = _finished(study)
+            report(_trial(frozen), _best(done, tune.objective), trials)
+
+    remaining = trials - len(_finished(study))
+    if remaining > 0:
+        study.optimize(objective, n_trials=remaining, callbacks=[after], catch=())
+    done = _finished(study)
+    best = _best(done, tune.objective)
+    best_design = design(spec_from_data(tuned_data(data, best.knobs))) if best else None
+    return TuneResult(spec, data, tune, seed, tuple(done), best, best_design, _front(done))
+
+
+def evaluate_knobs(data: dict, knobs: dict[str, float], number: int, objective: str) -> TuneTrial:
+    """One trial's design: the spec data with ``knobs`` set, designed and judged."""
+    try:
+        spec = spec_from_data(tuned_data(data, knobs))
+        result = design(spec, analyze=spec.implementation.control_rate_hz is not None)
+    except (DesignError, SpecError) as error:
+        return TuneTrial(number, knobs, {}, (), str(error.args[0]))
+    noise = result.encoder_noise.rms_force if result.encoder_noise is not None else None
+    metrics = {
+        "max_tracking_error": result.evaluation.metrics.max_tracking_error,
+        "peak_force": result.evaluation.metrics.peak_force,
+        "gamma": result.norm,
+        "force_noise": noise,
+    }
+    if objective == "force_noise" and noise is None:
+        return TuneTrial(number, knobs, metrics, tuple(c.as_dict() for c in result.checks),
+                         "no force noise: the loop that runs is unstable")  # fmt: skip
+    return TuneTrial(number, knobs, metrics, tuple(c.as_dict() for c in result.checks), None)
+
+
+def _violation(check: dict) -> float:
+    """How far a missed check is from its limit, relative (a property or no value: 1)."""
+    measured, limit = check["measured"], check["limit"]
+    if check["kind"] == CheckKind.PROPERTY.value or measured is None or not limit:
+        return 1.0
+    return abs(measured - limit) / abs(limit)
+
+
+def _constraints(trial: TuneTrial) -> dict[str, float]:
+    """Optuna's constraints (feasible when all <= 0): one per requirement, or the design's."""
+    if trial.failure is not None:
+        return {"design": 1.0}
+    return {c["name"]: _violation(c) if not c["passed"] else 0.0 for c in trial.checks}
+
+
+def _record(trial: TuneTrial) -> dict:
+    return {"metrics": trial.metrics, "checks": list(trial.checks), "failure": trial.failure}
+
+
+def _trial(frozen: Any) -> TuneTrial:
+    """A stored trial back as a :class:`TuneTrial`."""
+    record = frozen.user_attrs["record"]
+    return TuneTrial(frozen.number, dict(frozen.params), record["metrics"],
+                     tuple(record["checks"]), record["failure"])  # fmt: skip
+
+
+def _finished(study: Any) -> list[TuneTrial]:
+    """Every trial that ran to its end (a design or a recorded failure), in order."""
+    return [_trial(t) for t in study.trials if "record" in t.user_attrs]
+
+
+def _best(trials: list[TuneTrial], objective: str) -> TuneTrial | None:
+    feasible = [t for t in trials if t.feasible and t.metrics.get(objective) is not None]
+    return min(feasible, key=lambda t: (t.metrics[objective], t.number), default=None)
+
+
+def _front(trials: list[TuneTrial]) -> tuple[int, ...]:
+    """The feasible trials no other feasible one beats in both tracking error and peak force."""
+    points = [(t.metrics["max_tracking_error"], t.metrics["peak_force"], t.number)
+              for t in trials if t.feasible]  # fmt: skip
+
+    def beaten(e: float, f: float) -> bool:
+        return any(e2 <= e and f2 <= f and (e2, f2) != (e, f) for e2, f2, _ in points)
+
+    return tuple(n for e, f, n in points if not beaten(e, f))
+
+
+def binding_requirement(trial: TuneTrial) -> str:
+    """The requirement the trial misses by most, with what it measured (the exit-1 message)."""
+    if trial.failure is not None:
+        return f"the design failed: {trial.failure}"
+    name = max(trial.violations().items(), key=lambda item: item[1])[0]
+    check = next(c for c in trial.checks if c["name"] == name)
+    unit = "" if check["unit"] in ("1", "") else f" {check['unit']}"
+    if check["kind"] == CheckKind.PROPERTY.value:
+        return f"{name}: no (required: yes)"
+    measured = "none" if check["measured"] is None else f"{check['measured']:.4g}{unit}"
+    return f"{name}: {measured} against the limit {check['limit']:.4g}{unit}"
+
+
+def write_tune(result: TuneResult, out: Path, force: bool = False, plots: bool = True) -> Path:
+    """Write the tune's folder ``out`` atomically: its files and the best design's folder."""
+    from sea_hinf.outputs.design_files import write_design_files
+    from sea_hinf.outputs.folder import write_folder_atomically
+    from sea_hinf.outputs.tune_files import write_tune_files
+
+    def fill(folder: Path) -> None:
+        write_tune_files(result, folder, plots)
+        if result.design is not None:
+            (folder / result.spec.name).mkdir()
+            write_design_files(result.design, folder / result.spec.name, plots)
+
+    write_folder_atomically(Path(out), fill, "tune", force)
+    return Path(out)
