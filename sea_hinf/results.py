@@ -24,13 +24,14 @@ from sea_hinf.loop import Evaluation
 from sea_hinf.lti import Lti
 from sea_hinf.passive_design import PassiveDesign
 from sea_hinf.plant import GeneralizedPlant
-from sea_hinf.requirements import Check
+from sea_hinf.requirements import Check, CheckKind
 from sea_hinf.sampled_schedule import SampledSchedule
 from sea_hinf.schedule import Schedule
 from sea_hinf.simulate import StepMetrics
 from sea_hinf.spec import Spec
 from sea_hinf.switching import SchedulePoint, SwitchedRun
 from sea_hinf.synthesis import SynthesisResult
+from sea_hinf.tune_spec import Tune
 
 
 @dataclass(frozen=True)
@@ -273,3 +274,81 @@ class ScheduleDesign:
     points: tuple[SchedulePoint, ...] = ()
     checks: tuple[Check, ...] = ()
     couplings: tuple[RateCoupling, ...] = ()
+
+
+@dataclass(frozen=True)
+class TuneTrial:
+    """One trial: the knobs set, what the design measured, and whether it met the requirements.
+
+    Attributes
+    ----------
+    number
+        Optuna's trial number (0: the spec's own knob values, when inside the ranges).
+    knobs
+        Field -> value.
+    metrics
+        ``max_tracking_error``, ``peak_force``, ``gamma``, ``force_noise`` (None where not
+        measured); empty when the design failed.
+    checks
+        The requirement checks as dictionaries (:meth:`sea_hinf.requirements.Check.as_dict`).
+    failure
+        Why no design came out (the design error's message), else None.
+    """
+
+    number: int
+    knobs: dict[str, float]
+    metrics: dict[str, float | None]
+    checks: tuple[dict, ...]
+    failure: str | None
+
+    @property
+    def feasible(self) -> bool:
+        """A design came out and met every requirement."""
+        return self.failure is None and all(c["passed"] for c in self.checks)
+
+    def violations(self) -> dict[str, float]:
+        """Relative amount by which each missed requirement is missed (a property: 1)."""
+        return {c["name"]: violation(c) for c in self.checks if not c["passed"]}
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    """A finished study: every trial, the best feasible one and its design, and the front.
+
+    Attributes
+    ----------
+    spec, data, tune, seed
+        The spec tuned, its data as read (what ``tuned.yaml`` is written from), the section
+        used and the seed.
+    trials
+        Every finished trial, in order.
+    best
+        The feasible trial of least objective (None when none met every requirement).
+    design
+        The best trial's design with every analysis (what ``synth tuned.yaml`` gives).
+    front
+        Numbers of the feasible trials no other feasible trial beats in both max tracking
+        error and peak force.
+    """
+
+    spec: Spec
+    data: dict
+    tune: Tune
+    seed: int
+    trials: tuple[TuneTrial, ...]
+    best: TuneTrial | None
+    design: Design | None
+    front: tuple[int, ...]
+
+    def closest(self) -> TuneTrial | None:
+        """The trial that came closest to the requirements (least total violation)."""
+        designed = [t for t in self.trials if t.failure is None]
+        return min(designed, key=lambda t: sum(t.violations().values()), default=None)
+
+
+def violation(check: dict) -> float:
+    """How far a missed check is from its limit, relative (a property or no value: 1)."""
+    measured, limit = check["measured"], check["limit"]
+    if check["kind"] == CheckKind.PROPERTY.value or measured is None or not limit:
+        return 1.0
+    return abs(measured - limit) / abs(limit)

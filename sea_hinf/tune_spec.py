@@ -7,6 +7,7 @@ max tracking error and the knobs are the three weights the paper picked by hand.
 
 from __future__ import annotations
 
+import copy
 from typing import Literal
 
 from pydantic import Field, model_validator
@@ -67,3 +68,15 @@ class Tune(StrictModel):
         if len(set(fields)) < len(fields):
             raise ValueError("each field may be a knob once")
         return self
+
+
+def tuned_data(data: dict, knobs: dict[str, float]) -> dict:
+    """The spec data with each knob's field set (nested: ``weights.error.cutoff``)."""
+    tuned = copy.deepcopy(data)
+    for field, value in knobs.items():
+        *path, last = field.split(".")
+        node = tuned
+        for part in path:
+            node = node.setdefault(part, {})
+        node[last] = float(value)
+    return tuned

@@ -15,9 +15,7 @@ first trial: the result is never worse than the hand-picked weights.
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,94 +24,12 @@ from sea_hinf.loading import spec_from_data
 from sea_hinf.pipeline import design
 from sea_hinf.reproducible import single_threaded_blas
 from sea_hinf.requirements import CheckKind
-from sea_hinf.results import Design
+from sea_hinf.results import TuneResult, TuneTrial, violation
 from sea_hinf.spec import Spec
-from sea_hinf.tune_spec import Tune
+from sea_hinf.tune_spec import Tune, tuned_data
 
 STUDY = "tune"
 """The study's name in its SQLite file (one study per file)."""
-
-
-@dataclass(frozen=True)
-class TuneTrial:
-    """One trial: the knobs set, what the design measured, and whether it met the requirements.
-
-    Attributes
-    ----------
-    number
-        Optuna's trial number (0: the spec's own knob values, when inside the ranges).
-    knobs
-        Field -> value.
-    metrics
-        ``max_tracking_error``, ``peak_force``, ``gamma``, ``force_noise`` (None where not
-        measured); empty when the design failed.
-    checks
-        The requirement checks as dictionaries (:meth:`sea_hinf.requirements.Check.as_dict`).
-    failure
-        Why no design came out (the design error's message), else None.
-    """
-
-    number: int
-    knobs: dict[str, float]
-    metrics: dict[str, float | None]
-    checks: tuple[dict, ...]
-    failure: str | None
-
-    @property
-    def feasible(self) -> bool:
-        """A design came out and met every requirement."""
-        return self.failure is None and all(c["passed"] for c in self.checks)
-
-    def violations(self) -> dict[str, float]:
-        """Relative amount by which each missed requirement is missed (a property: 1)."""
-        return {c["name"]: _violation(c) for c in self.checks if not c["passed"]}
-
-
-@dataclass(frozen=True)
-class TuneResult:
-    """A finished study: every trial, the best feasible one and its design, and the front.
-
-    Attributes
-    ----------
-    spec, data, tune, seed
-        The spec tuned, its data as read (what ``tuned.yaml`` is written from), the section
-        used and the seed.
-    trials
-        Every finished trial, in order.
-    best
-        The feasible trial of least objective (None when none met every requirement).
-    design
-        The best trial's design with every analysis (what ``synth tuned.yaml`` gives).
-    front
-        Numbers of the feasible trials no other feasible trial beats in both max tracking
-        error and peak force.
-    """
-
-    spec: Spec
-    data: dict
-    tune: Tune
-    seed: int
-    trials: tuple[TuneTrial, ...]
-    best: TuneTrial | None
-    design: Design | None
-    front: tuple[int, ...]
-
-    def closest(self) -> TuneTrial | None:
-        """The trial that came closest to the requirements (least total violation)."""
-        designed = [t for t in self.trials if t.failure is None]
-        return min(designed, key=lambda t: sum(t.violations().values()), default=None)
-
-
-def tuned_data(data: dict, knobs: dict[str, float]) -> dict:
-    """The spec data with each knob's field set (nested: ``weights.error.cutoff``)."""
-    tuned = copy.deepcopy(data)
-    for field, value in knobs.items():
-        *path, last = field.split(".")
-        node = tuned
-        for part in path:
-            node = node.setdefault(part, {})
-        node[last] = float(value)
-    return tuned
 
 
 def own_knobs(spec: Spec, tune: Tune) -> dict[str, float] | None:
@@ -220,19 +136,11 @@ def evaluate_knobs(data: dict, knobs: dict[str, float], number: int, objective: 
     return TuneTrial(number, knobs, metrics, tuple(c.as_dict() for c in result.checks), None)
 
 
-def _violation(check: dict) -> float:
-    """How far a missed check is from its limit, relative (a property or no value: 1)."""
-    measured, limit = check["measured"], check["limit"]
-    if check["kind"] == CheckKind.PROPERTY.value or measured is None or not limit:
-        return 1.0
-    return abs(measured - limit) / abs(limit)
-
-
 def _constraints(trial: TuneTrial) -> dict[str, float]:
     """Optuna's constraints (feasible when all <= 0): one per requirement, or the design's."""
     if trial.failure is not None:
         return {"design": 1.0}
-    return {c["name"]: _violation(c) if not c["passed"] else 0.0 for c in trial.checks}
+    return {c["name"]: violation(c) if not c["passed"] else 0.0 for c in trial.checks}
 
 
 def _record(trial: TuneTrial) -> dict:

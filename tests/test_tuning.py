@@ -13,6 +13,7 @@ from sea_hinf.cli import app
 from sea_hinf.errors import SpecError
 from sea_hinf.loading import load_spec, load_spec_data, spec_from_data
 from sea_hinf.pipeline import design
+from sea_hinf.tune_spec import tuned_data
 from tests.conftest import SPECS
 
 runner = CliRunner()
@@ -140,7 +141,7 @@ def test_bad_tune_sections(section, message):
 
 def test_tuned_data_sets_nested_fields_and_keeps_the_rest():
     data = {"name": "x", "weights": {"external": 1.0}}
-    tuned = tuning.tuned_data(data, {"weights.error.cutoff": 20.0, "weights.control": 0.02})
+    tuned = tuned_data(data, {"weights.error.cutoff": 20.0, "weights.control": 0.02})
     assert tuned == {"name": "x", "weights": {"external": 1.0, "error": {"cutoff": 20.0},
                                               "control": 0.02}}  # fmt: skip
     assert data == {"name": "x", "weights": {"external": 1.0}}  # not changed in place

@@ -378,7 +378,7 @@ def plot_front(
     if limits[1] is not None:
         ax.axhline(limits[1], label=None if limits[0] is not None else "requirement",
                    **STYLES["limit"])  # fmt: skip
-    ax.set_yscale("log")
+    _log_ticks(ax.yaxis, "y")  # plain 1, 2, 5 labels (mathtext ones were counted as wide)
     ax.set_xlabel(labels[0])
     ax.set_ylabel(labels[1])
     ax.set_title(title, fontsize=10)

@@ -10,14 +10,12 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import yaml
 
 from sea_hinf.outputs.documents import number, percent
-
-if TYPE_CHECKING:  # the result type only: tuning imports the pipeline
-    from sea_hinf.tuning import TuneResult, TuneTrial
+from sea_hinf.results import TuneResult, TuneTrial
+from sea_hinf.tune_spec import tuned_data
 
 FILES = ("tuned.yaml", "tune.json", "tune.md", "front.png")
 METRICS = ("max_tracking_error", "peak_force", "gamma", "force_noise")
@@ -51,8 +49,6 @@ def tune_document(result: TuneResult) -> dict:
 
 def tuned_yaml(result: TuneResult) -> str:
     """The spec with the best knobs, commented with how they were found."""
-    from sea_hinf.tuning import tuned_data
-
     best = result.best
     knobs = ", ".join(f"{field} = {value:.6g}" for field, value in best.knobs.items())
     reached = _metric(best, result.tune.objective, result.spec.units.force.unit)
