@@ -15,7 +15,9 @@ first trial: the result is never worse than the hand-picked weights.
 
 from __future__ import annotations
 
+import multiprocessing
 from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
@@ -58,18 +60,23 @@ def run_tune(
     storage: Path,
     resume: bool = False,
     report: Callable[[TuneTrial, TuneTrial | None, int], None] | None = None,
+    jobs: int = 1,
+    scheduler: str | None = None,
 ) -> TuneResult:
     """Run (or, with ``resume``, continue) the study of ``spec`` up to ``trials`` trials.
 
     ``data`` is the spec as read (the trials are built from it, as ``tuned.yaml`` is);
     ``storage`` the SQLite file of the study; ``report(trial, best, total)`` is called after
-    every trial (progress lines).
+    every trial (progress lines). ``jobs`` trials run at once in forked processes, or on the
+    Dask cluster at ``scheduler`` (the sampler asks for a trial whenever one is free, so
+    with more than one at a time the order, hence the result, may differ between runs; one
+    job, in this process, is reproducible).
 
     Raises
     ------
     OutputError
-        ``storage`` holds a study and ``resume`` is not set, or ``resume`` is set and the
-        study was of other knobs.
+        ``storage`` holds a study and ``resume`` is not set, ``resume`` is set and the study
+        was of other knobs, or the Dask scheduler cannot be reached.
     """
     import optuna  # loaded only here: a second to import
 
@@ -84,36 +91,109 @@ def run_tune(
         study_name=STUDY, storage=f"sqlite:///{storage}", sampler=sampler,
         direction="minimize", load_if_exists=resume,
     )  # fmt: skip
-    names = {k.field for k in tune.knobs}
-    if study.trials and set(study.trials[0].params) != names:
+    space = {k.field: optuna.distributions.FloatDistribution(k.low, k.high, log=k.log)
+             for k in tune.knobs}  # fmt: skip
+    done = _finished(study)
+    if study.trials and set(study.trials[0].params) != set(space):
         raise OutputError(f"{storage} is a study of other knobs; remove it to start again")
     if not study.trials:
         own = own_knobs(spec, tune)
         if own is not None:
             study.enqueue_trial(own)
-
-    def objective(trial: optuna.Trial) -> float:
-        knobs = {k.field: trial.suggest_float(k.field, k.low, k.high, log=k.log)
-                 for k in tune.knobs}  # fmt: skip
-        result = evaluate_knobs(data, knobs, trial.number, tune.objective)
-        trial.set_user_attr("record", _record(result))
-        for name, value in _constraints(result).items():
-            trial.set_constraint(name, value)
-        value = result.metrics.get(tune.objective) if result.failure is None else None
-        return float("nan") if value is None else float(value)  # nan: a failed trial
-
-    def after(study: optuna.Study, frozen: optuna.trial.FrozenTrial) -> None:
-        if report is not None:
-            done = _finished(study)
-            report(_trial(frozen), _best(done, tune.objective), trials)
-
-    remaining = trials - len(_finished(study))
-    if remaining > 0:
-        study.optimize(objective, n_trials=remaining, callbacks=[after], catch=())
-    done = _finished(study)
+    with _executor(jobs, scheduler) as pool:
+        pending: dict = {}
+        asked = None
+        try:
+            while pending or len(done) < trials:
+                while len(pending) < max(jobs, 1) and len(done) + len(pending) < trials:
+                    asked = study.ask(space)
+                    future = pool.submit(evaluate_knobs, data, dict(asked.params), asked.number,
+                                         tune.objective)  # fmt: skip
+                    pending[future], asked = asked, None
+                for future in _first_done(pending):
+                    trial = pending.pop(future)
+                    result = future.result()
+                    _tell(study, trial, result, tune.objective)
+                    done.append(result)
+                    if report is not None:
+                        report(result, _best(done, tune.objective), trials)
+        except BaseException:  # Ctrl-C: the trials under way are failed, the finished kept
+            for trial in [*pending.values(), *([asked] if asked else [])]:
+                study.tell(trial, state=optuna.trial.TrialState.FAIL)
+            raise
+    done = sorted(done, key=lambda t: t.number)
     best = _best(done, tune.objective)
     best_design = design(spec_from_data(tuned_data(data, best.knobs))) if best else None
     return TuneResult(spec, data, tune, seed, tuple(done), best, best_design, _front(done))
+
+
+def _tell(study: Any, trial: Any, result: TuneTrial, objective: str) -> None:
+    """Record a finished trial in the study: its record, constraints and objective."""
+    import optuna
+
+    trial.set_user_attr("record", _record(result))
+    for name, value in _constraints(result).items():
+        trial.set_constraint(name, value)
+    value = result.metrics.get(objective) if result.failure is None else None
+    if value is None:
+        study.tell(trial, state=optuna.trial.TrialState.FAIL)
+    else:
+        study.tell(trial, float(value))
+
+
+class _InProcess:
+    """An executor that runs each task at once, here (one job: reproducible, interruptible)."""
+
+    def __enter__(self) -> _InProcess:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def submit(self, fn: Callable, *args: Any) -> Future:
+        future: Future = Future()
+        future.set_result(fn(*args))
+        return future
+
+
+def _executor(jobs: int, scheduler: str | None) -> Any:
+    """Where the trials run: this process, forked processes, or a Dask cluster."""
+    if scheduler is not None:
+        try:
+            from dask.distributed import Client
+        except ImportError:
+            raise OutputError(
+                "--scheduler needs Dask: pip install 'seahinf[distributed]'"
+            ) from None
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise OutputError(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
+        return _Closing(client, client.get_executor(pure=False))
+    if jobs > 1:
+        return ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"))
+    return _InProcess()
+
+
+class _Closing:
+    """A Dask client's executor, the client closed with it."""
+
+    def __init__(self, client: Any, executor: Any) -> None:
+        self.client, self.executor = client, executor
+
+    def __enter__(self) -> Any:
+        return self.executor
+
+    def __exit__(self, *exc: object) -> None:
+        self.client.close()
+
+
+def _first_done(pending: dict) -> list:
+    """The finished futures (at least one, waiting for it), in the order they were asked."""
+    if not pending:
+        return []
+    finished, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+    return sorted(finished, key=lambda f: pending[f].number)
 
 
 def evaluate_knobs(data: dict, knobs: dict[str, float], number: int, objective: str) -> TuneTrial:

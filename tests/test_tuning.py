@@ -145,3 +145,29 @@ def test_tuned_data_sets_nested_fields_and_keeps_the_rest():
     assert tuned == {"name": "x", "weights": {"external": 1.0, "error": {"cutoff": 20.0},
                                               "control": 0.02}}  # fmt: skip
     assert data == {"name": "x", "weights": {"external": 1.0}}  # not changed in place
+
+
+def test_parallel_jobs_run_every_trial_once(tmp_path):
+    spec = write_spec(tmp_path, max_peak_force=15.0)
+    result = tune(tmp_path, spec, "--trials", "8", "--jobs", "2")
+    assert result.exit_code == 0, result.output
+    doc = json.loads((tmp_path / "tuned" / "tune.json").read_text())
+    assert [t["number"] for t in doc["trials"]] == list(range(8))
+    assert doc["trials"][0]["knobs"] == pytest.approx(PAPER_WEIGHTS)
+    assert doc["trials"][doc["best"]]["feasible"]
+
+
+def test_trials_on_a_dask_cluster(tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    spec = write_spec(tmp_path, max_peak_force=15.0)
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
+    ) as cluster:
+        result = tune(tmp_path, spec, "--trials", "6", "--jobs", "2",
+                      "--scheduler", cluster.scheduler_address)  # fmt: skip
+    assert result.exit_code == 0, result.output
+    doc = json.loads((tmp_path / "tuned" / "tune.json").read_text())
+    assert [t["number"] for t in doc["trials"]] == list(range(6))
+    assert all(t["failure"] is None for t in doc["trials"])
+    bad = tune(tmp_path, spec, "--scheduler", "not an address", out="other")
+    assert bad.exit_code == 2 and "expected an address such as" in " ".join(bad.output.split())

@@ -55,7 +55,7 @@ def batch(
             help="Run on this Dask scheduler (e.g. tcp://host:8786) instead of local "
             "processes; needs Dask (the 'distributed' extra).",
             show_default=False,
-            callback=_check_scheduler,
+            callback=check_scheduler,
         ),
     ] = None,
     force: ForceOption = False,
@@ -179,7 +179,7 @@ SCHEDULER_ADDRESS = re.compile(
 an in-process one. Checked here because Dask refuses others with a bare ValueError."""
 
 
-def _check_scheduler(value: str | None) -> str | None:
+def check_scheduler(value: str | None) -> str | None:
     if value is not None and not SCHEDULER_ADDRESS.fullmatch(value):
         raise typer.BadParameter(f"expected an address such as tcp://host:8786, got {value!r}")
     return value

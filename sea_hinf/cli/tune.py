@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from sea_hinf.cli.batch import check_scheduler
 from sea_hinf.cli.common import (
     EXIT_DESIGN_FAILED,
     EXIT_OK,
@@ -32,6 +33,25 @@ def tune(
     resume: Annotated[
         bool, flag("--resume", "Continue the study of an earlier, interrupted run.")
     ] = False,
+    jobs: Annotated[
+        int,
+        typer.Option(
+            min=1,
+            max=256,
+            metavar="N",
+            help="Trials at once, in forked processes (1: reproducible).",
+        ),
+    ] = 1,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler",
+            metavar="ADDRESS",
+            show_default=False,
+            callback=check_scheduler,
+            help="Run the trials on this Dask scheduler (e.g. tcp://host:8786), --jobs at once.",
+        ),
+    ] = None,
     no_plots: Annotated[bool, flag("--no-plots", "Write no PNG plots.")] = False,
     out: Annotated[Path | None, out_option(f"{OUT_ROOT}/<name>-tune")] = None,
     force: ForceOption = False,
@@ -70,7 +90,7 @@ def tune(
             lead = f"best {best.metrics[objective]:.4g}" if best else "no trial meets all yet"
             typer.echo(f"trial {trial.number} ({trial.number + 1} of {total}): {shown}; {lead}")
 
-        result = run_tune(loaded, data, trials, seed, storage, resume, report)
+        result = run_tune(loaded, data, trials, seed, storage, resume, report, jobs, scheduler)
         write_tune(result, folder, force, plots=not no_plots)
         if result.best is None:
             closest = result.closest()
