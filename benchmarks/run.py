@@ -40,7 +40,7 @@ HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 SPEC = HERE.parent / "specs" / "paper-k3000.yaml"
 LIBRARIES = ("numpy", "scipy", "control", "slycot", "matplotlib", "pydantic", "typer")
-EXTRA_BENCHES = ("passive_bench", "schedule_bench")
+EXTRA_BENCHES = ("passive_bench", "schedule_bench", "tune_bench")
 """Benchmarks of other commands (the passive design, the scheduled family), imported and run
 only when their file exists: each has ``measure() -> dict``."""
 
