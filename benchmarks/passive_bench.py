@@ -10,6 +10,7 @@ defaults cannot design is recorded with its error, not dropped.
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 from sea_hinf.errors import DesignError
 from sea_hinf.loading import load_spec, packaged_spec_paths
@@ -49,7 +50,35 @@ def measure(cases: tuple[str, ...] = CASES) -> dict:
                 row["cpu_seconds"] = time.process_time() - cpu
                 rows[f"{mode}/{objective}"] = row
         results[case] = rows
+    results["profile"] = profile(paths["paper-k3000"])
     return results
+
+
+def profile(path, top: int = 10) -> dict:
+    """Where a passive design's CPU time goes: cProfile's top entries by own time (issue 30:
+    the profile first, kept in the bench output so that the next person sees it)."""
+    import cProfile
+    import pstats
+
+    spec = load_spec(path)
+    profiler = cProfile.Profile()
+    cpu = time.process_time()
+    profiler.enable()
+    design = design_passive(spec, mode="passive", objective="weighted")
+    profiler.disable()
+    cpu = time.process_time() - cpu
+    stats = pstats.Stats(profiler).stats
+    rows = sorted(stats.items(), key=lambda item: -item[1][2])[:top]
+    return {
+        "case": f"{path.stem} passive/weighted",
+        "cpu_seconds": cpu,
+        "rounds": design.rounds,
+        "solver_seconds": design.solver_time,
+        "top_own_time": [
+            {"function": f"{Path(file).name}:{line}({name})", "calls": calls, "seconds": own}
+            for (file, line, name), (_, calls, own, _, _) in rows
+        ],
+    }
 
 
 if __name__ == "__main__":
