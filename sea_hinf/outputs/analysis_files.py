@@ -147,7 +147,12 @@ def plan_analysis_plots(design: Design, folder: Path) -> list[Callable[[], Path]
                 [
                     link(sampling.desired_response, "desired model", "desired", 0),
                     link(sat.linear_response, "continuous, full order", "extra"),
-                    link(sampling.response, f"{sampling.method} at {rate(sampling.rate_hz)}", role),
+                    link(
+                        sampling.response,
+                        f"{sampling.method} at {rate(sampling.rate_hz)}, "
+                        f"{sampling.delay} sample(s) late (the loop that runs)",
+                        role,
+                    ),
                 ],
                 link_label,
                 f"{name}: sampled loop, order {sampling.controller.order}",
