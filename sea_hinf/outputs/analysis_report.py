@@ -351,7 +351,8 @@ def _sampling_lines(doc: dict, units: Units) -> list[str]:
     step = doc["step"]
     if step:
         lines += [
-            f"Sampled step: max tracking error {percent(step['max_tracking_error'])}, "
+            "Sampled step, read at the samples (the table of the loop at its rate reads it "
+            f"between them too): max tracking error {percent(step['max_tracking_error'])}, "
             f"overshoot {percent(step['overshoot'])}, peak {units.force_word} "
             f"{value(step['peak_force'], units.force)}.",
             "",
