@@ -21,28 +21,31 @@ def test_header_declares_dimensions_and_arrays():
     assert "static inline void seahinf_step(double x[SEAHINF_N]" in text
 
 
-@pytest.mark.skipif(COMPILER is None, reason="no C compiler (cc, gcc or clang) on PATH")
-def test_compiled_header_matches_python_simulation(tmp_path):
-    d = discretize_controller(paper_design(3000).controller, 50_000.0)
-    (tmp_path / "controller.h").write_text(render_c_header(d, paper_design(3000).spec))
-    steps = 20
-    ys = np.random.default_rng(0).normal(size=(steps, 2)) * 1e-3
+def step_compiled_header(folder, ys: np.ndarray) -> np.ndarray:
+    """The forces of ``folder/controller.h``'s seahinf_step on the measurements ``ys``, in C."""
     rows = ",\n".join("{" + ", ".join(f"{v:.17g}" for v in y) + "}" for y in ys)
-    (tmp_path / "main.c").write_text(
+    (folder / "main.c").write_text(
         '#include <stdio.h>\n#include "controller.h"\n'
-        f"static const double ys[{steps}][SEAHINF_P] = {{{rows}}};\n"
+        f"static const double ys[{len(ys)}][SEAHINF_P] = {{{rows}}};\n"
         "int main(void) {\n"
         "    double x[SEAHINF_N] = {0};\n"
         "    double u;\n"
-        f"    for (int k = 0; k < {steps}; ++k) {{\n"
+        f"    for (int k = 0; k < {len(ys)}; ++k) {{\n"
         "        seahinf_step(x, ys[k], &u);\n"
         '        printf("%.17g\\n", u);\n'
         "    }\n"
         "    return 0;\n"
         "}\n"
     )
-    out = compile_and_run(tmp_path / "main.c")
-    forces = np.array([float(line) for line in out.split()])
+    return np.array([float(line) for line in compile_and_run(folder / "main.c").split()])
+
+
+@pytest.mark.skipif(COMPILER is None, reason="no C compiler (cc, gcc or clang) on PATH")
+def test_compiled_header_matches_python_simulation(tmp_path):
+    d = discretize_controller(paper_design(3000).controller, 50_000.0)
+    (tmp_path / "controller.h").write_text(render_c_header(d, paper_design(3000).spec))
+    ys = np.random.default_rng(0).normal(size=(20, 2)) * 1e-3
+    forces = step_compiled_header(tmp_path, ys)
     expected = run_controller(d, ys)
     assert forces.shape == expected.shape
     assert np.allclose(forces, expected, rtol=1e-12, atol=1e-12 * np.max(np.abs(expected)))
@@ -178,18 +181,8 @@ def test_a_sampled_design_writes_the_header_of_the_controller_that_runs(tmp_path
     assert report["controller"]["files"] == ["controller.h"]
     assert "`controller.h`" in (folder / "report.md").read_text()
     K = design.controller
-    steps = 30
-    ys = np.random.default_rng(1).normal(size=(steps, 2)) * 1e-4
-    rows = ",\n".join("{" + ", ".join(f"{v:.17g}" for v in y) + "}" for y in ys)
-    (folder / "main.c").write_text(
-        '#include <stdio.h>\n#include "controller.h"\n'
-        f"static const double ys[{steps}][SEAHINF_P] = {{{rows}}};\n"
-        "int main(void) {\n    double x[SEAHINF_N] = {0};\n    double u;\n"
-        f"    for (int k = 0; k < {steps}; ++k) {{\n"
-        '        seahinf_step(x, ys[k], &u);\n        printf("%.17g\\n", u);\n    }\n'
-        "    return 0;\n}\n"
-    )
-    forces = np.array([float(v) for v in compile_and_run(folder / "main.c").split()])
+    ys = np.random.default_rng(1).normal(size=(30, 2)) * 1e-4
+    forces = step_compiled_header(folder, ys)
     discrete = DiscreteController(K.A, K.B, K.C, K.D, K.inputs, 1e-3, "designed sampled")
     expected = run_controller(discrete, ys)
     assert np.allclose(forces, expected, rtol=1e-12, atol=1e-12 * np.max(np.abs(expected)))
