@@ -147,7 +147,7 @@ def test_readme_commands_keep_each_others_results(tmp_path, monkeypatch):
     assert not list((tmp_path / "out" / "paper-k300").glob("*.png"))  # --no-plots
 
 
-COMMANDS = ("synth", "validate", "init", "schema", "compare", "batch", "sweep")
+COMMANDS = ("synth", "validate", "init", "schema", "compare", "batch", "sweep", "schedule", "tune")
 
 
 @pytest.mark.parametrize("command", COMMANDS)

@@ -16,7 +16,9 @@ from sea_hinf.cli.common import (
     ForceOption,
     command,
     flag,
+    non_negative,
     out_option,
+    positive_int,
     run_guarded,
 )
 
@@ -25,10 +27,14 @@ from sea_hinf.cli.common import (
 def tune(
     spec: Annotated[Path, typer.Argument(help="Spec file (YAML) to tune.", metavar="SPEC")],
     trials: Annotated[
-        int, typer.Option(min=1, max=10_000, metavar="N", help="Trials (full designs) in all.")
+        int,
+        typer.Option(metavar="N", callback=positive_int, help="Trials (full designs) in all."),
     ] = 100,
     seed: Annotated[
-        int, typer.Option(min=0, metavar="S", help="Seed of the sampler: same seed, same result.")
+        int,
+        typer.Option(
+            metavar="S", callback=non_negative, help="Seed of the sampler: same seed, same result."
+        ),
     ] = 0,
     resume: Annotated[
         bool, flag("--resume", "Continue the study of an earlier, interrupted run.")
