@@ -72,3 +72,19 @@ def test_encoder_force_noise_agrees_with_monte_carlo():
     measured = quantized_force_noise(spec, result.controller, 1, np.full(2, q), 20000)
     assert noise.rms_force == pytest.approx(measured, rel=0.05)  # 0.7 % when measured
     assert np.array_equal(noise.force_per_count, np.abs(result.controller.D[0]) * q)
+
+
+def test_frequency_responses_stop_short_of_the_held_forces_zero():
+    """Issue 32's plots: at the Nyquist frequency itself the held F_ext's zero drove the
+    rendered stiffness of a sampled design to 1e14 N/m; the grid now ends at 0.9 of it, where
+    the rendered stiffness stays within a decade of the target's."""
+    from sea_hinf.analysis.sampled_loop import NYQUIST_SHARE, assess_sampled_responses
+    from tests.conftest import spec_with
+
+    spec = spec_with(3000, implementation={"control_rate_hz": 1000.0, "design": "sampled",
+                                           "computation_delay": 1})  # fmt: skip
+    result = synthesize_discrete(build_sampled_plant(spec, 1000.0, 1), 1e-3, spec.synthesis, 1)
+    responses = assess_sampled_responses(evaluate_sampled(spec, result.controller, 1), result)
+    assert responses.omega[-1] == pytest.approx(NYQUIST_SHARE * np.pi / 1e-3)
+    ratio = np.abs(responses.desired[-1] / responses.rendered[-1])  # rendered over desired k
+    assert 0.1 < ratio < 10.0

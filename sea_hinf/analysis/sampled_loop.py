@@ -33,6 +33,8 @@ from sea_hinf.synthesis import SynthesisResult
 
 ENCODER_NOISE = "q_"
 """Prefix of the quantization-noise inputs of :func:`assess_encoder_noise`'s loop."""
+NYQUIST_SHARE = 0.9
+"""Share of the Nyquist frequency a discrete design's frequency responses are shown up to."""
 SUBSTEPS = 10
 """Points per sample at which :func:`evaluate_sampled` shows the motion between samples."""
 
@@ -70,10 +72,13 @@ def assess_sampled_responses(
     """Return a discrete design's frequency responses, up to the Nyquist frequency.
 
     The loop's and the weighted loop's responses are discrete (at ``z = exp(j w T)``);
-    the grid is that of the continuous design's plots, ending at ``pi / T``.
+    the grid is that of the continuous design's plots, ending at :data:`NYQUIST_SHARE` of
+    ``pi / T``: the loop holds F_ext over each sample, and the hold's zero near ``z = -1``
+    drove the rendered stiffness to 1e14 N/m at the Nyquist frequency itself (k_des 3000 N/m
+    at 1 kHz), a property of the held force, not of the port.
     """
     low = frequency_grid(evaluation.desired)[0]
-    omega = np.geomspace(low, np.pi / synthesis.sample_time, 400)
+    omega = np.geomspace(low, NYQUIST_SHARE * np.pi / synthesis.sample_time, 400)
     return responses_on(evaluation, synthesis, omega, omega)
 
 
