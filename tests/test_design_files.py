@@ -34,4 +34,5 @@ def test_a_sampled_design_writes_its_plots(tmp_path, k_des):
     report = write_design_files(design, tmp_path, plots=True)
     pngs = sorted(p.name for p in tmp_path.glob("*.png"))
     assert {"step.png", "force.png"} <= set(pngs) and set(report["plots"]) <= set(pngs)
+    assert "coupled.png" in report["plots"]  # issue 29: the walls at the rate, drawn
     assert all((tmp_path / name).stat().st_size > 1000 for name in pngs)

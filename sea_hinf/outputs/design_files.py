@@ -111,7 +111,7 @@ def plan_design_plots(design: Design, folder: Path) -> list[Callable[[], Path]]:
             ],
         ),
     ]
-    if design.analysis is not None:
+    if design.analysis is not None or design.rate_coupling is not None:
         plans.append(partial(write_coupled_plot, design, folder / "coupled.png"))
     plans.append(
         partial(
@@ -136,27 +136,36 @@ def plan_design_plots(design: Design, folder: Path) -> list[Callable[[], Path]]:
 
 
 def write_coupled_plot(design: Design, path: Path) -> Path:
-    """Write the stiffest wall each loop survives against environment mass (coupled.png)."""
+    """Write the stiffest wall each loop survives against environment mass (coupled.png):
+    the continuous loops (exact boundaries) and, with a control rate, the loops that run
+    (sampled, dashed: :mod:`sea_hinf.analysis.rate_coupling`'s refined stiffness grid)."""
     from sea_hinf.outputs.plots import Trace, plot_boundary
 
     analysis, units = design.analysis, design.spec.units
-    hinf = analysis.safety.coupled
-    limits = hinf.limits()
     word, role = delivered_name(design), delivered_role(design)
-    traces = [
-        Trace(hinf.masses, limits[:, 0], f"{word}, undamped contact", role),
-        Trace(
-            hinf.masses,
-            limits[:, -1],
-            f"{word}, {hinf.dampings[-1]:g} {units.damping.unit}",
-            "extra",
-        ),
-    ]
-    if analysis.baseline_safety is not None:
-        base = analysis.baseline_safety.coupled
-        traces.append(Trace(base.masses, base.limits()[:, 0], "baseline, undamped", "baseline"))
-    env = hinf.environment
-    verdict = "stable in the class" if hinf.stable else "unstable in the class"
+    traces = []
+    if analysis is not None:
+        hinf = analysis.safety.coupled
+        limits = hinf.limits()
+        traces += [
+            Trace(hinf.masses, limits[:, 0], f"{word}, undamped contact", role),
+            Trace(hinf.masses, limits[:, -1],
+                  f"{word}, {hinf.dampings[-1]:g} {units.damping.unit}", "extra"),
+        ]  # fmt: skip
+        if analysis.baseline_safety is not None:
+            base = analysis.baseline_safety.coupled
+            traces.append(Trace(base.masses, base.limits()[:, 0], "baseline, undamped",
+                                "baseline"))  # fmt: skip
+    rate = design.rate_coupling
+    if rate is not None:
+        late = f"at {rate.rate_hz / 1e3:g} kHz, {rate.delay} sample(s) late"
+        traces += _rate_traces(rate, f"{word} {late}", "rate")
+        if design.baseline_rate_coupling is not None:
+            traces += _rate_traces(design.baseline_rate_coupling, f"baseline {late}",
+                                   "rate_baseline")  # fmt: skip
+    env = design.spec.environment
+    stable = (analysis is None or analysis.safety.coupled.stable) and (rate is None or rate.stable)
+    verdict = "stable in the class" if stable else "unstable in the class"
     return plot_boundary(
         traces,
         (env.mass[0], env.mass[1], env.stiffness[1]),
@@ -167,3 +176,23 @@ def write_coupled_plot(design: Design, path: Path) -> Path:
         f"{design.spec.name}: {word} {verdict} (triangles: no limit found)",
         path,
     )
+
+
+def _rate_traces(coupling, label: str, role: str) -> list:
+    """The undamped lines of a loop at its rate, stiffest wall against mass (none when the
+    loop is unstable even against no environment: nothing to draw)."""
+    from sea_hinf.outputs.plots import Trace
+
+    undamped = min(d for _, d, _ in coupling.walls)
+    points = sorted((m, w) for m, d, w in coupling.walls if d == undamped)
+    masses, walls = (np.array(v, dtype=float) for v in zip(*points, strict=True))
+    if not np.any(walls > 0):
+        return []
+    return [
+        Trace(
+            masses,
+            np.where(walls > 0, walls, np.nan),
+            f"{label}, {undamped:g} N s/m" if undamped else f"{label}, undamped",
+            role,
+        )
+    ]

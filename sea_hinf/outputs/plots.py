@@ -31,6 +31,8 @@ STYLES = {
     "limit": {"color": "tab:red", "linestyle": ":", "linewidth": 1.2},
     "extra": {"color": "tab:green", "linestyle": "-.", "linewidth": 1.4},
     "passive": {"color": "tab:purple", "linestyle": "-", "linewidth": 1.6},
+    "rate": {"color": "tab:cyan", "linestyle": "--", "linewidth": 1.6},  # the loop that runs
+    "rate_baseline": {"color": "tab:brown", "linestyle": "--", "linewidth": 1.4},
 }
 TITLE_CHARS_PER_INCH = 13
 """Characters of an 11-point title that fit in an inch of figure (DejaVu Sans, about)."""

@@ -163,7 +163,11 @@ def build_report(design: Design, plots: bool = True) -> dict:
         )
         if design.analysis is not None
         else None,
-        "plots": [name for name in PLOTS if plots and (design.analysis or name != "coupled.png")],
+        "plots": [
+            name
+            for name in PLOTS
+            if plots and (design.analysis or design.rate_coupling or name != "coupled.png")
+        ],
     }
 
 
@@ -357,6 +361,8 @@ def _safety_lines(report: dict, units: Units) -> list[str]:
         lines += rate_coupling_markdown(coupled, units, name)
         if margins:
             lines += margins_markdown(margins["hinf"], margins["baseline"], name, at_rate=True)
+        if "coupled.png" in report["plots"]:
+            lines += [f"![{PLOTS['coupled.png']}](coupled.png)", ""]
         return lines
     lines += coupled_markdown(coupled, coupled["baseline"], units, name)
     if coupled.get("at_rate"):
