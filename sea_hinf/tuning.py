@@ -59,15 +59,16 @@ def run_tune(
     seed: int,
     storage: Path,
     resume: bool = False,
-    report: Callable[[TuneTrial, TuneTrial | None, int], None] | None = None,
+    report: Callable[[TuneTrial, TuneTrial | None, int, int], None] | None = None,
     jobs: int = 1,
     scheduler: str | None = None,
 ) -> TuneResult:
     """Run (or, with ``resume``, continue) the study of ``spec`` up to ``trials`` trials.
 
     ``data`` is the spec as read (the trials are built from it, as ``tuned.yaml`` is);
-    ``storage`` the SQLite file of the study; ``report(trial, best, total)`` is called after
-    every trial (progress lines). ``jobs`` trials run at once in forked processes, or on the
+    ``storage`` the SQLite file of the study; ``report(trial, best, finished, total)`` is
+    called after every trial (progress lines; ``finished`` counts earlier runs' trials too).
+    ``jobs`` trials run at once in forked processes, or on the
     Dask cluster at ``scheduler`` (the sampler asks for a trial whenever one is free, so
     with more than one at a time the order, hence the result, may differ between runs; one
     job, in this process, is reproducible).
@@ -116,7 +117,7 @@ def run_tune(
                     _tell(study, trial, result, tune.objective)
                     done.append(result)
                     if report is not None:
-                        report(result, _best(done, tune.objective), trials)
+                        report(result, _best(done, tune.objective), len(done), trials)
         except BaseException:  # Ctrl-C: the trials under way are failed, the finished kept
             for trial in [*pending.values(), *([asked] if asked else [])]:
                 study.tell(trial, state=optuna.trial.TrialState.FAIL)

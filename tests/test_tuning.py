@@ -99,9 +99,9 @@ def test_an_interrupted_tune_resumes_without_redoing_trials(tmp_path, monkeypatc
     monkeypatch.setattr(tuning, "evaluate_knobs", evaluate)
     ran = []
     result = tuning.run_tune(
-        spec, data, 6, 0, storage, resume=True, report=lambda t, best, n: ran.append(t.number)
+        spec, data, 6, 0, storage, resume=True, report=lambda t, best, done, n: ran.append(done)
     )
-    assert len(result.trials) == 6 and len(ran) == 3  # three new trials, none redone
+    assert len(result.trials) == 6 and ran == [4, 5, 6]  # three new trials, none redone
     assert [t.number for t in result.trials[:3]] == [0, 1, 2]
     with pytest.raises(Exception, match="holds a study already: pass --resume"):
         tuning.run_tune(spec, data, 6, 0, storage)

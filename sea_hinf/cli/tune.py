@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Annotated
 
@@ -89,14 +90,24 @@ def tune(
         storage.parent.mkdir(parents=True, exist_ok=True)
         objective = loaded.tune.objective if loaded.tune else "max_tracking_error"
 
-        def report(trial, best, total: int) -> None:
+        live = sys.stdout.isatty()  # a progress bar on a terminal, plain lines in a log
+        shown_bar = []
+
+        def report(trial, best, finished: int, total: int) -> None:
+            shown_bar.append(live)
+            lead = f"best {best.metrics[objective]:.4g}" if best else "no trial meets all yet"
+            if live:
+                bar = "#" * (30 * finished // total)
+                typer.echo(f"\r[{bar:<30}] {finished}/{total} trials, {lead}", nl=False)
+                return
             value = trial.metrics.get(objective)
             shown = "failed" if trial.failure else f"{objective} {value:.4g}" + (
                 "" if trial.feasible else " (misses a requirement)")  # fmt: skip
-            lead = f"best {best.metrics[objective]:.4g}" if best else "no trial meets all yet"
-            typer.echo(f"trial {trial.number} ({trial.number + 1} of {total}): {shown}; {lead}")
+            typer.echo(f"trial {trial.number} ({finished} of {total}): {shown}; {lead}")
 
         result = run_tune(loaded, data, trials, seed, storage, resume, report, jobs, scheduler)
+        if any(shown_bar):
+            typer.echo("")  # past the bar's line
         write_tune(result, folder, force, plots=not no_plots)
         if result.best is None:
             closest = result.closest()
