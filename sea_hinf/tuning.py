@@ -201,7 +201,8 @@ def evaluate_knobs(data: dict, knobs: dict[str, float], number: int, objective: 
     """One trial's design: the spec data with ``knobs`` set, designed and judged."""
     try:
         spec = spec_from_data(tuned_data(data, knobs))
-        result = design(spec, analyze=spec.implementation.control_rate_hz is not None)
+        impl = spec.implementation  # the analyses that can fail a design run, as in synth
+        result = design(spec, analyze=impl.control_rate_hz is not None or impl.reduces)
     except (DesignError, SpecError) as error:
         return TuneTrial(number, knobs, {}, (), str(error.args[0]))
     noise = result.encoder_noise.rms_force if result.encoder_noise is not None else None
