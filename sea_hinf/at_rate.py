@@ -21,6 +21,7 @@ from sea_hinf.analysis.safety import environment_class
 from sea_hinf.analysis.sampled_loop import (
     assess_deployed_encoder_noise,
     assess_sampled_responses,
+    assess_sampled_saturation,
     evaluate_sampled,
 )
 from sea_hinf.analysis.sampled_margins import assess_sampled_margins
@@ -151,10 +152,11 @@ def design_sampled(spec: Spec, plant: GeneralizedPlant) -> Design:
         spec, continuous.controller, continuous.norm, measure_route(evaluation, result.norm)
     )
     base_coupling, base_margins = assess_baseline_at_rate(spec)
+    saturation = assess_sampled_saturation(spec, result.controller, delay, evaluation)
     return Design(
         spec, sampled, result, evaluation, checks, responses, None, noise, routes,
         rate_coupling=coupling, baseline_rate_coupling=base_coupling,
-        rate_margins=margins, baseline_rate_margins=base_margins,
+        rate_margins=margins, baseline_rate_margins=base_margins, rate_saturation=saturation,
     )  # fmt: skip
 
 

@@ -18,6 +18,7 @@ from sea_hinf.analysis.rate_sweep import RoutePoint
 from sea_hinf.analysis.responses import FrequencyResponses
 from sea_hinf.analysis.safety import LoopSafety
 from sea_hinf.analysis.sampled_loop import EncoderNoise
+from sea_hinf.analysis.saturation import SaturationResult
 from sea_hinf.baseline import BaselineGains
 from sea_hinf.errors import BaselineUnavailableError, DesignError
 from sea_hinf.loop import Evaluation
@@ -73,6 +74,10 @@ class Design:
     rate_margins, baseline_rate_margins
         The same loops' gain, phase and delay margins at the rate
         (:mod:`sea_hinf.analysis.sampled_margins`).
+    rate_saturation
+        A sampled design's force step with the applied force clipped at ``max_force``, in
+        the loop that runs (:func:`sea_hinf.analysis.sampled_loop.assess_sampled_saturation`;
+        a continuous design's is ``analysis.saturation``).
     """
 
     spec: Spec
@@ -90,6 +95,7 @@ class Design:
     baseline_rate_coupling: RateCoupling | None = None
     rate_margins: Margins | None = None
     baseline_rate_margins: Margins | None = None
+    rate_saturation: SaturationResult | None = None
 
     @property
     def controller(self) -> Lti:

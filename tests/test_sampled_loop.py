@@ -88,3 +88,41 @@ def test_frequency_responses_stop_short_of_the_held_forces_zero():
     assert responses.omega[-1] == pytest.approx(NYQUIST_SHARE * np.pi / 1e-3)
     ratio = np.abs(responses.desired[-1] / responses.rendered[-1])  # rendered over desired k
     assert 0.1 < ratio < 10.0
+
+
+def test_sampled_saturation_clips_the_loop_that_runs():
+    """Issue 29: a sampled design's step with the applied force clipped at max_force, its
+    delay included. Checked against the loop clipped by hand at the samples (the SEA sampled
+    with the force held over T, the command applied one sample late)."""
+    from sea_hinf.analysis.sampled_loop import assess_sampled_saturation
+    from sea_hinf.plant import build_physical_loop_plant
+    from sea_hinf.sampled_plant import zoh_matrices
+    from tests.conftest import spec_with
+
+    implementation = {"control_rate_hz": 1000.0, "design": "sampled", "computation_delay": 1}
+    small = spec_with(3000, implementation=implementation)
+    big = spec_with(3000, implementation=implementation, simulation={"step": 4.0})
+    result = synthesize_discrete(build_sampled_plant(small, 1000.0, 1), 1e-3, small.synthesis, 1)
+    K = result.controller
+    calm = assess_sampled_saturation(small, K, 1, evaluate_sampled(small, K, 1))
+    assert not calm.saturated and calm.clipped == calm.linear  # 9.6 N peak, 22 N limit
+    evaluation = evaluate_sampled(big, K, 1)
+    clipped = assess_sampled_saturation(big, K, 1, evaluation)
+    assert clipped.saturated and clipped.peak_command > 22.0
+    assert clipped.linear.peak_force > 22.0 >= clipped.clipped.peak_force - 1e-9
+    assert clipped.clipped.max_tracking_error > clipped.linear.max_tracking_error
+    # by hand, at the samples
+    plant = build_physical_loop_plant(big)
+    Phi, Gamma = zoh_matrices(plant.A, plant.B, 1e-3)
+    rows = [plant.outputs.index(n) for n in K.inputs]
+    q = plant.outputs.index("link_position")
+    x, xk, applied, positions = np.zeros(plant.order), np.zeros(K.order), 0.0, []
+    for _ in range(100):
+        positions.append(plant.C[q] @ x)
+        y = plant.C[rows] @ x
+        command = float((K.C @ xk + K.D @ y)[0])
+        xk = K.A @ xk + K.B @ y
+        x = Phi @ x + Gamma @ np.array([4.0, applied])
+        applied = min(max(command, -22.0), 22.0)  # applied at the next sample
+    sampled = clipped.response.signal("link_position")[: 100 * SUBSTEPS : SUBSTEPS]
+    assert np.allclose(sampled, positions, rtol=0, atol=1e-9 * np.max(np.abs(positions)))

@@ -23,6 +23,7 @@ from sea_hinf.analysis.discretization import (
 )
 from sea_hinf.analysis.frequency import frequency_grid
 from sea_hinf.analysis.responses import FrequencyResponses, responses_on
+from sea_hinf.analysis.saturation import SaturationResult
 from sea_hinf.loop import Evaluation
 from sea_hinf.lti import Lti, lower_lft
 from sea_hinf.plant import build_desired, build_physical_loop_plant
@@ -83,13 +84,21 @@ def assess_sampled_responses(
 
 
 def simulate_between_samples(
-    plant: Lti, controller: SampledLti, delay: int, amplitude: float, steps: int
+    plant: Lti,
+    controller: SampledLti,
+    delay: int,
+    amplitude: float,
+    steps: int,
+    limit: float | None = None,
+    commands: list[float] | None = None,
 ) -> StepResponse:
     """Return the sampled loop's step response at :data:`SUBSTEPS` points per sample.
 
     The continuous SEA (``plant``: inputs ``[F_ext, u]``) moves under the held force; the
     controller reads its measurements at each sample, and its output is applied ``delay``
-    samples later.
+    samples later, clipped at ``+-limit`` when one is given (the motor's saturation; the
+    controller's state runs on: no anti-windup). ``commands`` receives each sample's
+    command before the clip.
     """
     fine = controller.sample_time / SUBSTEPS
     Phi, Gamma = zoh_matrices(plant.A, plant.B, fine)
@@ -99,7 +108,10 @@ def simulate_between_samples(
     outputs = np.empty((steps * SUBSTEPS + 1, len(plant.outputs)))
     for k in range(steps):
         y = plant.C[rows] @ x  # sensors read states (no feedthrough)
-        pending.append(float((controller.C @ xk + controller.D @ y)[0]))
+        command = float((controller.C @ xk + controller.D @ y)[0])
+        if commands is not None:
+            commands.append(command)
+        pending.append(command if limit is None else min(max(command, -limit), limit))
         xk = controller.A @ xk + controller.B @ y
         inputs = np.array([amplitude, pending.pop(0)])
         for j in range(SUBSTEPS):
@@ -108,6 +120,42 @@ def simulate_between_samples(
     outputs[-1] = plant.C @ x + plant.D @ inputs if steps else 0.0
     time = np.arange(steps * SUBSTEPS + 1) * fine
     return StepResponse(time, outputs, plant.outputs, amplitude)
+
+
+def assess_sampled_saturation(
+    spec: Spec, controller: SampledLti, delay: int, evaluation: Evaluation
+) -> SaturationResult:
+    """The spec's force step in the sampled loop with the applied force clipped at
+    ``max_force`` (the loop that runs, with its delay), against the linear one.
+
+    ``evaluation`` is the controller's :func:`evaluate_sampled` (its linear step is reused).
+    A step never clipped reports the linear figures, as the continuous analysis does.
+    """
+    T, limit = controller.sample_time, spec.sea.max_force
+    steps = min(int(np.floor(spec.simulation.duration / T)), MAX_STEPS)
+    commands: list[float] = []
+    response = simulate_between_samples(build_physical_loop_plant(spec), controller, delay,
+                                        spec.simulation.step, steps, limit, commands)  # fmt: skip
+    clipped = np.abs(np.array(commands)) > limit
+    at = np.flatnonzero(clipped) * T + delay * T  # the clipped force is applied delay later
+    metrics = evaluation.metrics
+    if clipped.any():
+        metrics = measure_step(evaluation.loop, evaluation.desired, response,
+                               evaluation.desired_response, limit,
+                               spec.simulation.settling_band)  # fmt: skip
+    return SaturationResult(
+        max_force=limit,
+        saturated=bool(clipped.any()),
+        saturated_time=float(clipped.sum() * T),
+        first_saturation=float(at[0]) if at.size else None,
+        last_saturation=float(at[-1] + T) if at.size else None,
+        peak_command=float(np.max(np.abs(commands))) if commands else 0.0,
+        clipped=metrics,
+        linear=evaluation.metrics,
+        response=response,
+        linear_response=evaluation.response,
+        desired_response=evaluation.desired_response,
+    )
 
 
 @dataclass(frozen=True)

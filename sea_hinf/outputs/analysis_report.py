@@ -63,8 +63,8 @@ def analysis_document(
             if analysis.baseline_safety is not None
             else None,
         },
-        "saturation": _saturation(analysis.saturation, units),
-        "anti_windup": _saturation(analysis.anti_windup.saturation, units)
+        "saturation": saturation_document(analysis.saturation, units),
+        "anti_windup": saturation_document(analysis.anti_windup.saturation, units)
         if analysis.anti_windup is not None
         else None,
         "reduction": _reduction(analysis.reduction, units) if analysis.reduction else None,
@@ -97,7 +97,7 @@ def passivity_document(result: PassivityResult, units: Units) -> dict:
     }
 
 
-def _saturation(result: SaturationResult, units: Units) -> dict:
+def saturation_document(result: SaturationResult, units: Units) -> dict:
     return {
         "max_force": result.max_force,
         "saturated": result.saturated,
@@ -213,7 +213,7 @@ def analysis_markdown(doc: dict, units: Units, name: str) -> list[str]:
     """Return the report.md lines of the analysis section (``name``: the delivered controller)."""
     lines = ["## Beyond the paper", ""]
     lines += _passivity_lines(doc["passivity"], units, name)
-    lines += _saturation_lines(doc["saturation"], units, doc.get("anti_windup"))
+    lines += saturation_lines(doc["saturation"], units, doc.get("anti_windup"))
     if doc["reduction"]:
         lines += _reduction_lines(doc["reduction"], units)
     if doc["sampling"]:
@@ -249,7 +249,9 @@ def _passivity_lines(doc: dict, units: Units, name: str) -> list[str]:
     return [*lines, "", f"Method: {doc['hinf']['method']}.", ""]
 
 
-def _saturation_lines(doc: dict, units: Units, anti_windup: dict | None = None) -> list[str]:
+def saturation_lines(
+    doc: dict, units: Units, anti_windup: dict | None = None, where: str = ""
+) -> list[str]:
     clipped, linear, force = doc["clipped"], doc["linear"], units.force
     aw = anti_windup["clipped"] if anti_windup else None
     word = units.force_word
@@ -264,7 +266,7 @@ def _saturation_lines(doc: dict, units: Units, anti_windup: dict | None = None) 
     else:
         head = f"The motor {word} stays within {value(doc['max_force'], force)}: no saturation."
     return [
-        f"### Saturation (motor {word} clipped at its maximum)",
+        f"### Saturation (motor {word} clipped at its maximum{where})",
         "",
         head,
         "",

@@ -11,7 +11,12 @@ from pathlib import Path
 import numpy as np
 
 from sea_hinf.analysis.timing import SAMPLES_PER_MODE, fastest_pole, required_loop_rate
-from sea_hinf.outputs.analysis_report import analysis_document, analysis_markdown
+from sea_hinf.outputs.analysis_report import (
+    analysis_document,
+    analysis_markdown,
+    saturation_document,
+    saturation_lines,
+)
 from sea_hinf.outputs.coupled_report import (
     coupled_document,
     coupled_markdown,
@@ -29,6 +34,7 @@ from sea_hinf.outputs.documents import (
     number,
     percent,
     poles_document,
+    rate,
     value,
 )
 from sea_hinf.outputs.passive_report import (
@@ -158,6 +164,13 @@ def build_report(design: Design, plots: bool = True) -> dict:
             "checks": [check.as_dict() for check in design.checks],
         },
         **_coupled_documents(design),
+        "saturation_at_rate": {
+            **saturation_document(design.rate_saturation, spec.units),
+            "rate_hz": 1.0 / syn.sample_time,
+            "delay": syn.computation_delay,
+        }
+        if design.rate_saturation is not None
+        else None,
         "analysis": analysis_document(
             design.analysis, spec.units, plots, spec.implementation.c_header
         )
@@ -378,6 +391,10 @@ def _safety_lines(report: dict, units: Units) -> list[str]:
 
 
 def _analysis_lines(report: dict, units: Units) -> list[str]:
+    if report.get("saturation_at_rate"):  # a sampled design: its loop at the rate, clipped
+        doc = report["saturation_at_rate"]
+        where = f", in the loop at {rate(doc['rate_hz'])}, {doc['delay']} sample(s) late"
+        return ["## Analyses at the loop rate", "", *saturation_lines(doc, units, where=where)]
     if not report.get("analysis"):
         return []
     return analysis_markdown(report["analysis"], units, _delivered(report))
