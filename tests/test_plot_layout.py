@@ -12,7 +12,7 @@ from matplotlib import ticker
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from sea_hinf.outputs.plot_layout import draw_ticks, place_axes
-from sea_hinf.outputs.plots import GRID_ALPHA, _subplots
+from sea_hinf.outputs.plots import GRID_ALPHA, new_figure
 
 LONG_TITLE = "rotary-harmonic-drive: admittance F_ext -> link velocity (H-infinity NOT passive)"
 
@@ -29,7 +29,7 @@ FIGURES = [  # (rows, cols, figsize, y range, y label, title, suptitle, log y)
     ("rows", "cols", "size", "span", "ylabel", "title", "suptitle", "log"), FIGURES
 )
 def test_every_text_lies_inside_the_figure(rows, cols, size, span, ylabel, title, suptitle, log):
-    fig, axes = _subplots(rows, cols, figsize=size, sharex="col", squeeze=False)
+    fig, axes = new_figure(rows, cols, figsize=size, sharex="col", squeeze=False)
     x = np.linspace(0.0, 300.0, 50)
     for ax in axes.flat:
         ax.plot(x, np.linspace(*span, 50) if not log else np.geomspace(*span, 50))
@@ -80,7 +80,7 @@ TICKED = [  # (rows, x values, y values, axis setup): what the plots' axes look 
 
 
 def _render(rows, x, y, setup, mine):
-    fig, axes = _subplots(rows, 1, figsize=(4.0, 2.0 + rows), sharex=True, squeeze=False)
+    fig, axes = new_figure(rows, 1, figsize=(4.0, 2.0 + rows), sharex=True, squeeze=False)
     for ax in axes[:, 0]:
         ax.plot(x, y)
         if setup:
@@ -110,7 +110,7 @@ def test_matplotlib_makes_no_ticks_of_its_own():
 
     A ``Tick`` per axis and size is left from the axes' creation (``Axes.clear`` sets the
     grid on its lazily made first tick)."""
-    fig, axes = _subplots(2, 1, figsize=(4.0, 4.0), sharex=True, squeeze=False)
+    fig, axes = new_figure(2, 1, figsize=(4.0, 4.0), sharex=True, squeeze=False)
     for ax in axes[:, 0]:
         ax.plot(np.linspace(0.0, 300.0, 40), np.linspace(-0.2, 0.35, 40))
     canvas = FigureCanvasAgg(fig)

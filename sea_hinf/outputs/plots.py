@@ -97,7 +97,7 @@ def plot_time(
     """
     rows = [Panel(ylabel, traces, limits)] + ([lower] if lower is not None else [])
     cols = 2 if zoom else 1
-    fig, axes = _subplots(
+    fig, axes = new_figure(
         len(rows), cols, figsize=(6.4 + 3.6 * (cols - 1), 3.2 + 2.2 * (len(rows) - 1)),
         sharex="col", squeeze=False,
     )  # fmt: skip
@@ -118,7 +118,7 @@ def plot_time(
     if zoom:
         axes[0][1].set_title(f"first {zoom * 1e3:g} ms", fontsize=9)
     fig.suptitle(title, fontsize=10)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _zoom_to(ax: Axes, traces: Sequence[Trace], zoom: float, limits: Sequence[float]) -> None:
@@ -144,7 +144,7 @@ def plot_frequency(
 ) -> Path:
     """Plot magnitudes against frequency (log-log); optional phase traces below."""
     rows = 2 if phase else 1
-    fig, axes = _subplots(rows, 1, figsize=(6.4, 4.0 + 1.6 * (rows - 1)), sharex=True)
+    fig, axes = new_figure(rows, 1, figsize=(6.4, 4.0 + 1.6 * (rows - 1)), sharex=True)
     axes = np.atleast_1d(axes)
     for trace in traces:
         axes[0].loglog(trace.x, trace.y, label=trace.label, **STYLES[trace.role])
@@ -152,7 +152,7 @@ def plot_frequency(
         axes[0].axhline(value, label=label, **STYLES["limit"])
     low, high = axes[0].get_ylim()
     if high < NARROW_LOG_RANGE * low:  # two decades: 1, 2 and 5 labelled, so values can be read
-        _log_ticks(axes[0].yaxis, "y")
+        log_ticks(axes[0].yaxis, "y")
     axes[0].set_ylabel(ylabel)
     axes[0].set_title(title, fontsize=10)
     axes[0].legend(fontsize=8)
@@ -161,7 +161,7 @@ def plot_frequency(
     if phase:
         axes[1].set_ylabel("phase (deg)")
     axes[-1].set_xlabel("frequency (rad/s)")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_grid(
@@ -178,7 +178,7 @@ def plot_grid(
     peak), every panel gets its own. ``limits`` holds each panel's horizontal lines (e.g.
     its case's +-max_force).
     """
-    fig, axes = _subplots(1, len(panels), figsize=(4.2 * len(panels), 3.8), squeeze=False)
+    fig, axes = new_figure(1, len(panels), figsize=(4.2 * len(panels), 3.8), squeeze=False)
     for k, (ax, (panel_title, traces)) in enumerate(zip(axes[0], panels, strict=True)):
         for trace in traces:
             ax.plot(trace.x * 1e3, trace.y, label=trace.label, **STYLES[trace.role])
@@ -199,7 +199,7 @@ def plot_grid(
             ax.legend(fontsize=7, **place)
     # A one-case comparison is one panel wide: wrap the title to the figure, not past it.
     fig.suptitle(textwrap.fill(title, int(TITLE_CHARS_PER_INCH * 4.2 * len(panels))), fontsize=11)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_signed_frequency(
@@ -219,7 +219,7 @@ def plot_signed_frequency(
     frequencies all of them share, so that no curve seems to end early. ``markers`` are
     ``(x, y, label)`` points, e.g. the minimum.
     """
-    fig, ax = _subplots(figsize=(6.4, 4.0))
+    fig, ax = new_figure(figsize=(6.4, 4.0))
     low = max(float(np.min(t.x)) for t in traces)
     high = min(float(np.max(t.x)) for t in traces)
     for trace in traces:
@@ -242,7 +242,7 @@ def plot_signed_frequency(
     ax.set_title(title, fontsize=10)
     # upper right: where Re Y has decayed (the legend sat on the dips below zero)
     ax.legend(fontsize=8, loc="upper right")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_panels(
@@ -263,7 +263,7 @@ def plot_panels(
     each decade in plain numbers, so that a bound such as 15 % can be read off it.
     """
     wide = max(len(traces) for _, traces, _ in panels) + len(vlines) > 4  # legend lines
-    fig, axes = _subplots(
+    fig, axes = new_figure(
         len(panels), 1, figsize=(6.4 + WIDE_LEGEND * wide, 2.4 * len(panels)), sharex=True
     )
     for ax, (ylabel, traces, log_y) in zip(np.atleast_1d(axes), panels, strict=True):
@@ -275,7 +275,7 @@ def plot_panels(
         for value, label in vlines:
             ax.axvline(value, label=label, color="grey", linestyle="--", linewidth=1.0)
         if log_y:
-            _log_ticks(ax.yaxis, "y")
+            log_ticks(ax.yaxis, "y")
         ax.set_ylabel(ylabel)
         if wide:
             ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
@@ -283,13 +283,13 @@ def plot_panels(
             ax.legend(fontsize=7)
     top = np.atleast_1d(axes)
     if log_x:
-        _log_ticks(top[-1].xaxis, "x")  # sharex: one axis sets them all
+        log_ticks(top[-1].xaxis, "x")  # sharex: one axis sets them all
     top[0].set_title(title, fontsize=10)
     top[-1].set_xlabel(xlabel)
-    return _save(fig, path, legend_width=WIDE_LEGEND * wide)
+    return save_figure(fig, path, legend_width=WIDE_LEGEND * wide)
 
 
-def _log_ticks(axis, which: str) -> None:
+def log_ticks(axis, which: str) -> None:
     """Make ``axis`` logarithmic, labelled at 1, 2 and 5 times each decade, plain numbers."""
     getattr(axis.axes, f"set_{which}scale")("log")
     axis.set_major_locator(ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
@@ -310,7 +310,7 @@ def plot_boundary(
     drawn as upward triangles at the top of the axis. The x axis is symmetric-log, so that
     ``x = 0`` (no added mass) sits beside a log range.
     """
-    fig, ax = _subplots(figsize=(6.4, 4.0))
+    fig, ax = new_figure(figsize=(6.4, 4.0))
     finite = [y for t in traces for y in t.y if np.isfinite(y) and y > 0]
     top = max([box[2] * 10, *finite]) * 3
     ax.fill_between(
@@ -345,50 +345,10 @@ def plot_boundary(
     ax.set_ylabel(labels[1])
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
-def plot_front(
-    points: Sequence[tuple[float, float, float, bool]],
-    front: Sequence[tuple[float, float]],
-    marked: Sequence[tuple[str, tuple[float, float]]],
-    limits: tuple[float | None, float | None],
-    labels: tuple[str, str, str],
-    title: str,
-    path: Path,
-) -> Path:
-    """Scatter ``(x, y, colour, feasible)`` points (hollow when not feasible), the front as a
-    line, labelled marks and the limits ``(x_max, y_max)`` as dotted lines (log y)."""
-    fig, ax = _subplots(figsize=(6.4, 4.4))
-    x, y, c = (np.array([p[i] for p in points], dtype=float) for i in range(3))
-    ok = np.array([p[3] for p in points], dtype=bool)
-    if ok.any():  # the colour's range in the legend (a colour bar would need its own axes)
-        span = f"{labels[2]} {c[ok].min():.3g} (dark) to {c[ok].max():.3g} (light)"
-        ax.scatter(x[ok], y[ok], c=c[ok], cmap="viridis", s=18, zorder=3,
-                   label=f"meets every requirement; {span}")  # fmt: skip
-    if (~ok).any():
-        ax.scatter(x[~ok], y[~ok], facecolors="none", edgecolors="0.6", s=18, zorder=2,
-                   label="misses a requirement")  # fmt: skip
-    if front:
-        fx, fy = zip(*front, strict=True)
-        ax.plot(fx, fy, color="0.3", linewidth=1.0, label="trade-off front", zorder=2)
-    for (label, (mx, my)), marker in zip(marked, ("*", "D"), strict=False):
-        ax.plot(mx, my, marker, color="tab:red", markersize=12 if marker == "*" else 7,
-                label=label, zorder=4, linestyle="none")  # fmt: skip
-    if limits[0] is not None:
-        ax.axvline(limits[0], label="requirement", **STYLES["limit"])
-    if limits[1] is not None:
-        ax.axhline(limits[1], label=None if limits[0] is not None else "requirement",
-                   **STYLES["limit"])  # fmt: skip
-    _log_ticks(ax.yaxis, "y")  # plain 1, 2, 5 labels (mathtext ones were counted as wide)
-    ax.set_xlabel(labels[0])
-    ax.set_ylabel(labels[1])
-    ax.set_title(title, fontsize=10)
-    ax.legend(fontsize=8)
-    return _save(fig, path)
-
-
-def _subplots(*args, **kwargs) -> tuple[Figure, np.ndarray]:
+def new_figure(*args, **kwargs) -> tuple[Figure, np.ndarray]:
     """``plt.subplots`` without pyplot (no figure manager to close), at the PNG's resolution.
 
     Titles sit at the top of their axes (``axes.titley``): no axes here has tick labels on
@@ -399,7 +359,7 @@ def _subplots(*args, **kwargs) -> tuple[Figure, np.ndarray]:
         return fig, fig.subplots(*args, **kwargs)
 
 
-def _save(fig: Figure, path: Path, legend_width: float = 0.0) -> Path:
+def save_figure(fig: Figure, path: Path, legend_width: float = 0.0) -> Path:
     """Lay out ``fig`` (:func:`~sea_hinf.outputs.plot_layout.place_axes`), write an RGB PNG.
 
     ``legend_width`` (inches) is kept free right of the axes for legends placed outside.
@@ -452,7 +412,7 @@ def plot_columns(columns: Sequence[tuple[str, Sequence[Panel]]], title: str, pat
     e.g. one controller family per column, whose forces may differ by orders of magnitude.
     """
     rows = max(len(panels) for _, panels in columns)
-    fig, axes = _subplots(
+    fig, axes = new_figure(
         rows, len(columns), figsize=(4.4 * len(columns), 2.4 * rows), sharex=True, squeeze=False
     )
     for c, (heading, panels) in enumerate(columns):
@@ -467,4 +427,4 @@ def plot_columns(columns: Sequence[tuple[str, Sequence[Panel]]], title: str, pat
         axes[0][c].set_title(heading, fontsize=9)
         axes[-1][c].set_xlabel("time (ms)")
     fig.suptitle(title, fontsize=10)
-    return _save(fig, path)
+    return save_figure(fig, path)

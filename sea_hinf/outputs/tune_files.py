@@ -9,8 +9,10 @@ they were found, so that ``seahinf synth tuned.yaml`` gives the best trial's des
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from sea_hinf.outputs.documents import number, percent
@@ -118,8 +120,6 @@ def write_tune_files(result: TuneResult, folder: Path, plots: bool = True) -> di
 def _plot(result: TuneResult, path: Path) -> Path:
     """front.png: every trial's max tracking error against its peak force (the front joined),
     coloured by force noise (or gamma), the requirement limits, the best and the spec's own."""
-    from sea_hinf.outputs.plots import plot_front
-
     units, req = result.spec.units, result.spec.requirements
     designed = [t for t in result.trials if t.failure is None]
     noise = all(t.metrics.get("force_noise") is not None for t in designed)
@@ -140,7 +140,7 @@ def _plot(result: TuneResult, path: Path) -> Path:
     force = f"peak motor {units.force_word} ({units.force.unit})"
     label = f"force noise ({units.force.unit} RMS)" if colour == "force_noise" else "gamma"
     title = f"{result.spec.name}: {len(result.trials)} trials (hollow: misses a requirement)"
-    return plot_front(points, front, marked, limits, (force, "max tracking error (%)", label),
+    return _draw_front(points, front, marked, limits, (force, "max tracking error (%)", label),
                       title, path)  # fmt: skip
 
 
@@ -154,3 +154,45 @@ def _cell(value: float | None, name: str, unit: str) -> str:
     if name == "max_tracking_error":
         return percent(value)
     return number(value) + (f" {unit}" if name in ("peak_force", "force_noise") else "")
+
+
+def _draw_front(
+    points: Sequence[tuple[float, float, float, bool]],
+    front: Sequence[tuple[float, float]],
+    marked: Sequence[tuple[str, tuple[float, float]]],
+    limits: tuple[float | None, float | None],
+    labels: tuple[str, str, str],
+    title: str,
+    path: Path,
+) -> Path:
+    """Scatter ``(x, y, colour, feasible)`` points (hollow when not feasible), the front as a
+    line, labelled marks and the limits ``(x_max, y_max)`` as dotted lines (log y)."""
+    from sea_hinf.outputs.plots import STYLES, log_ticks, new_figure, save_figure
+
+    fig, ax = new_figure(figsize=(6.4, 4.4))
+    x, y, c = (np.array([p[i] for p in points], dtype=float) for i in range(3))
+    ok = np.array([p[3] for p in points], dtype=bool)
+    if ok.any():  # the colour's range in the legend (a colour bar would need its own axes)
+        span = f"{labels[2]} {c[ok].min():.3g} (dark) to {c[ok].max():.3g} (light)"
+        ax.scatter(x[ok], y[ok], c=c[ok], cmap="viridis", s=18, zorder=3,
+                   label=f"meets every requirement; {span}")  # fmt: skip
+    if (~ok).any():
+        ax.scatter(x[~ok], y[~ok], facecolors="none", edgecolors="0.6", s=18, zorder=2,
+                   label="misses a requirement")  # fmt: skip
+    if front:
+        fx, fy = zip(*front, strict=True)
+        ax.plot(fx, fy, color="0.3", linewidth=1.0, label="trade-off front", zorder=2)
+    for (label, (mx, my)), marker in zip(marked, ("*", "D"), strict=False):
+        ax.plot(mx, my, marker, color="tab:red", markersize=12 if marker == "*" else 7,
+                label=label, zorder=4, linestyle="none")  # fmt: skip
+    if limits[0] is not None:
+        ax.axvline(limits[0], label="requirement", **STYLES["limit"])
+    if limits[1] is not None:
+        ax.axhline(limits[1], label=None if limits[0] is not None else "requirement",
+                   **STYLES["limit"])  # fmt: skip
+    log_ticks(ax.yaxis, "y")  # plain 1, 2, 5 labels (mathtext ones were counted as wide)
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=8)
+    return save_figure(fig, path)
