@@ -114,13 +114,12 @@ def _held_as_it_runs(
     if running is None or name not in sampled:
         return Check(name, measured, limit, unit, measured is not None and measured <= limit)
     at_rate = getattr(running, sampled[name]) if running.stable else None
-    shown = (
-        "unstable" if at_rate is None else f"{at_rate:.4g}" + ("" if unit == "1" else f" {unit}")
-    )
+    suffix = "" if unit == "1" else f" {unit}"
+    shown = "unstable" if at_rate is None else f"{at_rate:.4g}{suffix}"
     impl = spec.implementation
     detail = (
         f"the loop that runs, at {loop_rate(impl.control_rate_hz)} with "
-        f"{impl.computation_delay} sample(s) of delay: {shown}; continuous: {measured:.4g}"
+        f"{impl.computation_delay} sample(s) of delay: {shown}; continuous: {measured:.4g}{suffix}"
     )
     worst = None if measured is None or at_rate is None else max(measured, at_rate)
     return Check(name, worst, limit, unit, worst is not None and worst <= limit, True, detail)
