@@ -25,6 +25,7 @@ from sea_hinf.analysis.sampled_loop import (
     evaluate_sampled,
 )
 from sea_hinf.analysis.sampled_margins import assess_sampled_margins
+from sea_hinf.analysis.uncertainty import assess_uncertainty
 from sea_hinf.baseline import BASELINE_SENSORS, BaselineGains, build_baseline, compute_gains
 from sea_hinf.errors import BaselineUnavailableError, DeploymentError, DesignError
 from sea_hinf.loop import Evaluation
@@ -153,10 +154,13 @@ def design_sampled(spec: Spec, plant: GeneralizedPlant) -> Design:
     )
     base_coupling, base_margins = assess_baseline_at_rate(spec)
     saturation = assess_sampled_saturation(spec, result.controller, delay, evaluation)
+    box = (assess_uncertainty(spec, result.controller, spec.uncertainty, delay)
+           if spec.uncertainty is not None else None)  # fmt: skip
     return Design(
         spec, sampled, result, evaluation, checks, responses, None, noise, routes,
         rate_coupling=coupling, baseline_rate_coupling=base_coupling,
         rate_margins=margins, baseline_rate_margins=base_margins, rate_saturation=saturation,
+        rate_uncertainty=box,
     )  # fmt: skip
 
 

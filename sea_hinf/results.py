@@ -19,6 +19,7 @@ from sea_hinf.analysis.responses import FrequencyResponses
 from sea_hinf.analysis.safety import LoopSafety
 from sea_hinf.analysis.sampled_loop import EncoderNoise
 from sea_hinf.analysis.saturation import SaturationResult
+from sea_hinf.analysis.uncertainty import UncertaintyResult
 from sea_hinf.baseline import BaselineGains
 from sea_hinf.errors import BaselineUnavailableError, DesignError
 from sea_hinf.loop import Evaluation
@@ -74,10 +75,11 @@ class Design:
     rate_margins, baseline_rate_margins
         The same loops' gain, phase and delay margins at the rate
         (:mod:`sea_hinf.analysis.sampled_margins`).
-    rate_saturation
+    rate_saturation, rate_uncertainty
         A sampled design's force step with the applied force clipped at ``max_force``, in
-        the loop that runs (:func:`sea_hinf.analysis.sampled_loop.assess_sampled_saturation`;
-        a continuous design's is ``analysis.saturation``).
+        the loop that runs (:func:`sea_hinf.analysis.sampled_loop.assess_sampled_saturation`),
+        and its loop over the spec's ``uncertainty`` box as it runs (None without one); a
+        continuous design's are ``analysis.saturation`` and ``analysis.uncertainty``.
     """
 
     spec: Spec
@@ -96,6 +98,7 @@ class Design:
     rate_margins: Margins | None = None
     baseline_rate_margins: Margins | None = None
     rate_saturation: SaturationResult | None = None
+    rate_uncertainty: UncertaintyResult | None = None
 
     @property
     def controller(self) -> Lti:

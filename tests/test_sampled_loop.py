@@ -126,3 +126,29 @@ def test_sampled_saturation_clips_the_loop_that_runs():
         applied = min(max(command, -22.0), 22.0)  # applied at the next sample
     sampled = clipped.response.signal("link_position")[: 100 * SUBSTEPS : SUBSTEPS]
     assert np.allclose(sampled, positions, rtol=0, atol=1e-9 * np.max(np.abs(positions)))
+
+
+def test_a_sampled_design_over_the_uncertainty_box_as_it_runs(tmp_path):
+    """Issue 29: the spec's tolerances for a sampled design, each actuator's loop the sampled
+    one with the delay. Each case checked by another route: the loop's stability from the
+    step's own sampled loop, the norm by AB13DD on the Cayley transform (not DICO = 'D')."""
+    from sea_hinf import pipeline
+    from sea_hinf.analysis.uncertainty import perturbed_spec
+    from sea_hinf.sampled_schedule import sampled_norm
+    from tests.conftest import spec_with
+
+    implementation = {"control_rate_hz": 1000.0, "design": "sampled", "computation_delay": 1}
+    uncertainty = {"spring_stiffness": 0.1, "link_mass": 0.2, "samples": 3}
+    design = pipeline.design(spec_with(3000, implementation=implementation,
+                                       uncertainty=uncertainty))  # fmt: skip
+    box = design.rate_uncertainty
+    assert len(box.cases) == 7 and design.analysis is None
+    for case in box.cases:
+        perturbed = perturbed_spec(design.spec, case.factors)
+        assert case.stable == evaluate_sampled(perturbed, design.controller, 1).loop.is_stable()
+        if case.stable:
+            loop = build_sampled_plant(perturbed, 1000.0, 1).close(design.controller)
+            assert case.norm == pytest.approx(sampled_norm(loop), rel=1e-6)
+    folder = pipeline.write_design(design, tmp_path, plots=False)
+    text = (folder / "report.md").read_text()
+    assert "### Parameter uncertainty, in the loop at 1 kHz, 1 sample(s) late" in text

@@ -17,9 +17,11 @@ import numpy as np
 
 from sea_hinf.actuators import COUNTERPARTS
 from sea_hinf.analysis.passivity import assess_passivity
+from sea_hinf.analysis.sampled_loop import evaluate_sampled
 from sea_hinf.loop import close_physical_loop, evaluate_controller
 from sea_hinf.lti import Lti
 from sea_hinf.plant import build_generalized_plant
+from sea_hinf.sampled_plant import as_sampled, build_sampled_plant
 from sea_hinf.settings import Uncertainty
 from sea_hinf.simulate import StepMetrics
 from sea_hinf.spec import Spec
@@ -111,6 +113,7 @@ def assess_uncertainty(
     spec: Spec,
     controller: Lti,
     uncertainty: Uncertainty,
+    delay: int | None = None,
 ) -> UncertaintyResult:
     """Evaluate ``controller`` over the tolerance box of ``uncertainty``.
 
@@ -122,22 +125,17 @@ def assess_uncertainty(
         The fixed controller.
     uncertainty
         Tolerances, sample count and seed.
+    delay
+        Given: ``controller`` is discrete (:class:`~sea_hinf.sampled_plant.SampledLti`, a
+        ``design: sampled`` controller) and runs ``delay`` samples late; every actuator's
+        loop is then the sampled one (the generalized plant ZOH-sampled with the delay, its
+        discrete norm, the step between the samples): the loop as it runs.
     """
     cases = []
     for factors, corner in perturbation_factors(uncertainty):
         perturbed = perturbed_spec(spec, factors)
-        plant = build_generalized_plant(perturbed)  # W_u stays the nominal, resolved value
-        loop = plant.close(controller)
-        stable = loop.is_stable()
-        cases.append(
-            Perturbation(
-                factors=factors,
-                corner=corner,
-                stable=stable,
-                norm=hinf_norm(loop) if stable else None,
-                metrics=evaluate_controller(perturbed, controller).metrics if stable else None,
-            )
-        )
+        stable, norm, metrics = _judge(perturbed, controller, delay)
+        cases.append(Perturbation(factors, corner, stable, norm, metrics))
     stable_cases = [c for c in cases if c.stable]
     unstable = [c for c in cases if not c.stable]
     worst_norm_case = unstable[0] if unstable else max(cases, key=lambda c: c.norm)
@@ -154,6 +152,22 @@ def assess_uncertainty(
         worst_tracking_case=worst_tracking,
         worst_peak_force=max((c.metrics.peak_force for c in stable_cases), default=None),
     )
+
+
+def _judge(
+    spec: Spec, controller: Lti, delay: int | None
+) -> tuple[bool, float | None, StepMetrics | None]:
+    """One actuator's loop: stable, its verified weighted norm and its step (None unstable)."""
+    if delay is None:
+        loop = build_generalized_plant(spec).close(controller)  # W_u the nominal, resolved
+        if not loop.is_stable():
+            return False, None, None
+        return True, hinf_norm(loop), evaluate_controller(spec, controller).metrics
+    T = controller.sample_time
+    loop = as_sampled(build_sampled_plant(spec, 1.0 / T, delay).close(controller), T)
+    if not loop.is_stable():
+        return False, None, None
+    return True, hinf_norm(loop, T), evaluate_sampled(spec, controller, delay).metrics
 
 
 SAFETY_BOX = {"motor_mass": 0.1, "spring_stiffness": 0.1, "link_mass": 0.1}

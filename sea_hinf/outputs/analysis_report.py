@@ -69,7 +69,9 @@ def analysis_document(
         else None,
         "reduction": _reduction(analysis.reduction, units) if analysis.reduction else None,
         "sampling": _sampling(analysis.sampling, units) if analysis.sampling else None,
-        "uncertainty": _uncertainty(analysis.uncertainty, units) if analysis.uncertainty else None,
+        "uncertainty": uncertainty_document(analysis.uncertainty, units)
+        if analysis.uncertainty
+        else None,
         "files": analysis_files(analysis, c_header),
         "plots": [
             name
@@ -192,7 +194,7 @@ def _case(case: Perturbation | None) -> dict | None:
     }
 
 
-def _uncertainty(result: UncertaintyResult, units: Units) -> dict:
+def uncertainty_document(result: UncertaintyResult, units: Units) -> dict:
     stable = [c for c in result.cases if c.stable]
     return {
         "tolerances": result.tolerances,
@@ -219,7 +221,7 @@ def analysis_markdown(doc: dict, units: Units, name: str) -> list[str]:
     if doc["sampling"]:
         lines += _sampling_lines(doc["sampling"], units)
     if doc["uncertainty"]:
-        lines += _uncertainty_lines(doc["uncertainty"], units)
+        lines += uncertainty_lines(doc["uncertainty"], units)
     if doc["files"]:
         lines += ["Files: " + ", ".join(f"`{name}`" for name in doc["files"]) + ".", ""]
     for name in doc["plots"]:
@@ -379,12 +381,12 @@ def _implementable_lines(doc: dict | None) -> list[str]:
     ]
 
 
-def _uncertainty_lines(doc: dict, units: Units) -> list[str]:
+def uncertainty_lines(doc: dict, units: Units, where: str = "") -> list[str]:
     tolerances = ", ".join(f"{name} +-{percent(tol)}" for name, tol in doc["tolerances"].items())
     worst = doc["worst_norm"]
     worst_norm = "infinite (unstable case)" if worst is None else gain(worst)
     lines = [
-        "### Parameter uncertainty",
+        f"### Parameter uncertainty{where}",
         "",
         f"Tolerances: {tolerances or 'none'}; {doc['cases']} actuators "
         f"({doc['corners']} corners of the box, the rest seeded random draws).",

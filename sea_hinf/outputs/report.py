@@ -16,6 +16,8 @@ from sea_hinf.outputs.analysis_report import (
     analysis_markdown,
     saturation_document,
     saturation_lines,
+    uncertainty_document,
+    uncertainty_lines,
 )
 from sea_hinf.outputs.coupled_report import (
     coupled_document,
@@ -170,6 +172,9 @@ def build_report(design: Design, plots: bool = True) -> dict:
             "delay": syn.computation_delay,
         }
         if design.rate_saturation is not None
+        else None,
+        "uncertainty_at_rate": uncertainty_document(design.rate_uncertainty, spec.units)
+        if design.rate_uncertainty is not None
         else None,
         "analysis": analysis_document(
             design.analysis, spec.units, plots, spec.implementation.c_header
@@ -391,10 +396,12 @@ def _safety_lines(report: dict, units: Units) -> list[str]:
 
 
 def _analysis_lines(report: dict, units: Units) -> list[str]:
-    if report.get("saturation_at_rate"):  # a sampled design: its loop at the rate, clipped
+    if report.get("saturation_at_rate"):  # a sampled design: its loop at the rate
         doc = report["saturation_at_rate"]
         where = f", in the loop at {rate(doc['rate_hz'])}, {doc['delay']} sample(s) late"
-        return ["## Analyses at the loop rate", "", *saturation_lines(doc, units, where=where)]
+        box = report.get("uncertainty_at_rate")
+        lines = ["## Analyses at the loop rate", "", *saturation_lines(doc, units, where=where)]
+        return lines + (uncertainty_lines(box, units, where) if box else [])
     if not report.get("analysis"):
         return []
     return analysis_markdown(report["analysis"], units, _delivered(report))
