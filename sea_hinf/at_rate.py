@@ -66,11 +66,17 @@ def assess_deployed_margins(spec: Spec, analysis: Assessment | None) -> Margins 
 
 
 def assess_member_couplings(spec: Spec, schedule: SampledSchedule) -> tuple[RateCoupling, ...]:
-    """Each sampled member of a schedule, as ``schedule.h`` runs it there, against the class."""
+    """Each sampled member of a schedule, as ``schedule.h`` runs it there, against the class
+    (verdicts only: ``schedule.md`` shows no walls, whose refinement was a third of the time)."""
     environment = environment_class(spec.environment)
     return tuple(
         assess_rate_coupling(
-            spec, schedule.controller(m.C, m.D), schedule.sample_time, schedule.delay, environment
+            spec,
+            schedule.controller(m.C, m.D),
+            schedule.sample_time,
+            schedule.delay,
+            environment,
+            walls=False,
         )
         for m in schedule.members
     )

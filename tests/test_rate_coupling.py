@@ -134,3 +134,16 @@ def test_a_safe_design_unstable_at_its_rate_fails_with_the_worst_wall(k300_passi
     narrowed = assess_rate_coupling(spec, K, 2e-5, 1, EnvironmentClass(damping=(0.1, 100.0)))
     assert narrowed.stable
     check_safe_at_rate(spec, narrowed)  # no error
+
+
+def test_the_verdict_without_walls_is_the_same():
+    """``walls=False`` (schedule members: their walls are not shown) skips the refinement of
+    the walls only: the verdict, the count and the worst environment are the grid's."""
+    from sea_hinf.analysis.safety import environment_class
+
+    d = design(spec_with(3000, implementation=SAMPLED))
+    arguments = (d.spec, d.controller, 1e-3, 1, environment_class(d.spec.environment))
+    full, quick = assess_rate_coupling(*arguments), assess_rate_coupling(*arguments, walls=False)
+    assert (quick.stable, quick.unstable, quick.environments, quick.worst, quick.radius) == (
+        full.stable, full.unstable, full.environments, full.worst, full.radius)  # fmt: skip
+    assert quick.walls == () and len(full.walls) == 105

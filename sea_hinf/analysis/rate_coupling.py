@@ -60,7 +60,8 @@ class RateCoupling:
         The environment of the largest spectral radius found, and that radius.
     walls
         Per (mass, damping) line: ``(mass, damping, stiffest stable wall)`` (``inf`` when no
-        stiffness of the class destabilizes it, ``0`` when the line is unstable at 0).
+        stiffness of the class destabilizes it, ``0`` when the line is unstable at 0); empty
+        when the caller asked for no walls.
     method
         How the verdict was reached.
     """
@@ -83,6 +84,7 @@ def assess_rate_coupling(
     delay: int,
     environment: EnvironmentClass,
     sensors: Sequence[str] | None = None,
+    walls: bool = True,
 ) -> RateCoupling:
     """Decide whether the discrete ``controller`` stays stable against the class at its rate.
 
@@ -95,6 +97,10 @@ def assess_rate_coupling(
         discrete form.
     sensors
         The measured signals, when they are not the spec's (the baseline's).
+    walls
+        Refine each line's stiffest stable wall (a third of the time; ``walls`` is empty
+        without it). The verdict, the count and the worst environment come from the grid
+        either way: a caller that shows no walls (``schedule.md``) skips the refinement.
     """
     plant = build_physical_loop_plant(spec, sensors)
     columns = [plant.inputs.index(CONTROL), plant.inputs.index("F_ext")]
@@ -125,7 +131,7 @@ def assess_rate_coupling(
     grid = np.unique(np.concatenate([[k_low, k_high], np.geomspace(low, k_high, STIFFNESS_POINTS)]))
     count = unstable = 0
     worst, largest = Environment(0.0, 0.0, 0.0), -math.inf
-    walls = []
+    lines = []
     for mass, damping in itertools.product(environment.masses(), environment.dampings()):
         radii = radius(mass, damping, grid)
         count += len(grid)
@@ -134,7 +140,8 @@ def assess_rate_coupling(
         if radii[best] > largest:
             largest, worst = float(radii[best]), Environment(float(mass), float(damping),
                                                              float(grid[best]))  # fmt: skip
-        walls.append((float(mass), float(damping), _wall(radius, mass, damping, grid, radii)))
+        if walls:
+            lines.append((float(mass), float(damping), _wall(radius, mass, damping, grid, radii)))
     return RateCoupling(
         stable=unstable == 0,
         rate_hz=1.0 / sample_time,
@@ -143,7 +150,7 @@ def assess_rate_coupling(
         unstable=unstable,
         worst=worst,
         radius=largest,
-        walls=tuple(walls),
+        walls=tuple(lines),
     )
 
 
