@@ -14,6 +14,8 @@ from functools import cache
 import numpy as np
 import pytest
 
+from sea_hinf.analysis.rate_coupling import assess_rate_coupling
+from sea_hinf.analysis.safety import environment_class
 from sea_hinf.analysis.sweep import swept_spec
 from sea_hinf.at_rate import assess_member_couplings
 from sea_hinf.sampled_plant import build_sampled_plant, sample_sea, sampled_loop_matrices
@@ -209,6 +211,11 @@ def test_member_couplings_agree_with_loops_closed_by_hand():
                                worst.stiffness)  # fmt: skip
         assert radius == pytest.approx(coupling.radius, rel=1e-9)
         assert coupling.stable == (radius < 1.0)
-        mass, damping, wall = coupling.walls[0]
+        assert coupling.walls == ()  # schedule.md shows none: not refined
+        environment = environment_class(schedule.spec.environment)
+        full = assess_rate_coupling(schedule.spec, controller, T, schedule.delay, environment)
+        assert (full.stable, full.unstable, full.worst) == (
+            coupling.stable, coupling.unstable, coupling.worst)  # fmt: skip
+        mass, damping, wall = full.walls[0]
         if np.isfinite(wall) and wall > 0:
             assert oracle_radius(schedule.spec, controller, T, mass, damping, 0.99 * wall) < 1.0
