@@ -338,6 +338,9 @@ class TuneResult:
     front
         Numbers of the feasible trials no other feasible trial beats in both max tracking
         error and peak force.
+    own
+        The number of the trial run with the spec's own knob values (None when they lay
+        outside the ranges, so that no trial did).
     """
 
     spec: Spec
@@ -348,6 +351,7 @@ class TuneResult:
     best: TuneTrial | None
     design: Design | None
     front: tuple[int, ...]
+    own: int | None = None
 
     def closest(self) -> TuneTrial | None:
         """The trial that came closest to the requirements (least total violation)."""

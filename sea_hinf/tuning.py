@@ -125,7 +125,10 @@ def run_tune(
     done = sorted(done, key=lambda t: t.number)
     best = _best(done, tune.objective)
     best_design = design(spec_from_data(tuned_data(data, best.knobs))) if best else None
-    return TuneResult(spec, data, tune, seed, tuple(done), best, best_design, _front(done))
+    own = own_knobs(spec, tune)
+    own_number = 0 if own is not None and done and done[0].knobs == own else None
+    return TuneResult(spec, data, tune, seed, tuple(done), best, best_design, _front(done),
+                      own_number)  # fmt: skip
 
 
 def _tell(study: Any, trial: Any, result: TuneTrial, objective: str) -> None:

@@ -171,3 +171,15 @@ def test_trials_on_a_dask_cluster(tmp_path):
     assert all(t["failure"] is None for t in doc["trials"])
     bad = tune(tmp_path, spec, "--scheduler", "not an address", out="other")
     assert bad.exit_code == 2 and "expected an address such as" in " ".join(bad.output.split())
+
+
+def test_spec_knobs_outside_the_ranges_are_not_claimed_as_a_trial(tmp_path):
+    """front.png and tune.md name trial 0 the spec's own knobs only when it ran them."""
+    data = yaml.safe_load((SPECS / "paper-k3000.yaml").read_text())
+    data["tune"] = {"knobs": [{"field": "weights.control", "low": 0.01, "high": 0.03}]}
+    path = tmp_path / "k.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert tune(tmp_path, str(path), "--trials", "3").exit_code == 0
+    doc = json.loads((tmp_path / "tuned" / "tune.json").read_text())
+    assert doc["own"] is None
+    assert "outside the ranges: no trial ran them" in (tmp_path / "tuned" / "tune.md").read_text()

@@ -40,6 +40,11 @@ SUBSTEPS = 10
 """Points per sample at which :func:`evaluate_sampled` shows the motion between samples."""
 
 
+def _steps(spec: Spec, sample_time: float) -> int:
+    """Samples of the spec's step in a loop at ``sample_time`` (capped at ``MAX_STEPS``)."""
+    return min(int(np.floor(spec.simulation.duration / sample_time)), MAX_STEPS)
+
+
 def evaluate_sampled(spec: Spec, controller: SampledLti, delay: int) -> Evaluation:
     """Close a discrete controller around the ZOH-sampled SEA and step it.
 
@@ -53,7 +58,7 @@ def evaluate_sampled(spec: Spec, controller: SampledLti, delay: int) -> Evaluati
     plant = build_physical_loop_plant(spec)
     loop = as_sampled(lower_lft(delay_plant(plant, T, delay), controller), T)
     desired = build_desired(spec)
-    steps = min(int(np.floor(spec.simulation.duration / T)), MAX_STEPS)
+    steps = _steps(spec, T)
     amplitude = spec.simulation.step
     response = simulate_between_samples(plant, controller, delay, amplitude, steps)
     fine = T / SUBSTEPS
@@ -132,7 +137,7 @@ def assess_sampled_saturation(
     A step never clipped reports the linear figures, as the continuous analysis does.
     """
     T, limit = controller.sample_time, spec.sea.max_force
-    steps = min(int(np.floor(spec.simulation.duration / T)), MAX_STEPS)
+    steps = _steps(spec, T)
     commands: list[float] = []
     response = simulate_between_samples(build_physical_loop_plant(spec), controller, delay,
                                         spec.simulation.step, steps, limit, commands)  # fmt: skip

@@ -16,7 +16,7 @@ import numpy as np
 import yaml
 
 from sea_hinf.outputs.documents import number, percent
-from sea_hinf.results import TuneResult, TuneTrial
+from sea_hinf.results import TuneResult
 from sea_hinf.tune_spec import tuned_data
 
 FILES = ("tuned.yaml", "tune.json", "tune.md", "front.png")
@@ -34,6 +34,7 @@ def tune_document(result: TuneResult) -> dict:
         "method": "Optuna TPE sampler with constraints (the spec's requirements), seeded; "
         "every trial a full verified design (seahinf synth's)",
         "best": result.best.number if result.best else None,
+        "own": result.own,
         "front": list(result.front),
         "trials": [
             {
@@ -53,7 +54,9 @@ def tuned_yaml(result: TuneResult) -> str:
     """The spec with the best knobs, commented with how they were found."""
     best = result.best
     knobs = ", ".join(f"{field} = {value:.6g}" for field, value in best.knobs.items())
-    reached = _metric(best, result.tune.objective, result.spec.units.force.unit)
+    reached = _cell(
+        best.metrics.get(result.tune.objective), result.tune.objective, result.spec.units.force.unit
+    )
     header = [
         f"# Tuned by seahinf tune: trial {best.number} of {len(result.trials)} (seed "
         f"{result.seed}), the least {result.tune.objective} ({reached})",
@@ -78,6 +81,9 @@ def tune_markdown(doc: dict, plots: bool = True) -> str:
         f"Best: trial {best} (`tuned.yaml`, its design in the folder beside)."
         if best is not None
         else "No trial met every requirement.",
+        f"Trial {doc['own']}: the spec's own knob values."
+        if doc["own"] is not None
+        else "The spec's own knob values lie outside the ranges: no trial ran them.",
         f"Trade-off front (tracking error against peak force): trials "
         f"{', '.join(map(str, doc['front'])) or 'none'}.",
         "",
@@ -131,7 +137,7 @@ def _plot(result: TuneResult, path: Path) -> Path:
     marks = []
     if result.best is not None:
         marks.append(("chosen", result.best))
-    own = [t for t in designed if t.number == 0]
+    own = [t for t in designed if t.number == result.own]
     if own:
         marks.append(("the spec's own knobs", own[0]))
     marked = [(label, (t.metrics["peak_force"], t.metrics["max_tracking_error"] * 100))
@@ -142,10 +148,6 @@ def _plot(result: TuneResult, path: Path) -> Path:
     title = f"{result.spec.name}: {len(result.trials)} trials (hollow: misses a requirement)"
     return _draw_front(points, front, marked, limits, (force, "max tracking error (%)", label),
                       title, path)  # fmt: skip
-
-
-def _metric(trial: TuneTrial, name: str, unit: str) -> str:
-    return _cell(trial.metrics.get(name), name, unit)
 
 
 def _cell(value: float | None, name: str, unit: str) -> str:
