@@ -25,6 +25,7 @@ from sea_hinf.analysis.sampled_loop import (
     evaluate_sampled,
 )
 from sea_hinf.analysis.sampled_margins import assess_sampled_margins
+from sea_hinf.analysis.sampled_passivity import SampledPassivity, assess_sampled_passivity
 from sea_hinf.analysis.uncertainty import assess_uncertainty
 from sea_hinf.baseline import BASELINE_SENSORS, BaselineGains, build_baseline, compute_gains
 from sea_hinf.errors import BaselineUnavailableError, DeploymentError, DesignError
@@ -65,6 +66,15 @@ def assess_deployed_margins(spec: Spec, analysis: Assessment | None) -> Margins 
                                   sampling.delay)  # fmt: skip
 
 
+def assess_deployed_passivity(spec: Spec, analysis: Assessment | None) -> SampledPassivity | None:
+    """The passivity of the discretized controller's admittance as it runs (None without)."""
+    sampling = analysis.sampling if analysis is not None else None
+    if sampling is None:
+        return None
+    return assess_sampled_passivity(spec, sampling.controller.as_lti(), 1.0 / sampling.rate_hz,
+                                    sampling.delay)  # fmt: skip
+
+
 def assess_member_couplings(spec: Spec, schedule: SampledSchedule) -> tuple[RateCoupling, ...]:
     """Each sampled member of a schedule, as ``schedule.h`` runs it there, against the class
     (verdicts only: ``schedule.md`` shows no walls, whose refinement was a third of the time)."""
@@ -103,19 +113,23 @@ def check_safe_at_rate(spec: Spec, coupling: RateCoupling) -> None:
     )
 
 
-def assess_baseline_at_rate(spec: Spec) -> tuple[RateCoupling | None, Margins | None]:
+def assess_baseline_at_rate(
+    spec: Spec,
+) -> tuple[RateCoupling | None, Margins | None, SampledPassivity | None]:
     """The passivity-based baseline run at the spec's rate, its static gains with the same
-    delay: against the class, and its margins (both None when it cannot render the target)."""
+    delay: against the class, its margins and its admittance's passivity (all None when it
+    cannot render the target)."""
     impl = spec.implementation
     try:
         baseline = build_baseline_controller(spec)
     except BaselineUnavailableError:
-        return None, None
-    T, delay = 1.0 / impl.control_rate_hz, impl.computation_delay
+        return None, None, None
+    T, delay, own = 1.0 / impl.control_rate_hz, impl.computation_delay, spec.with_sensors(
+        BASELINE_SENSORS)  # fmt: skip
     coupling = assess_rate_coupling(spec, baseline, T, delay, environment_class(spec.environment),
                                     BASELINE_SENSORS)  # fmt: skip
-    margins = assess_sampled_margins(spec.with_sensors(BASELINE_SENSORS), baseline, T, delay)
-    return coupling, margins
+    margins = assess_sampled_margins(own, baseline, T, delay)
+    return coupling, margins, assess_sampled_passivity(own, baseline, T, delay)
 
 
 def measure_routes_at_rate(
@@ -150,24 +164,37 @@ def design_sampled(spec: Spec, plant: GeneralizedPlant) -> Design:
     delay, environment = spec.implementation.computation_delay, environment_class(spec.environment)
     coupling = assess_rate_coupling(spec, result.controller, result.sample_time, delay, environment)
     margins = assess_sampled_margins(spec, result.controller, result.sample_time, delay)
+    passivity = assess_sampled_passivity(spec, result.controller, result.sample_time, delay)
     noise = assess_deployed_encoder_noise(spec, result, None)
     checks = check_requirements(spec, result.controller, result.norm, evaluation, None, coupling,
-                                margins, encoder_noise=noise)  # fmt: skip
+                                margins, encoder_noise=noise, rate_passivity=passivity)  # fmt: skip
     responses = assess_sampled_responses(evaluation, result)
     continuous = synthesize(plant, spec.synthesis)
     routes = measure_routes_at_rate(
         spec, continuous.controller, continuous.norm, measure_route(evaluation, result.norm)
     )
-    base_coupling, base_margins = assess_baseline_at_rate(spec)
+    base_coupling, base_margins, base_passivity = assess_baseline_at_rate(spec)
     saturation = assess_sampled_saturation(spec, result.controller, delay, evaluation)
     box = (assess_uncertainty(spec, result.controller, spec.uncertainty, delay)
            if spec.uncertainty is not None else None)  # fmt: skip
     return Design(
-        spec, sampled, result, evaluation, checks, responses, None, noise, routes,
-        rate_coupling=coupling, baseline_rate_coupling=base_coupling,
-        rate_margins=margins, baseline_rate_margins=base_margins, rate_saturation=saturation,
+        spec=spec,
+        plant=sampled,
+        synthesis=result,
+        evaluation=evaluation,
+        checks=checks,
+        responses=responses,
+        encoder_noise=noise,
+        routes=routes,
+        rate_coupling=coupling,
+        baseline_rate_coupling=base_coupling,
+        rate_margins=margins,
+        baseline_rate_margins=base_margins,
+        rate_passivity=passivity,
+        baseline_rate_passivity=base_passivity,
+        rate_saturation=saturation,
         rate_uncertainty=box,
-    )  # fmt: skip
+    )
 
 
 def synthesize_at(

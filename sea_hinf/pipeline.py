@@ -34,6 +34,7 @@ from sea_hinf.at_rate import (
     assess_baseline_at_rate,
     assess_deployed_coupling,
     assess_deployed_margins,
+    assess_deployed_passivity,
     assess_member_couplings,
     build_baseline_controller,
     check_safe_at_rate,
@@ -112,18 +113,34 @@ def design(spec: Spec, analyze: bool = True) -> Design:
     if coupling is not None:
         check_safe_at_rate(spec, coupling)
     margins = assess_deployed_margins(spec, analysis)
+    passivity = assess_deployed_passivity(spec, analysis)
     routes = measure_routes_at_rate(spec, controller, norm)  # the loop that runs, with delay
     noise = assess_deployed_encoder_noise(spec, result, analysis.sampling if analysis else None)
     checks = check_requirements(spec, controller, norm, evaluation, analysis, coupling, margins,
-                                dict(routes).get("discretized"), noise)  # fmt: skip
+                                dict(routes).get("discretized"), noise, passivity)  # fmt: skip
     weighted = replace(result, closed_loop=plant.close(controller)) if passive else result
     responses = assess_responses(evaluation, weighted)  # (reads only the weighted loop)
-    base_coupling, base_margins = assess_baseline_at_rate(spec) if coupling else (None, None)
+    base_coupling, base_margins, base_passivity = (
+        assess_baseline_at_rate(spec) if coupling else (None, None, None))  # fmt: skip
     return Design(
-        spec, plant, result, evaluation, checks, responses, analysis, noise, routes,
-        passive, unconstrained if passive else None, coupling, base_coupling, margins,
-        base_margins,
-    )  # fmt: skip
+        spec=spec,
+        plant=plant,
+        synthesis=result,
+        evaluation=evaluation,
+        checks=checks,
+        responses=responses,
+        analysis=analysis,
+        encoder_noise=noise,
+        routes=routes,
+        passive=passive,
+        unconstrained=unconstrained if passive else None,
+        rate_coupling=coupling,
+        baseline_rate_coupling=base_coupling,
+        rate_margins=margins,
+        baseline_rate_margins=base_margins,
+        rate_passivity=passivity,
+        baseline_rate_passivity=base_passivity,
+    )
 
 
 PASSIVE_MODES = {True: "passive", "environment": "coupled"}

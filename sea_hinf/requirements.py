@@ -20,6 +20,7 @@ from sea_hinf.analysis.rate_coupling import RateCoupling
 from sea_hinf.analysis.rate_sweep import RoutePoint
 from sea_hinf.analysis.safety import environment_class
 from sea_hinf.analysis.sampled_loop import EncoderNoise
+from sea_hinf.analysis.sampled_passivity import SampledPassivity
 from sea_hinf.errors import SpecIssue
 from sea_hinf.loop import Evaluation
 from sea_hinf.lti import Lti
@@ -136,6 +137,7 @@ def check_requirements(
     rate_margins: Margins | None = None,
     running: RoutePoint | None = None,
     encoder_noise: EncoderNoise | None = None,
+    rate_passivity: SampledPassivity | None = None,
 ) -> tuple[Check, ...]:
     """Return one :class:`Check` per requirement the spec sets, in the spec's field order.
 
@@ -154,7 +156,8 @@ def check_requirements(
     loop that runs) ``max_tracking_error`` and ``max_peak_force`` are held on the worse of
     the two loops (a 99.85 N continuous peak passed a 100 N limit while the loop that runs
     peaked at 107 N). ``max_force_noise_rms`` is held on ``encoder_noise``, the loop that
-    runs with the spec's encoders (a missing figure misses it).
+    runs with the spec's encoders (a missing figure misses it). With ``rate_passivity``,
+    ``passive`` is held on the admittance of the loop that runs as well.
     """
     req = spec.requirements
     metrics = evaluation.metrics
@@ -171,18 +174,7 @@ def check_requirements(
         if limit is not None:
             checks.append(_held_as_it_runs(spec, name, measured, limit, unit, running))
     if req.passive:
-        result = (  # design() has already tested it unless analyses were skipped
-            analysis.safety.passivity if analysis is not None else assess_passivity(evaluation.loop)
-        )
-        detail = (
-            f"min Re Y(jw) = {result.min_real:.3g} (m/s)/N at {result.at_frequency:.4g} rad/s"
-            if result.stable
-            else "the admittance F_ext -> link velocity is unstable"
-        )
-        checks.append(
-            Check("passive", result.passive, True, "", result.passive, True, detail,
-                  CheckKind.PROPERTY)
-        )  # fmt: skip
+        checks.append(_passive_check(spec, evaluation, analysis, rate_passivity))
     if req.coupled_stable and rate_coupling is not None:  # the loop that runs: at its rate
         worst = rate_coupling.worst
         detail = (
@@ -253,6 +245,35 @@ def check_requirements(
         radius = sampled.spectral_radius
         checks.append(Check("min_sample_rate", radius, 1.0, "1", sampled.stable, True, detail))
     return tuple(checks)
+
+
+def _passive_check(
+    spec: Spec,
+    evaluation: Evaluation,
+    analysis: Assessment | None,
+    at_rate: SampledPassivity | None,
+) -> Check:
+    """``passive``: the continuous loop's admittance (unless only the sampled loop exists)
+    and, with a control rate, the admittance of the loop that runs; both must be passive."""
+    passed, details = True, []
+    if analysis is not None or at_rate is None:  # design() has tested it unless skipped
+        result = analysis.safety.passivity if analysis is not None else assess_passivity(
+            evaluation.loop)  # fmt: skip
+        passed = result.passive
+        details.append(
+            f"min Re Y(jw) = {result.min_real:.3g} (m/s)/N at {result.at_frequency:.4g} rad/s"
+            if result.stable
+            else "the admittance F_ext -> link velocity is unstable"
+        )
+    if at_rate is not None:
+        passed = passed and at_rate.passive
+        where = (f"min eig He G = {at_rate.min_real:.3g} (m/s)/N, worst force at "
+                 f"{at_rate.at_frequency:.4g} rad/s" if at_rate.stable
+                 else "the loop is unstable")  # fmt: skip
+        details.append(f"the loop that runs, at {loop_rate(at_rate.rate_hz)} with "
+                       f"{at_rate.delay} sample(s) of delay: {where}")  # fmt: skip
+    return Check("passive", passed, True, "", passed, True, "; ".join(details),
+                 CheckKind.PROPERTY)  # fmt: skip
 
 
 def missed_requirements(checks: tuple[Check, ...]) -> list[Check]:

@@ -18,6 +18,7 @@ from sea_hinf.analysis.rate_sweep import RoutePoint
 from sea_hinf.analysis.responses import FrequencyResponses
 from sea_hinf.analysis.safety import LoopSafety
 from sea_hinf.analysis.sampled_loop import EncoderNoise
+from sea_hinf.analysis.sampled_passivity import SampledPassivity
 from sea_hinf.analysis.saturation import SaturationResult
 from sea_hinf.analysis.uncertainty import UncertaintyResult
 from sea_hinf.baseline import BaselineGains
@@ -75,6 +76,9 @@ class Design:
     rate_margins, baseline_rate_margins
         The same loops' gain, phase and delay margins at the rate
         (:mod:`sea_hinf.analysis.sampled_margins`).
+    rate_passivity, baseline_rate_passivity
+        The same loops' admittance F_ext -> link velocity, passive or not as it runs: held
+        force, sampler and delay (:mod:`sea_hinf.analysis.sampled_passivity`).
     rate_saturation, rate_uncertainty
         A sampled design's force step with the applied force clipped at ``max_force``, in
         the loop that runs (:func:`sea_hinf.analysis.sampled_loop.assess_sampled_saturation`),
@@ -97,6 +101,8 @@ class Design:
     baseline_rate_coupling: RateCoupling | None = None
     rate_margins: Margins | None = None
     baseline_rate_margins: Margins | None = None
+    rate_passivity: SampledPassivity | None = None
+    baseline_rate_passivity: SampledPassivity | None = None
     rate_saturation: SaturationResult | None = None
     rate_uncertainty: UncertaintyResult | None = None
 

@@ -39,7 +39,7 @@ from sea_hinf.targets import Target
 from sea_hinf.tune_spec import Tune
 from sea_hinf.weights import Weights
 
-SAMPLED_UNSUPPORTED = ("passive", "min_sample_rate")
+SAMPLED_UNSUPPORTED = ("min_sample_rate",)
 """Requirements whose checks assume a continuous controller (not yet for design: sampled)."""
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$(?!\n)")
 """A spec name, which names its output folder; the JSON Schema carries the same pattern.

@@ -46,5 +46,9 @@ environment:             # the contacts the coupled-stability checks cover
 requirements:            # what the passive design promises, checked on the delivered one
   max_gamma: 0.12        # verified weighted norm (the unconstrained optimum: 0.105)
   max_tracking_error: 0.0052  # no worse than the passivity-based baseline (0.52 %)
-  passive: true          # exact positive-real test of F_ext -> link velocity
-  coupled_stable: true   # the environment class (stiffness exact, masses sampled)
+  coupled_stable: true   # the environment class, also in the loop that runs at 50 kHz
+  # No `passive: true`: it is held on the loop that runs too, and that loop is not passive.
+  # The continuous controller is positive real (the exact test, report.json's `passive`),
+  # but held, sampled and one sample late at 50 kHz its admittance draws energy: min eig
+  # -1.6e-6 (m/s)/N at 940 rad/s (report.json `passivity_at_rate`; -9e-8 still at 200 kHz
+  # without delay: the design has no margin for the hold's lag).

@@ -89,7 +89,10 @@ def test_report_prices_passivity(passive_out):
     assert price["unconstrained"]["weighted_norm"] <= price["passive"]["weighted_norm"]
     checks = {check["name"]: check for check in report["requirements"]["checks"]}
     assert checks["max_gamma"]["measured"] == price["passive"]["weighted_norm"]  # delivered
-    assert checks["passive"]["passed"] and checks["coupled_stable"]["passed"]
+    assert checks["coupled_stable"]["passed"] and "passive" not in checks
+    # positive real as a continuous controller; as it runs (50 kHz, one sample late), not
+    at_rate = report["passivity_at_rate"]["hinf"]
+    assert not at_rate["passive"] and at_rate["min_real"] == pytest.approx(-1.6e-6, rel=0.02)
     assert report["requirements"]["met"]
     assert price["unconstrained"]["weighted_norm"] == report["verification"]["norm"]
     assert "passive_timing" not in report  # report.json holds no timings

@@ -64,10 +64,6 @@ def test_sampled_design_writes_the_discrete_controller_it_verified(tmp_path):
 
 
 SAMPLED_REFUSALS = [
-    (
-        {"passive": True},
-        "implementation.design: sampled cannot yet be combined with requirements.passive",
-    ),
     ({"min_sample_rate": 1000}, "sampled cannot yet be combined with requirements.min_sample_rate"),
 ]
 

@@ -2,8 +2,9 @@
 
 ``report.json`` carries ``coupled_stability``: the delivered loop's verdict for the spec's
 environment class (``stable``, the class, the worst environment and its growth rate, the
-stiffest wall survived per environment mass) with the baseline's beside it, and
-``margins`` of both loops broken at the motor force.
+stiffest wall survived per environment mass) with the baseline's beside it,
+``margins`` of both loops broken at the motor force, and, with a control rate,
+``passivity_at_rate``: the admittance of the loop that runs, passive or not.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 from sea_hinf.analysis.coupled import CoupledStability
 from sea_hinf.analysis.margins import Margins
 from sea_hinf.analysis.rate_coupling import RateCoupling
+from sea_hinf.analysis.sampled_passivity import SampledPassivity
 from sea_hinf.outputs.documents import duration, frequency, number, rate, spectral_radius
 from sea_hinf.quantities import Units
 
@@ -266,3 +268,47 @@ def _wall(limit: float | None) -> str:
 
 def _finite(amount: float) -> float | None:
     return None if math.isinf(amount) or math.isnan(amount) else float(amount)
+
+
+def sampled_passivity_document(result: SampledPassivity) -> dict:
+    """Return the sampled admittance's passivity verdict as plain data."""
+    return {
+        "passive": result.passive,
+        "stable": result.stable,
+        "time_domain": "sampled",
+        "rate": result.rate_hz,
+        "computation_delay": result.delay,
+        "min_real": result.min_real if result.stable else None,
+        "worst_force_frequency": result.at_frequency if result.stable else None,
+        "negative_bands": [list(band) for band in result.negative_bands],
+        "sub_samples": result.sub_samples,
+        "method": result.method,
+        "units": {"min_real": "(m/s)/N", "frequency": "rad/s", "rate": "Hz"},
+    }
+
+
+def sampled_passivity_markdown(hinf: dict, baseline: dict | None, name: str) -> list[str]:
+    """Return the report.md lines of the passivity of the loop that runs."""
+    lines = [
+        f"### Passivity at the loop rate ({rate(hinf['rate'])}, {hinf['computation_delay']} "
+        "sample(s) of delay)",
+        "",
+        f"- {name}: {_passivity_verdict(hinf)}.",
+    ]
+    if baseline:
+        lines.append("- The passivity-based baseline [17], its static gains at the same rate "
+                     f"and delay: {_passivity_verdict(baseline)}.")  # fmt: skip
+    return [*lines, "", f"Method: {hinf['method']}.", ""]
+
+
+def _passivity_verdict(doc: dict) -> str:
+    if not doc["stable"]:
+        return "**not passive**: the loop is unstable"
+    resolution = f"resolved at T/{doc['sub_samples']}"
+    if doc["passive"]:
+        return f"**passive** (no force history {resolution} draws energy)"
+    return (
+        f"**not passive**: a force history {resolution} draws energy, min eig He G = "
+        f"{number(doc['min_real'], 3)} (m/s)/N (the sampled min Re Y), strongest at "
+        f"{frequency(doc['worst_force_frequency'])}"
+    )

@@ -27,6 +27,8 @@ from sea_hinf.outputs.coupled_report import (
     rate_coupling_document,
     rate_coupling_markdown,
     sampled_margins_document,
+    sampled_passivity_document,
+    sampled_passivity_markdown,
 )
 from sea_hinf.outputs.documents import (
     as_text,
@@ -166,6 +168,14 @@ def build_report(design: Design, plots: bool = True) -> dict:
             "checks": [check.as_dict() for check in design.checks],
         },
         **_coupled_documents(design),
+        "passivity_at_rate": {
+            "hinf": sampled_passivity_document(design.rate_passivity),
+            "baseline": sampled_passivity_document(design.baseline_rate_passivity)
+            if design.baseline_rate_passivity is not None
+            else None,
+        }
+        if design.rate_passivity is not None
+        else None,
         "saturation_at_rate": {
             **saturation_document(design.rate_saturation, spec.units),
             "rate_hz": 1.0 / syn.sample_time,
@@ -379,6 +389,7 @@ def _safety_lines(report: dict, units: Units) -> list[str]:
         lines += rate_coupling_markdown(coupled, units, name)
         if margins:
             lines += margins_markdown(margins["hinf"], margins["baseline"], name, at_rate=True)
+        lines += _passivity_at_rate(report, name)
         if "coupled.png" in report["plots"]:
             lines += [f"![{PLOTS['coupled.png']}](coupled.png)", ""]
         return lines
@@ -390,9 +401,15 @@ def _safety_lines(report: dict, units: Units) -> list[str]:
         timed = margins["at_rate"]
         lines += margins_markdown(timed["hinf"], timed["baseline"], f"{name}, discretized",
                                   at_rate=True)  # fmt: skip
+    lines += _passivity_at_rate(report, f"{name}, discretized")
     if "coupled.png" in report["plots"]:
         lines += [f"![{PLOTS['coupled.png']}](coupled.png)", ""]
     return lines
+
+
+def _passivity_at_rate(report: dict, name: str) -> list[str]:
+    doc = report.get("passivity_at_rate")
+    return sampled_passivity_markdown(doc["hinf"], doc["baseline"], name) if doc else []
 
 
 def _analysis_lines(report: dict, units: Units) -> list[str]:

@@ -50,8 +50,8 @@ def discrete_controller(design: Design) -> dict:
         "spectral_radius": syn.controller.spectral_radius(),
         "encoder_noise": encoder_noise(design),
         "files": [HEADER_FILE] if design.spec.implementation.c_header else [],
-        "not_analyzed": "passivity and reduction assume a continuous controller: not run "
-        "for design: sampled (coupled stability, the margins, saturation and the spec's "
+        "not_analyzed": "reduction assumes a continuous controller: not run for design: "
+        "sampled (coupled stability, the margins, passivity, saturation and the spec's "
         "uncertainty are analyzed at the rate)",
     }
 
