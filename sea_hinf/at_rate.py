@@ -17,9 +17,10 @@ from sea_hinf.analysis.discretization import assess_sampling
 from sea_hinf.analysis.margins import Margins
 from sea_hinf.analysis.rate_coupling import RateCoupling, assess_rate_coupling
 from sea_hinf.analysis.rate_sweep import RoutePoint, assess_discretized, measure_route
+from sea_hinf.analysis.reduction import assess_reduction, check_reduction
 from sea_hinf.analysis.safety import environment_class
 from sea_hinf.analysis.sampled_loop import (
-    assess_deployed_encoder_noise,
+    assess_encoder_noise,
     assess_sampled_responses,
     assess_sampled_saturation,
     evaluate_sampled,
@@ -161,21 +162,29 @@ def design_sampled(spec: Spec, plant: GeneralizedPlant) -> Design:
             f"{evaluation.loop.spectral_radius():.6g})",
             "raise implementation.control_rate_hz or synthesis.sensor_noise",
         )
-    delay, environment = spec.implementation.computation_delay, environment_class(spec.environment)
-    coupling = assess_rate_coupling(spec, result.controller, result.sample_time, delay, environment)
-    margins = assess_sampled_margins(spec, result.controller, result.sample_time, delay)
-    passivity = assess_sampled_passivity(spec, result.controller, result.sample_time, delay)
-    noise = assess_deployed_encoder_noise(spec, result, None)
-    checks = check_requirements(spec, result.controller, result.norm, evaluation, None, coupling,
-                                margins, encoder_noise=noise, rate_passivity=passivity)  # fmt: skip
+    impl, environment = spec.implementation, environment_class(spec.environment)
+    delay, T = impl.computation_delay, result.sample_time
+    deployed, running, reduction = result.controller, evaluation, None
+    if impl.reduces:  # what runs is the reduced controller: every check below is on it
+        reduction = assess_reduction(spec, sampled, result.controller, impl.reduce_to,
+                                     impl.reduction_tolerance, delay)  # fmt: skip
+        check_reduction(reduction)
+        deployed = reduction.selected.controller
+        running = evaluate_sampled(spec, deployed, delay)
+    coupling = assess_rate_coupling(spec, deployed, T, delay, environment)
+    margins = assess_sampled_margins(spec, deployed, T, delay)
+    passivity = assess_sampled_passivity(spec, deployed, T, delay)
+    noise = assess_encoder_noise(spec, deployed, delay)
+    route = measure_route(evaluation, result.norm)
+    reduced_route = measure_route(running, reduction.selected.norm) if reduction else None
+    checks = check_requirements(spec, deployed, result.norm, evaluation, None, coupling, margins,
+                                reduced_route, noise, passivity)  # fmt: skip
     responses = assess_sampled_responses(evaluation, result)
     continuous = synthesize(plant, spec.synthesis)
-    routes = measure_routes_at_rate(
-        spec, continuous.controller, continuous.norm, measure_route(evaluation, result.norm)
-    )
+    routes = measure_routes_at_rate(spec, continuous.controller, continuous.norm, route)
     base_coupling, base_margins, base_passivity = assess_baseline_at_rate(spec)
-    saturation = assess_sampled_saturation(spec, result.controller, delay, evaluation)
-    box = (assess_uncertainty(spec, result.controller, spec.uncertainty, delay)
+    saturation = assess_sampled_saturation(spec, deployed, delay, running)
+    box = (assess_uncertainty(spec, deployed, spec.uncertainty, delay)
            if spec.uncertainty is not None else None)  # fmt: skip
     return Design(
         spec=spec,
@@ -194,6 +203,7 @@ def design_sampled(spec: Spec, plant: GeneralizedPlant) -> Design:
         baseline_rate_passivity=base_passivity,
         rate_saturation=saturation,
         rate_uncertainty=box,
+        rate_reduction=reduction,
     )
 
 

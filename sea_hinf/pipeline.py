@@ -115,7 +115,7 @@ def design(spec: Spec, analyze: bool = True) -> Design:
     margins = assess_deployed_margins(spec, analysis)
     passivity = assess_deployed_passivity(spec, analysis)
     routes = measure_routes_at_rate(spec, controller, norm)  # the loop that runs, with delay
-    noise = assess_deployed_encoder_noise(spec, result, analysis.sampling if analysis else None)
+    noise = assess_deployed_encoder_noise(spec, analysis.sampling if analysis else None)
     checks = check_requirements(spec, controller, norm, evaluation, analysis, coupling, margins,
                                 dict(routes).get("discretized"), noise, passivity)  # fmt: skip
     weighted = replace(result, closed_loop=plant.close(controller)) if passive else result

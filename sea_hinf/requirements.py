@@ -118,9 +118,10 @@ def _held_as_it_runs(
     suffix = "" if unit == "1" else f" {unit}"
     shown = "unstable" if at_rate is None else f"{at_rate:.4g}{suffix}"
     impl = spec.implementation
+    other = "the full-order design" if impl.design == "sampled" else "continuous"  # reduced
     detail = (
         f"the loop that runs, at {loop_rate(impl.control_rate_hz)} with "
-        f"{impl.computation_delay} sample(s) of delay: {shown}; continuous: {measured:.4g}{suffix}"
+        f"{impl.computation_delay} sample(s) of delay: {shown}; {other}: {measured:.4g}{suffix}"
     )
     worst = None if measured is None or at_rate is None else max(measured, at_rate)
     return Check(name, worst, limit, unit, worst is not None and worst <= limit, True, detail)
@@ -155,7 +156,8 @@ def check_requirements(
     ``running`` (the continuous design discretized at the spec's rate, with its delay: the
     loop that runs) ``max_tracking_error`` and ``max_peak_force`` are held on the worse of
     the two loops (a 99.85 N continuous peak passed a 100 N limit while the loop that runs
-    peaked at 107 N). ``max_force_noise_rms`` is held on ``encoder_noise``, the loop that
+    peaked at 107 N); for a reduced sampled design ``running`` is the reduced controller's
+    loop. ``max_force_noise_rms`` is held on ``encoder_noise``, the loop that
     runs with the spec's encoders (a missing figure misses it). With ``rate_passivity``,
     ``passive`` is held on the admittance of the loop that runs as well.
     """

@@ -15,6 +15,7 @@ from sea_hinf.analysis.assessment import Assessment
 from sea_hinf.analysis.margins import Margins
 from sea_hinf.analysis.rate_coupling import RateCoupling
 from sea_hinf.analysis.rate_sweep import RoutePoint
+from sea_hinf.analysis.reduction import ReductionResult
 from sea_hinf.analysis.responses import FrequencyResponses
 from sea_hinf.analysis.safety import LoopSafety
 from sea_hinf.analysis.sampled_loop import EncoderNoise
@@ -84,6 +85,10 @@ class Design:
         the loop that runs (:func:`sea_hinf.analysis.sampled_loop.assess_sampled_saturation`),
         and its loop over the spec's ``uncertainty`` box as it runs (None without one); a
         continuous design's are ``analysis.saturation`` and ``analysis.uncertainty``.
+    rate_reduction
+        A sampled design's requested reduction, done in discrete time and verified in the
+        loop that runs (:func:`sea_hinf.analysis.reduction.assess_reduction`); the selected
+        order is the controller that runs, and every ``rate_`` result is of it.
     """
 
     spec: Spec
@@ -105,6 +110,7 @@ class Design:
     baseline_rate_passivity: SampledPassivity | None = None
     rate_saturation: SaturationResult | None = None
     rate_uncertainty: UncertaintyResult | None = None
+    rate_reduction: ReductionResult | None = None
 
     @property
     def controller(self) -> Lti:

@@ -158,8 +158,6 @@ class Spec(StrictModel):
                    if getattr(self.requirements, name)]  # fmt: skip
         if self.synthesis.passive:
             refused.append("synthesis.passive")
-        if impl.reduces:
-            refused.append("implementation.reduce_to/reduction_tolerance")
         if impl.anti_windup:
             refused.append("implementation.anti_windup")
         if refused:

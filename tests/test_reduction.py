@@ -4,20 +4,29 @@ verdict on the loop the selected controller closes."""
 
 from __future__ import annotations
 
+import json
+from functools import cache
+
 import numpy as np
 import pytest
 from scipy import linalg
 
 from sea_hinf.analysis.reduction import (
     assess_reduction,
+    check_reduction,
     deployment_failure,
     hankel_singular_values,
     reduce_controller,
 )
+from sea_hinf.at_rate import synthesize_at
+from sea_hinf.errors import DeploymentError
 from sea_hinf.loop import close_physical_loop
 from sea_hinf.lti import Lti
+from sea_hinf.outputs.controller_files import read_controller
+from sea_hinf.pipeline import design, write_design
+from sea_hinf.sampled_plant import SampledLti, as_sampled, sample_sea, sampled_loop_matrices
 from sea_hinf.synthesis import hinf_norm
-from tests.conftest import paper_design
+from tests.conftest import paper_design, spec_with
 
 GUARD_SEEDS = range(8)
 """Seeds checked in make test (all but seed 3 broke the old full-Gramian route)."""
@@ -213,3 +222,78 @@ def test_unstable_part_is_kept_whole():
     assert np.max(np.linalg.norm(error, 2, axis=(1, 2))) <= 2 * np.sum(sigma[3:])
     with pytest.raises(ValueError, match="unstable poles"):
         reduce_controller(controller, 0)
+
+
+@cache
+def sampled_reduction(order: int | None = None, tolerance: float | None = None):
+    """The paper's k_des 3000 N/m design made at 1 kHz, one sample late, and its reduction."""
+    spec = spec_with(3000, implementation={"control_rate_hz": 1000, "computation_delay": 1})
+    plant, result, _ = synthesize_at(spec, 1000.0)
+    return spec, plant, result, assess_reduction(spec, plant, result.controller, order,
+                                                 tolerance, delay=1)  # fmt: skip
+
+
+def test_a_discrete_controllers_hankel_values_are_its_discrete_gramians():
+    """Discrete time: sqrt(eig(P Q)) of the Stein equations A P A^T - P + B B^T = 0 (and Q),
+    not the continuous Lyapunov ones; the reduced controller stays discrete."""
+    _, _, result, reduction = sampled_reduction(tolerance=1.05)
+    K = result.controller
+    P = linalg.solve_discrete_lyapunov(K.A, K.B @ K.B.T)
+    Q = linalg.solve_discrete_lyapunov(K.A.T, K.C.T @ K.C)
+    hsv = np.sort(np.sqrt(np.abs(np.linalg.eigvals(P @ Q))))[::-1]
+    found = np.array(reduction.hankel_singular_values)
+    # formed directly, the Gramians lose digits on the small values (80.3910 for 80.3923)
+    assert np.allclose(found[:7], hsv[:7], rtol=5e-5)
+    selected = reduction.selected.controller
+    assert isinstance(selected, SampledLti) and selected.sample_time == 1e-3
+
+
+@pytest.mark.parametrize("order", [4, 6])
+def test_a_sampled_reduction_is_verified_in_the_loop_that_runs(order):
+    """Each order's verdict, norm and step against the loop closed by hand: the sampled
+    SEA's spectral radius with the delay, the largest singular value of the sampled
+    generalized loop on 20,000 points of the unit circle, and the commanded force at the
+    samples (held between them, so its peak is the step's)."""
+    spec, plant, _, reduction = sampled_reduction(order=order)
+    row = reduction.selected
+    assert row.order == order and row.stable
+    A, B, C = sampled_loop_matrices(sample_sea(spec, row.controller.inputs, 1e-3, 1),
+                                    row.controller)  # fmt: skip
+    assert np.max(np.abs(np.linalg.eigvals(A))) < 1
+    loop = as_sampled(plant.close(row.controller), 1e-3)
+    omega = np.linspace(0, np.pi / 1e-3, 20_000)
+    grid = max(np.linalg.norm(g, 2) for g in loop.freqresp(omega))
+    assert grid <= row.norm * (1 + 1e-6) and grid >= 0.99 * row.norm
+    force, x = [], np.zeros(A.shape[0])
+    for _ in range(int(spec.simulation.duration / 1e-3)):
+        force.append(float(C[1] @ x))
+        x = A @ x + B[:, 0] * spec.simulation.step
+    assert row.metrics.peak_force == pytest.approx(max(map(abs, force)), rel=1e-9)
+
+
+def test_an_unstable_sampled_order_is_refused_with_the_stable_ones():
+    with pytest.raises(DeploymentError, match=r"order 3 destabilizes .*stable orders: 4, 5, 6"):
+        check_reduction(sampled_reduction(order=3)[3])
+
+
+def test_synth_runs_the_reduced_sampled_controller(tmp_path):
+    """design: sampled with reduction_tolerance (it was refused): every analysis at the rate
+    is of the controller that runs, written as reduced_controller.json and controller.h."""
+    from sea_hinf.analysis.rate_coupling import assess_rate_coupling
+    from sea_hinf.analysis.safety import environment_class
+
+    impl = {"control_rate_hz": 1000, "computation_delay": 1, "design": "sampled",
+            "reduce_to": 6, "c_header": True}  # fmt: skip
+    d = design(spec_with(3000, implementation=impl))
+    K = d.rate_reduction.selected.controller
+    assert K.order == 6 and d.synthesis.controller.order == 8
+    again = assess_rate_coupling(d.spec, K, 1e-3, 1, environment_class(d.spec.environment))
+    assert again.radius == d.rate_coupling.radius and again.unstable == d.rate_coupling.unstable
+    folder = write_design(d, tmp_path, plots=False)
+    written = read_controller(folder / "reduced_controller.json")
+    assert written.order == 6 and written.sample_time == 1e-3
+    assert "#define SEAHINF_N 6" in (folder / "controller.h").read_text()
+    report = json.loads((folder / "report.json").read_text())
+    assert report["reduction_at_rate"]["selected_order"] == 6
+    assert report["reduction_at_rate"]["orders"][-1]["required_loop_rate"] is None
+    assert "reduced_controller.json" in report["controller"]["files"]

@@ -25,8 +25,7 @@ from sea_hinf.analysis.discretization import (
     find_implementable_rate,
 )
 from sea_hinf.analysis.discretization import deployment_failure as sampling_failure
-from sea_hinf.analysis.reduction import ReductionResult, assess_reduction
-from sea_hinf.analysis.reduction import deployment_failure as reduction_failure
+from sea_hinf.analysis.reduction import ReductionResult, assess_reduction, check_reduction
 from sea_hinf.analysis.safety import LoopSafety, assess_safety
 from sea_hinf.analysis.saturation import SaturationResult, assess_saturation
 from sea_hinf.analysis.sweep import DEFAULT_MAX_ERROR
@@ -191,13 +190,7 @@ def check_deployable(assessment: Assessment, spec: Spec) -> None:
     """
     impl = spec.implementation
     if assessment.reduction is not None:
-        reason = reduction_failure(assessment.reduction)
-        if reason:
-            raise DeploymentError(
-                reason,
-                "pick a stable order with implementation.reduce_to, or use "
-                "implementation.reduction_tolerance (it only selects stable orders)",
-            )
+        check_reduction(assessment.reduction)
     if assessment.sampling is not None:
         reason = sampling_failure(assessment.sampling)
         if reason:

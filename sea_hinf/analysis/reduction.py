@@ -17,19 +17,29 @@ wildly different scales (theta in metres beside gains of 1e7 N/m). Every reduced
 is then checked where it matters, in closed loop: stability of the generalized loop and of
 the physical loop (SEA and controller alone), the verified H-infinity norm of the
 generalized loop, and the step tracking.
+
+A discrete controller (``design: sampled``) is reduced the same way in discrete time
+(AB09MD with ``DICO = 'D'``: the stable part is inside the unit circle) and each order is
+verified in the loop that runs: the sampled generalized plant's norm on the unit circle,
+and the continuous SEA with hold, sampler and computation delay (spectral radius, the step
+between the samples).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import slycot
 
+from sea_hinf.analysis.sampled_loop import evaluate_sampled
 from sea_hinf.analysis.timing import fastest_pole
+from sea_hinf.errors import DeploymentError
 from sea_hinf.loop import close_physical_loop, evaluate_controller
 from sea_hinf.lti import Lti
 from sea_hinf.plant import GeneralizedPlant
+from sea_hinf.sampled_plant import SampledLti, as_sampled
 from sea_hinf.simulate import StepMetrics
 from sea_hinf.spec import Spec
 from sea_hinf.synthesis import hinf_norm
@@ -38,6 +48,13 @@ METHOD = (
     "square-root balanced truncation of the controller's stable part (SLICOT AB09MD, "
     "unstable part kept), each reduced controller verified in closed loop (generalized and "
     "physical loop stability, AB13DD norm, step simulation)"
+)
+SAMPLED_METHOD = (
+    "square-root balanced truncation in discrete time of the controller's part inside the "
+    "unit circle (SLICOT AB09MD, DICO = 'D', the rest kept), each reduced controller "
+    "verified in the loop that runs (sampled generalized loop's spectral radius and AB13DD "
+    "norm on the unit circle, the SEA with hold, sampler and computation delay, the step "
+    "between the samples)"
 )
 
 
@@ -62,14 +79,16 @@ class ReducedOrder:
         Norm of the channel F_ext -> z alone (None when unstable): where a reduction
         costs little here, its cost is in the sensor-noise channels.
     fastest_pole
-        Largest pole magnitude of ``K_r``, rad/s: sets the loop rate it needs.
+        Largest pole magnitude of ``K_r``, rad/s: sets the loop rate it needs (of a discrete
+        controller, ``|log z| / T``, the continuous pole it stands for).
     error_bound
         ``2 * sum`` of the discarded Hankel singular values: bound on ``||K - K_r||_inf``.
     metrics
         Step metrics of the physical loop with ``K_r`` (None when unstable).
     growth_rate
-        Largest real part of the closed-loop poles, 1/s (of both loops): at or above 0
-        the loop is unstable, and this is how fast it diverges.
+        Largest real part of the closed-loop poles, 1/s (of both loops; discrete: the log of
+        the spectral radius over the sample time): at or above 0 the loop is unstable, and
+        this is how fast it diverges.
     """
 
     order: int
@@ -164,6 +183,7 @@ def assess_reduction(
     controller: Lti,
     order: int | None = None,
     tolerance: float | None = None,
+    delay: int = 0,
 ) -> ReductionResult:
     """Reduce ``controller`` to every reachable order and verify each in closed loop.
 
@@ -180,13 +200,17 @@ def assess_reduction(
     tolerance
         Or select the smallest stable order whose norm is at most ``tolerance`` times the
         full-order norm (e.g. 1.05 for 5 %).
+    delay
+        Samples of computation delay of a discrete controller's loop (``plant`` is then the
+        sampled generalized plant, :func:`sea_hinf.sampled_plant.build_sampled_plant`).
     """
     minimal, sigma = _balance_truncate(controller, None)
     unstable = controller.order - len(sigma)
-    full_norm = _closed_loop_norms(plant, controller)[0]
+    full_norm = _closed_loop_norms(_generalized(plant, controller))[0]
     orders = sorted({*range(max(unstable, 1), minimal.order + 1), controller.order})
     rows = [
-        _assess_order(spec, plant, controller, r, sigma[r - unstable :], full_norm) for r in orders
+        _assess_order(spec, plant, controller, r, sigma[r - unstable :], full_norm, delay)
+        for r in orders
     ]
     if order is not None:
         if order < rows[0].order:
@@ -204,8 +228,19 @@ def assess_reduction(
         orders=tuple(rows),
         selected=selected,
         tolerance=tolerance if order is None else None,
-        method=METHOD,
+        method=SAMPLED_METHOD if isinstance(controller, SampledLti) else METHOD,
     )
+
+
+def check_reduction(result: ReductionResult) -> None:
+    """Raise :class:`DeploymentError` when the selected (deployed) order fails its loop."""
+    reason = deployment_failure(result)
+    if reason:
+        raise DeploymentError(
+            reason,
+            "pick a stable order with implementation.reduce_to, or use "
+            "implementation.reduction_tolerance (it only selects stable orders)",
+        )
 
 
 def deployment_failure(result: ReductionResult) -> str | None:
@@ -228,12 +263,14 @@ def _assess_order(
     order: int,
     discarded: np.ndarray,
     full_norm: float | None,
+    delay: int,
 ) -> ReducedOrder:
     reduced = reduce_controller(controller, order)
-    loops = (plant.close(reduced), close_physical_loop(spec, reduced))
-    growth = max(float(np.max(loop.poles().real)) for loop in loops)
+    generalized, (physical, step) = _generalized(plant, reduced), _physical(spec, reduced, delay)
+    loops = (generalized, physical)
+    growth = max(_growth_rate(loop) for loop in loops)
     stable = all(loop.is_stable() for loop in loops)
-    norm, noise_free = _closed_loop_norms(plant, reduced) if stable else (None, None)
+    norm, noise_free = _closed_loop_norms(generalized) if stable else (None, None)
     return ReducedOrder(
         order=order,
         controller=reduced,
@@ -241,11 +278,42 @@ def _assess_order(
         norm=norm,
         norm_ratio=None if norm is None or full_norm is None else norm / full_norm,
         noise_free_norm=noise_free,
-        fastest_pole=fastest_pole(reduced.poles()),
+        fastest_pole=fastest_pole(_continuous_poles(reduced)),
         error_bound=float(2 * np.sum(discarded)),
-        metrics=evaluate_controller(spec, reduced).metrics if stable else None,
+        metrics=step() if stable else None,
         growth_rate=growth,
     )
+
+
+def _generalized(plant: GeneralizedPlant, controller: Lti) -> Lti:
+    """The generalized loop, discrete when the controller is (the plant is then sampled)."""
+    loop = plant.close(controller)
+    return as_sampled(loop, controller.sample_time) if isinstance(controller, SampledLti) else loop
+
+
+def _physical(spec: Spec, controller: Lti, delay: int) -> tuple[Lti, Callable[[], StepMetrics]]:
+    """The SEA with the controller, and its step on demand (sampled, with the delay, when
+    the controller is discrete: that loop and its step come together)."""
+    if isinstance(controller, SampledLti):
+        evaluation = evaluate_sampled(spec, controller, delay)
+        return evaluation.loop, lambda: evaluation.metrics
+    return close_physical_loop(spec, controller), lambda: evaluate_controller(
+        spec, controller).metrics  # fmt: skip
+
+
+def _growth_rate(loop: Lti) -> float:
+    """Largest real part of the loop's poles, 1/s (discrete: log spectral radius / T)."""
+    if isinstance(loop, SampledLti):
+        return float(np.log(max(loop.spectral_radius(), 1e-300)) / loop.sample_time)
+    return float(np.max(loop.poles().real))
+
+
+def _continuous_poles(controller: Lti) -> np.ndarray:
+    """The controller's poles, rad/s (a discrete controller's as ``log z / T``)."""
+    poles = controller.poles()
+    if isinstance(controller, SampledLti) and len(poles):
+        return np.log(poles.astype(complex) + 1e-300) / controller.sample_time
+    return poles
 
 
 def _balance_truncate(controller: Lti, order: int | None) -> tuple[Lti, np.ndarray]:
@@ -257,8 +325,9 @@ def _balance_truncate(controller: Lti, order: int | None) -> tuple[Lti, np.ndarr
     n, m, p = controller.order, controller.B.shape[1], controller.C.shape[0]
     if n == 0:
         return controller, np.array([])
+    discrete = isinstance(controller, SampledLti)
     nr, Ar, Br, Cr, ns, hsv = slycot.ab09md(
-        "C",
+        "D" if discrete else "C",
         "B",
         "S",
         n,
@@ -267,19 +336,17 @@ def _balance_truncate(controller: Lti, order: int | None) -> tuple[Lti, np.ndarr
         controller.A.copy(),
         controller.B.copy(),
         controller.C.copy(),
-        alpha=0.0,
+        alpha=1.0 if discrete else 0.0,  # the stability boundary: the unit circle, the axis
         nr=order,
     )
     states = tuple(f"xk{i}" for i in range(nr))
     reduced = Lti(Ar, Br, Cr, controller.D.copy(), controller.inputs, controller.outputs, states)
-    return reduced, hsv[:ns]
+    return (as_sampled(reduced, controller.sample_time) if discrete else reduced), hsv[:ns]
 
 
-def _closed_loop_norms(
-    plant: GeneralizedPlant, controller: Lti
-) -> tuple[float | None, float | None]:
+def _closed_loop_norms(loop: Lti) -> tuple[float | None, float | None]:
     """Return the verified norms (all inputs, F_ext only), None for an unstable loop."""
-    loop = plant.close(controller)
     if not loop.is_stable():
         return None, None
-    return hinf_norm(loop), hinf_norm(loop.select(inputs=[loop.inputs[0]]))
+    T = loop.sample_time if isinstance(loop, SampledLti) else None
+    return hinf_norm(loop, T), hinf_norm(loop.select(inputs=[loop.inputs[0]]), T)

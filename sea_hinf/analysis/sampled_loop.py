@@ -213,19 +213,16 @@ def assess_encoder_noise(spec: Spec, controller: SampledLti, delay: int) -> Enco
 
 
 def assess_deployed_encoder_noise(
-    spec: Spec, synthesis: SynthesisResult, sampling: SamplingResult | None
+    spec: Spec, sampling: SamplingResult | None
 ) -> EncoderNoise | None:
-    """Return the encoders' force noise on the controller that will run, if there is one.
+    """Return the encoders' force noise on the continuous design as it will run.
 
-    A sampled design's own controller (with its computation delay), else the continuous
-    design discretized at ``implementation.control_rate_hz`` when that loop is stable (with
-    the same computation delay); None without encoders or a discrete controller.
+    The design discretized at ``implementation.control_rate_hz`` when that loop is stable
+    (with its computation delay); None without encoders or a stable discrete loop. A
+    sampled design's own controller goes to :func:`assess_encoder_noise` directly.
     """
-    if synthesis.sample_time is not None:
-        controller, delay = synthesis.controller, synthesis.computation_delay
-    elif sampling is not None and sampling.stable:
-        discrete = sampling.controller
-        controller, delay = as_sampled(discrete.as_lti(), discrete.sample_time), sampling.delay
-    else:
+    if sampling is None or not sampling.stable:
         return None
-    return assess_encoder_noise(spec, controller, delay)
+    discrete = sampling.controller
+    controller = as_sampled(discrete.as_lti(), discrete.sample_time)
+    return assess_encoder_noise(spec, controller, sampling.delay)

@@ -20,6 +20,7 @@ from sea_hinf.outputs.c_header import write_c_header
 from sea_hinf.outputs.controller_files import controller_document
 from sea_hinf.outputs.documents import frequency, number, rate
 from sea_hinf.outputs.passive_report import delivered_name, delivered_role
+from sea_hinf.outputs.sampled_report import reduced
 from sea_hinf.results import Design
 
 
@@ -29,12 +30,8 @@ def write_analysis_files(design: Design, folder: Path) -> list[Path]:
     The files are those :func:`~sea_hinf.outputs.analysis_report.analysis_files` lists.
     """
     analysis, spec = design.analysis, design.spec
-    if analysis is None:  # a sampled design: its own controller is the one that runs
-        if not spec.implementation.c_header:
-            return []
-        K, sample_time = design.synthesis.controller, design.synthesis.sample_time
-        discrete = DiscreteController(K.A, K.B, K.C, K.D, K.inputs, sample_time, "designed sampled")
-        return [write_c_header(discrete, spec, folder / HEADER_FILE, delivered_name(design))]
+    if analysis is None:  # a sampled design: its own controller (or its reduction) runs
+        return _write_sampled_files(design, folder)
     written = []
     names = analysis_files(analysis, spec.implementation.c_header)
     if REDUCED_FILE in names:
@@ -51,6 +48,20 @@ def write_analysis_files(design: Design, folder: Path) -> list[Path]:
         discrete = aw.discrete if aw is not None else analysis.sampling.controller
         path = folder / HEADER_FILE
         written.append(write_c_header(discrete, spec, path, delivered_name(design)))
+    return written
+
+
+def _write_sampled_files(design: Design, folder: Path) -> list[Path]:
+    """A sampled design's reduced controller (when reduced) and the header of what runs."""
+    spec, written = design.spec, []
+    K, sample_time = design.synthesis.controller, design.synthesis.sample_time
+    if reduced(design):
+        K = design.rate_reduction.selected.controller
+        document = controller_document(K, spec)  # discrete: written with its sample time
+        written.append(_write_json(document, folder / REDUCED_FILE))
+    if spec.implementation.c_header:
+        discrete = DiscreteController(K.A, K.B, K.C, K.D, K.inputs, sample_time, "designed sampled")
+        written.append(write_c_header(discrete, spec, folder / HEADER_FILE, delivered_name(design)))
     return written
 
 

@@ -25,6 +25,7 @@ from sea_hinf.outputs.documents import (
     value,
 )
 from sea_hinf.quantities import Quantity, Units
+from sea_hinf.sampled_plant import SampledLti
 
 ANALYSIS_PLOTS = {
     "passivity.png": "Re Y(jw) of the admittance F_ext -> link velocity (>= 0: passive)",
@@ -67,7 +68,7 @@ def analysis_document(
         "anti_windup": saturation_document(analysis.anti_windup.saturation, units)
         if analysis.anti_windup is not None
         else None,
-        "reduction": _reduction(analysis.reduction, units) if analysis.reduction else None,
+        "reduction": reduction_document(analysis.reduction, units) if analysis.reduction else None,
         "sampling": _sampling(analysis.sampling, units) if analysis.sampling else None,
         "uncertainty": uncertainty_document(analysis.uncertainty, units)
         if analysis.uncertainty
@@ -118,7 +119,9 @@ def saturation_document(result: SaturationResult, units: Units) -> dict:
     }
 
 
-def _reduction(result: ReductionResult, units: Units) -> dict:
+def reduction_document(result: ReductionResult, units: Units) -> dict:
+    """Return every order tried, the selected one and how, as plain data."""
+    discrete = isinstance(result.selected.controller, SampledLti)  # runs at its own rate
     return {
         "method": result.method,
         "hankel_singular_values": list(result.hankel_singular_values),
@@ -134,7 +137,9 @@ def _reduction(result: ReductionResult, units: Units) -> dict:
                 "noise_free_norm": row.noise_free_norm,
                 "error_bound": row.error_bound,
                 "fastest_pole": row.fastest_pole,
-                "required_loop_rate": required_loop_rate(row.controller.poles()),
+                "required_loop_rate": None
+                if discrete
+                else required_loop_rate(row.controller.poles()),
                 "max_tracking_error": row.metrics.max_tracking_error if row.metrics else None,
                 "peak_force": row.metrics.peak_force if row.metrics else None,
             }
@@ -217,7 +222,7 @@ def analysis_markdown(doc: dict, units: Units, name: str) -> list[str]:
     lines += _passivity_lines(doc["passivity"], units, name)
     lines += saturation_lines(doc["saturation"], units, doc.get("anti_windup"))
     if doc["reduction"]:
-        lines += _reduction_lines(doc["reduction"], units)
+        lines += reduction_lines(doc["reduction"], units)
     if doc["sampling"]:
         lines += _sampling_lines(doc["sampling"], units)
     if doc["uncertainty"]:
@@ -308,7 +313,9 @@ def _rows(columns: tuple[str, ...], metrics: list[dict], word: str, force: Quant
     ]
 
 
-def _reduction_lines(doc: dict, units: Units) -> list[str]:
+def reduction_lines(doc: dict, units: Units) -> list[str]:
+    """Return the report.md table of every order (a discrete controller's needs no rate)."""
+    rated = doc["orders"][-1]["required_loop_rate"] is not None
     lines = [
         "### Order reduction",
         "",
@@ -321,19 +328,19 @@ def _reduction_lines(doc: dict, units: Units) -> list[str]:
         + f". {doc['method']}; unstable poles kept: {doc['unstable_poles_kept']}.",
         "",
         f"| order | stable | norm | / full | F_ext -> z norm | max tracking error | "
-        f"peak {units.force_word} | loop rate needed |",
-        "|---|---|---|---|---|---|---|---|",
+        f"peak {units.force_word} |" + (" loop rate needed |" if rated else ""),
+        "|---|---|---|---|---|---|---|" + ("---|" if rated else ""),
     ]
     for row in doc["orders"]:
         if row["stable"]:
             lines.append(
                 f"| {row['order']} | yes | {gain(row['norm'])} | {number(row['norm_ratio'])} | "
                 f"{gain(row['noise_free_norm'])} | {percent(row['max_tracking_error'])} | "
-                f"{value(row['peak_force'], units.force)} | "
-                f"{rate(row['required_loop_rate'])} |"
+                f"{value(row['peak_force'], units.force)} |"
+                + (f" {rate(row['required_loop_rate'])} |" if rated else "")
             )
         else:
-            lines.append(f"| {row['order']} | NO | - | - | - | - | - | - |")
+            lines.append(f"| {row['order']} | NO | - | - | - | - | - |" + (" - |" if rated else ""))
     return [*lines, ""]
 
 

@@ -14,10 +14,6 @@ from sea_hinf.analysis.timing import SAMPLES_PER_MODE, fastest_pole, required_lo
 from sea_hinf.outputs.analysis_report import (
     analysis_document,
     analysis_markdown,
-    saturation_document,
-    saturation_lines,
-    uncertainty_document,
-    uncertainty_lines,
 )
 from sea_hinf.outputs.coupled_report import (
     coupled_document,
@@ -27,8 +23,6 @@ from sea_hinf.outputs.coupled_report import (
     rate_coupling_document,
     rate_coupling_markdown,
     sampled_margins_document,
-    sampled_passivity_document,
-    sampled_passivity_markdown,
 )
 from sea_hinf.outputs.documents import (
     as_text,
@@ -38,7 +32,6 @@ from sea_hinf.outputs.documents import (
     number,
     percent,
     poles_document,
-    rate,
     value,
 )
 from sea_hinf.outputs.passive_report import (
@@ -47,6 +40,11 @@ from sea_hinf.outputs.passive_report import (
     passive_document,
     passive_markdown,
     passive_timing,
+)
+from sea_hinf.outputs.rate_report import (
+    passivity_at_rate_lines,
+    rate_analysis_lines,
+    rate_documents,
 )
 from sea_hinf.outputs.sampled_report import (
     discrete_controller,
@@ -168,24 +166,7 @@ def build_report(design: Design, plots: bool = True) -> dict:
             "checks": [check.as_dict() for check in design.checks],
         },
         **_coupled_documents(design),
-        "passivity_at_rate": {
-            "hinf": sampled_passivity_document(design.rate_passivity),
-            "baseline": sampled_passivity_document(design.baseline_rate_passivity)
-            if design.baseline_rate_passivity is not None
-            else None,
-        }
-        if design.rate_passivity is not None
-        else None,
-        "saturation_at_rate": {
-            **saturation_document(design.rate_saturation, spec.units),
-            "rate_hz": 1.0 / syn.sample_time,
-            "delay": syn.computation_delay,
-        }
-        if design.rate_saturation is not None
-        else None,
-        "uncertainty_at_rate": uncertainty_document(design.rate_uncertainty, spec.units)
-        if design.rate_uncertainty is not None
-        else None,
+        **rate_documents(design),
         "analysis": analysis_document(
             design.analysis, spec.units, plots, spec.implementation.c_header
         )
@@ -389,7 +370,7 @@ def _safety_lines(report: dict, units: Units) -> list[str]:
         lines += rate_coupling_markdown(coupled, units, name)
         if margins:
             lines += margins_markdown(margins["hinf"], margins["baseline"], name, at_rate=True)
-        lines += _passivity_at_rate(report, name)
+        lines += passivity_at_rate_lines(report, name)
         if "coupled.png" in report["plots"]:
             lines += [f"![{PLOTS['coupled.png']}](coupled.png)", ""]
         return lines
@@ -401,24 +382,15 @@ def _safety_lines(report: dict, units: Units) -> list[str]:
         timed = margins["at_rate"]
         lines += margins_markdown(timed["hinf"], timed["baseline"], f"{name}, discretized",
                                   at_rate=True)  # fmt: skip
-    lines += _passivity_at_rate(report, f"{name}, discretized")
+    lines += passivity_at_rate_lines(report, f"{name}, discretized")
     if "coupled.png" in report["plots"]:
         lines += [f"![{PLOTS['coupled.png']}](coupled.png)", ""]
     return lines
 
 
-def _passivity_at_rate(report: dict, name: str) -> list[str]:
-    doc = report.get("passivity_at_rate")
-    return sampled_passivity_markdown(doc["hinf"], doc["baseline"], name) if doc else []
-
-
 def _analysis_lines(report: dict, units: Units) -> list[str]:
     if report.get("saturation_at_rate"):  # a sampled design: its loop at the rate
-        doc = report["saturation_at_rate"]
-        where = f", in the loop at {rate(doc['rate_hz'])}, {doc['delay']} sample(s) late"
-        box = report.get("uncertainty_at_rate")
-        lines = ["## Analyses at the loop rate", "", *saturation_lines(doc, units, where=where)]
-        return lines + (uncertainty_lines(box, units, where) if box else [])
+        return rate_analysis_lines(report, units)
     if not report.get("analysis"):
         return []
     return analysis_markdown(report["analysis"], units, _delivered(report))

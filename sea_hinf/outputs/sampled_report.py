@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from sea_hinf.outputs.analysis_report import HEADER_FILE
+from sea_hinf.outputs.analysis_report import HEADER_FILE, REDUCED_FILE
 from sea_hinf.outputs.documents import duration, frequency, gain, number, percent, rate, value
 from sea_hinf.quantities import Units
 from sea_hinf.results import Design
@@ -36,7 +36,7 @@ def discrete_verification(design: Design) -> dict:
 
 
 def discrete_controller(design: Design) -> dict:
-    """The discrete controller's timing, and the analyses not run on it."""
+    """The discrete controller's timing, and what is analyzed in the loop that runs."""
     syn = design.synthesis
     return {
         "order": syn.controller.order,
@@ -49,11 +49,17 @@ def discrete_controller(design: Design) -> dict:
         "stable": syn.controller.is_stable(),
         "spectral_radius": syn.controller.spectral_radius(),
         "encoder_noise": encoder_noise(design),
-        "files": [HEADER_FILE] if design.spec.implementation.c_header else [],
-        "not_analyzed": "reduction assumes a continuous controller: not run for design: "
-        "sampled (coupled stability, the margins, passivity, saturation and the spec's "
-        "uncertainty are analyzed at the rate)",
+        "files": ([REDUCED_FILE] if reduced(design) else [])
+        + ([HEADER_FILE] if design.spec.implementation.c_header else []),
+        "analyzed_at_rate": "coupled stability, the margins, passivity, saturation, the "
+        "spec's uncertainty and a requested reduction, each in the loop that runs",
     }
+
+
+def reduced(design: Design) -> bool:
+    """True when a sampled design runs a reduced controller (below its full order)."""
+    reduction = design.rate_reduction
+    return reduction is not None and reduction.selected.order < reduction.orders[-1].order
 
 
 def physical_row(ver: dict) -> str:
@@ -79,7 +85,7 @@ def timing_sentence(ctl: dict) -> str:
         return (
             f"Discrete, run at **{rate(ctl['loop_rate'])}** (sample time "
             f"{duration(ctl['sample_time'])}), u[k] applied {ctl['computation_delay']} "
-            f"sample(s) after y[k] is read. Not analyzed: {ctl['not_analyzed']}."
+            f"sample(s) after y[k] is read. Analyzed as it runs: {ctl['analyzed_at_rate']}."
         )
     return (
         f"Fastest pole {frequency(ctl['fastest_pole'])}: run it at "
