@@ -35,6 +35,7 @@ def test_a_sampled_design_writes_its_plots(tmp_path, k_des):
     pngs = sorted(p.name for p in tmp_path.glob("*.png"))
     assert {"step.png", "force.png"} <= set(pngs) and set(report["plots"]) <= set(pngs)
     assert "coupled.png" in report["plots"]  # issue 29: the walls at the rate, drawn
+    assert "passivity_at_rate.png" in report["plots"]  # and the admittance as it runs
     saturation = report["saturation_at_rate"]  # issue 29: the clip in the loop that runs
     assert saturation["rate_hz"] == 1000 and saturation["delay"] == 1
     assert not saturation["saturated"] and saturation["clipped"] == saturation["linear"]

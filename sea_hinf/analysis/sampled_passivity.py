@@ -34,7 +34,7 @@ a rigid device under a virtual wall; the SEA's spring takes it out of reach.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -91,6 +91,11 @@ class SampledPassivity:
         where the smallest eigenvalue is negative, rad/s.
     rate_hz, delay, sub_samples, method
         The loop and how the verdict was reached.
+    lifted_frequency
+        The lifted frequency ``w`` of the minimum, rad/s (NaN when unstable).
+    omega, smallest
+        The lifted frequencies sampled, rad/s, and the smallest eigenvalue of ``He G`` at
+        each, (m/s)/N, for plots (empty when the loop is unstable).
     """
 
     passive: bool
@@ -102,6 +107,9 @@ class SampledPassivity:
     delay: int
     sub_samples: int
     method: str
+    lifted_frequency: float = math.nan
+    omega: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    smallest: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def assess_sampled_passivity(
@@ -147,6 +155,9 @@ def assess_sampled_passivity(
         at_frequency=dominant_frequency(lifted, at) if bands else at,
         negative_bands=tuple(bands),
         **timing,
+        lifted_frequency=at,
+        omega=points,
+        smallest=values,
     )
 
 

@@ -11,6 +11,7 @@ import numpy as np
 from sea_hinf.isolation import run_split
 from sea_hinf.outputs.analysis_files import plan_analysis_plots, write_analysis_files
 from sea_hinf.outputs.controller_files import write_controller
+from sea_hinf.outputs.documents import frequency, number, rate
 from sea_hinf.outputs.html import write_html_report
 from sea_hinf.outputs.passive_report import delivered_name, delivered_role
 from sea_hinf.outputs.report import build_report, write_report
@@ -113,6 +114,9 @@ def plan_design_plots(design: Design, folder: Path) -> list[Callable[[], Path]]:
     ]
     if design.analysis is not None or design.rate_coupling is not None:
         plans.append(partial(write_coupled_plot, design, folder / "coupled.png"))
+    if design.rate_passivity is not None:  # stable: an unstable loop that runs is refused
+        path = folder / "passivity_at_rate.png"
+        plans.append(partial(write_passivity_at_rate_plot, design, path))
     plans.append(
         partial(
             plot_frequency,
@@ -133,6 +137,36 @@ def plan_design_plots(design: Design, folder: Path) -> list[Callable[[], Path]]:
         )
     )
     return plans
+
+
+def write_passivity_at_rate_plot(design: Design, path: Path) -> Path:
+    """Write the smallest eigenvalue of ``He G`` of the loop that runs and of the baseline's
+    static gains at the same rate, up to the Nyquist frequency (passivity_at_rate.png)."""
+    from sea_hinf.outputs.plots import Trace, plot_signed_frequency
+
+    spec, word = design.spec, delivered_name(design)
+    result, base = design.rate_passivity, design.baseline_rate_passivity
+    loops = [(result, word, delivered_role(design)), (base, "passivity-based baseline", "baseline")]
+    traces = [Trace(r.omega, r.smallest, label, role) for r, label, role in loops
+              if r is not None and r.stable]  # fmt: skip
+    at = f"{rate(result.rate_hz)}, {result.delay} sample(s) late"
+    markers = []
+    if not result.passive:
+        markers.append((result.lifted_frequency, result.min_real,
+                        f"{word} min = {number(result.min_real, 3)} (m/s)/N, worst force at "
+                        f"{frequency(result.at_frequency)}"))  # fmt: skip
+    peak = max(float(np.max(np.abs(t.y))) for t in traces) or 1.0
+    dip = abs(min(result.min_real, 0.0))
+    verdict = "passive" if result.passive else f"{word} NOT passive"
+    return plot_signed_frequency(
+        traces,
+        "min eig (G + G^H)/2, (m/s)/N",
+        f"{spec.name}: admittance as it runs\n{at}: {verdict}",
+        path,
+        markers=markers,
+        threshold=min(dip, 1e-3 * peak) / 20 if dip > 0 else 0.0,
+        legend="lower left",  # the curves hug zero at low frequency, dip near Nyquist
+    )
 
 
 def write_coupled_plot(design: Design, path: Path) -> Path:

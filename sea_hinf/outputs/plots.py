@@ -209,6 +209,7 @@ def plot_signed_frequency(
     path: Path,
     markers: Sequence[tuple[float, float, str]] = (),
     threshold: float = 0.0,
+    legend: str = "upper right",
 ) -> Path:
     """Plot a signed quantity against log frequency (e.g. Re Y(jw)), zero line drawn.
 
@@ -217,7 +218,8 @@ def plot_signed_frequency(
     shaded and the axis label says so: a curve bends where it crosses the band's edge,
     which is the axis's doing, not the response's. Every trace is drawn over the
     frequencies all of them share, so that no curve seems to end early. ``markers`` are
-    ``(x, y, label)`` points, e.g. the minimum.
+    ``(x, y, label)`` points, e.g. the minimum. ``legend``: its place, where no curve is
+    (upper right suits Re Y, which has decayed there).
     """
     fig, ax = new_figure(figsize=(6.4, 4.0))
     low = max(float(np.min(t.x)) for t in traces)
@@ -240,8 +242,7 @@ def plot_signed_frequency(
     ax.set_xlabel("frequency (rad/s)")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
-    # upper right: where Re Y has decayed (the legend sat on the dips below zero)
-    ax.legend(fontsize=8, loc="upper right")
+    ax.legend(fontsize=8, loc=legend)
     return save_figure(fig, path)
 
 

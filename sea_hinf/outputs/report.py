@@ -67,6 +67,8 @@ PLOTS = {
     "impedance.png": "Rendered impedance (F_ext over the matched signal) against the desired one",
     "sigma.png": "Largest singular value of the weighted closed loop against gamma",
     "coupled.png": "Stiffest wall survived against environment mass (stable below the curves)",
+    "passivity_at_rate.png": "Smallest eigenvalue of He G, the admittance as it runs (>= 0: "
+    "passive)",
 }
 STEP_PLOTS = ("step.png", "force.png")
 """The paper's figures, shown right after the step's metrics."""
@@ -172,11 +174,7 @@ def build_report(design: Design, plots: bool = True) -> dict:
         )
         if design.analysis is not None
         else None,
-        "plots": [
-            name
-            for name in PLOTS
-            if plots and (design.analysis or design.rate_coupling or name != "coupled.png")
-        ],
+        "plots": [name for name in PLOTS if plots and _drawn(design, name)],
     }
 
 
@@ -213,6 +211,13 @@ def _coupled_documents(design: Design) -> dict:
             "at_rate": margins_at_rate,
         },
     }
+
+
+def _drawn(design: Design, name: str) -> bool:
+    """True when ``name`` is drawn for ``design`` (with plots on)."""
+    if name == "coupled.png":
+        return design.analysis is not None or design.rate_coupling is not None
+    return name != "passivity_at_rate.png" or design.rate_passivity is not None
 
 
 def requirements_markdown(requirements: dict) -> list[str]:
@@ -371,6 +376,7 @@ def _safety_lines(report: dict, units: Units) -> list[str]:
         if margins:
             lines += margins_markdown(margins["hinf"], margins["baseline"], name, at_rate=True)
         lines += passivity_at_rate_lines(report, name)
+        lines += _plot_lines([n for n in report["plots"] if n == "passivity_at_rate.png"], PLOTS)
         if "coupled.png" in report["plots"]:
             lines += [f"![{PLOTS['coupled.png']}](coupled.png)", ""]
         return lines
@@ -383,6 +389,7 @@ def _safety_lines(report: dict, units: Units) -> list[str]:
         lines += margins_markdown(timed["hinf"], timed["baseline"], f"{name}, discretized",
                                   at_rate=True)  # fmt: skip
     lines += passivity_at_rate_lines(report, f"{name}, discretized")
+    lines += _plot_lines([n for n in report["plots"] if n == "passivity_at_rate.png"], PLOTS)
     if "coupled.png" in report["plots"]:
         lines += [f"![{PLOTS['coupled.png']}](coupled.png)", ""]
     return lines
