@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import math
 
+from sea_hinf.analysis.as_it_runs import AsItRuns, assess_as_it_runs
 from sea_hinf.analysis.assessment import Assessment
 from sea_hinf.analysis.discretization import assess_sampling
-from sea_hinf.analysis.margins import Margins
 from sea_hinf.analysis.rate_coupling import RateCoupling, assess_rate_coupling
 from sea_hinf.analysis.rate_sweep import RoutePoint, assess_discretized, measure_route
 from sea_hinf.analysis.reduction import assess_reduction, check_reduction
@@ -25,8 +25,6 @@ from sea_hinf.analysis.sampled_loop import (
     assess_sampled_saturation,
     evaluate_sampled,
 )
-from sea_hinf.analysis.sampled_margins import assess_sampled_margins
-from sea_hinf.analysis.sampled_passivity import SampledPassivity, assess_sampled_passivity
 from sea_hinf.analysis.uncertainty import assess_uncertainty
 from sea_hinf.baseline import BASELINE_SENSORS, BaselineGains, build_baseline, compute_gains
 from sea_hinf.errors import BaselineUnavailableError, DeploymentError, DesignError
@@ -43,37 +41,14 @@ from sea_hinf.synthesis import SynthesisResult, check_assumptions, synthesize
 from sea_hinf.synthesis.discrete import synthesize_discrete
 
 
-def assess_deployed_coupling(spec: Spec, analysis: Assessment | None) -> RateCoupling | None:
-    """The discretized controller that runs, with its delay, against the class at its rate.
-
-    None without a control rate (or analyses); the controller is the one ``controller.h``
-    exports, already checked stable alone by :func:`check_deployable`.
-    """
+def running_controller(analysis: Assessment | None) -> tuple[Lti, float, int] | None:
+    """The discretized controller that runs, its sample time and delay (None without a
+    control rate or analyses): the one ``controller.h`` exports, already checked stable
+    alone by :func:`sea_hinf.analysis.assessment.check_deployable`."""
     sampling = analysis.sampling if analysis is not None else None
     if sampling is None:
         return None
-    return assess_rate_coupling(
-        spec, sampling.controller.as_lti(), 1.0 / sampling.rate_hz, sampling.delay,
-        environment_class(spec.environment),
-    )  # fmt: skip
-
-
-def assess_deployed_margins(spec: Spec, analysis: Assessment | None) -> Margins | None:
-    """The margins of the discretized controller that runs, with its delay (None without)."""
-    sampling = analysis.sampling if analysis is not None else None
-    if sampling is None:
-        return None
-    return assess_sampled_margins(spec, sampling.controller.as_lti(), 1.0 / sampling.rate_hz,
-                                  sampling.delay)  # fmt: skip
-
-
-def assess_deployed_passivity(spec: Spec, analysis: Assessment | None) -> SampledPassivity | None:
-    """The passivity of the discretized controller's admittance as it runs (None without)."""
-    sampling = analysis.sampling if analysis is not None else None
-    if sampling is None:
-        return None
-    return assess_sampled_passivity(spec, sampling.controller.as_lti(), 1.0 / sampling.rate_hz,
-                                    sampling.delay)  # fmt: skip
+    return sampling.controller.as_lti(), 1.0 / sampling.rate_hz, sampling.delay
 
 
 def assess_member_couplings(spec: Spec, schedule: SampledSchedule) -> tuple[RateCoupling, ...]:
@@ -114,23 +89,16 @@ def check_safe_at_rate(spec: Spec, coupling: RateCoupling) -> None:
     )
 
 
-def assess_baseline_at_rate(
-    spec: Spec,
-) -> tuple[RateCoupling | None, Margins | None, SampledPassivity | None]:
+def assess_baseline_at_rate(spec: Spec) -> AsItRuns | None:
     """The passivity-based baseline run at the spec's rate, its static gains with the same
-    delay: against the class, its margins and its admittance's passivity (all None when it
-    cannot render the target)."""
+    delay (None when it cannot render the target)."""
     impl = spec.implementation
     try:
         baseline = build_baseline_controller(spec)
     except BaselineUnavailableError:
-        return None, None, None
-    T, delay, own = 1.0 / impl.control_rate_hz, impl.computation_delay, spec.with_sensors(
-        BASELINE_SENSORS)  # fmt: skip
-    coupling = assess_rate_coupling(spec, baseline, T, delay, environment_class(spec.environment),
-                                    BASELINE_SENSORS)  # fmt: skip
-    margins = assess_sampled_margins(own, baseline, T, delay)
-    return coupling, margins, assess_sampled_passivity(own, baseline, T, delay)
+        return None
+    own = spec.with_sensors(BASELINE_SENSORS)
+    return assess_as_it_runs(own, baseline, 1.0 / impl.control_rate_hz, impl.computation_delay)
 
 
 def measure_routes_at_rate(
@@ -162,7 +130,7 @@ def design_sampled(spec: Spec, plant: GeneralizedPlant) -> Design:
             f"{evaluation.loop.spectral_radius():.6g})",
             "raise implementation.control_rate_hz or synthesis.sensor_noise",
         )
-    impl, environment = spec.implementation, environment_class(spec.environment)
+    impl = spec.implementation
     delay, T = impl.computation_delay, result.sample_time
     deployed, running, reduction = result.controller, evaluation, None
     if impl.reduces:  # what runs is the reduced controller: every check below is on it
@@ -171,18 +139,15 @@ def design_sampled(spec: Spec, plant: GeneralizedPlant) -> Design:
         check_reduction(reduction)
         deployed = reduction.selected.controller
         running = evaluate_sampled(spec, deployed, delay)
-    coupling = assess_rate_coupling(spec, deployed, T, delay, environment)
-    margins = assess_sampled_margins(spec, deployed, T, delay)
-    passivity = assess_sampled_passivity(spec, deployed, T, delay)
+    runs = assess_as_it_runs(spec, deployed, T, delay)
     noise = assess_encoder_noise(spec, deployed, delay)
     route = measure_route(evaluation, result.norm)
     reduced_route = measure_route(running, reduction.selected.norm) if reduction else None
-    checks = check_requirements(spec, deployed, result.norm, evaluation, None, coupling, margins,
-                                reduced_route, noise, passivity)  # fmt: skip
+    checks = check_requirements(spec, deployed, result.norm, evaluation, None, runs,
+                                reduced_route, noise)  # fmt: skip
     responses = assess_sampled_responses(evaluation, result)
     continuous = synthesize(plant, spec.synthesis)
     routes = measure_routes_at_rate(spec, continuous.controller, continuous.norm, route)
-    base_coupling, base_margins, base_passivity = assess_baseline_at_rate(spec)
     saturation = assess_sampled_saturation(spec, deployed, delay, running)
     box = (assess_uncertainty(spec, deployed, spec.uncertainty, delay)
            if spec.uncertainty is not None else None)  # fmt: skip
@@ -195,12 +160,8 @@ def design_sampled(spec: Spec, plant: GeneralizedPlant) -> Design:
         responses=responses,
         encoder_noise=noise,
         routes=routes,
-        rate_coupling=coupling,
-        baseline_rate_coupling=base_coupling,
-        rate_margins=margins,
-        baseline_rate_margins=base_margins,
-        rate_passivity=passivity,
-        baseline_rate_passivity=base_passivity,
+        running=runs,
+        baseline_running=assess_baseline_at_rate(spec),
         rate_saturation=saturation,
         rate_uncertainty=box,
         rate_reduction=reduction,
@@ -266,7 +227,7 @@ def _discretized_row(label: str, spec: Spec, controller: Lti, method: str) -> Ra
         return RateRow(label, sampling.spectral_radius, None, None)
     coupling = assess_rate_coupling(
         spec, discrete, sampling.controller.sample_time, impl.computation_delay,
-        environment_class(spec.environment), spec.weights.sense_names(),
+        environment_class(spec.environment),
     )  # fmt: skip
     return RateRow(label, sampling.spectral_radius, sampling.metrics, coupling)
 

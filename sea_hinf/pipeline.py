@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sea_hinf.analysis.as_it_runs import assess_as_it_runs
 from sea_hinf.analysis.assessment import assess_design, check_deployable
 from sea_hinf.analysis.discretization import MAX_STEPS
 from sea_hinf.analysis.rate_sweep import (
@@ -32,15 +33,13 @@ from sea_hinf.analysis.sweep import (
 )
 from sea_hinf.at_rate import (
     assess_baseline_at_rate,
-    assess_deployed_coupling,
-    assess_deployed_margins,
-    assess_deployed_passivity,
     assess_member_couplings,
     build_baseline_controller,
     check_safe_at_rate,
     compare_at_rate,
     design_sampled,
     measure_routes_at_rate,
+    running_controller,
     synthesize_at,
 )
 from sea_hinf.baseline import BASELINE_SENSORS, compute_gains
@@ -109,19 +108,16 @@ def design(spec: Spec, analyze: bool = True) -> Design:
             baseline = None
         analysis = assess_design(spec, plant, controller, evaluation, baseline)
         check_deployable(analysis, spec)
-    coupling = assess_deployed_coupling(spec, analysis)
-    if coupling is not None:
-        check_safe_at_rate(spec, coupling)
-    margins = assess_deployed_margins(spec, analysis)
-    passivity = assess_deployed_passivity(spec, analysis)
+    running = running_controller(analysis)
+    runs = assess_as_it_runs(spec, *running) if running else None
+    if runs is not None:
+        check_safe_at_rate(spec, runs.coupling)
     routes = measure_routes_at_rate(spec, controller, norm)  # the loop that runs, with delay
     noise = assess_deployed_encoder_noise(spec, analysis.sampling if analysis else None)
-    checks = check_requirements(spec, controller, norm, evaluation, analysis, coupling, margins,
-                                dict(routes).get("discretized"), noise, passivity)  # fmt: skip
+    checks = check_requirements(spec, controller, norm, evaluation, analysis, runs,
+                                dict(routes).get("discretized"), noise)  # fmt: skip
     weighted = replace(result, closed_loop=plant.close(controller)) if passive else result
     responses = assess_responses(evaluation, weighted)  # (reads only the weighted loop)
-    base_coupling, base_margins, base_passivity = (
-        assess_baseline_at_rate(spec) if coupling else (None, None, None))  # fmt: skip
     return Design(
         spec=spec,
         plant=plant,
@@ -134,12 +130,8 @@ def design(spec: Spec, analyze: bool = True) -> Design:
         routes=routes,
         passive=passive,
         unconstrained=unconstrained if passive else None,
-        rate_coupling=coupling,
-        baseline_rate_coupling=base_coupling,
-        rate_margins=margins,
-        baseline_rate_margins=base_margins,
-        rate_passivity=passivity,
-        baseline_rate_passivity=base_passivity,
+        running=runs,
+        baseline_running=assess_baseline_at_rate(spec) if runs else None,
     )
 
 

@@ -11,12 +11,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 
+from sea_hinf.analysis.as_it_runs import AsItRuns
 from sea_hinf.analysis.assessment import Assessment
 from sea_hinf.analysis.coupled import assess_coupled_stability
 from sea_hinf.analysis.discretization import assess_sampling
-from sea_hinf.analysis.margins import Margins, assess_margins
+from sea_hinf.analysis.margins import assess_margins
 from sea_hinf.analysis.passivity import assess_passivity
-from sea_hinf.analysis.rate_coupling import RateCoupling
 from sea_hinf.analysis.rate_sweep import RoutePoint
 from sea_hinf.analysis.safety import environment_class
 from sea_hinf.analysis.sampled_loop import EncoderNoise
@@ -134,11 +134,9 @@ def check_requirements(
     norm: float,
     evaluation: Evaluation,
     analysis: Assessment | None,
-    rate_coupling: RateCoupling | None = None,
-    rate_margins: Margins | None = None,
+    as_it_runs: AsItRuns | None = None,
     running: RoutePoint | None = None,
     encoder_noise: EncoderNoise | None = None,
-    rate_passivity: SampledPassivity | None = None,
 ) -> tuple[Check, ...]:
     """Return one :class:`Check` per requirement the spec sets, in the spec's field order.
 
@@ -150,17 +148,18 @@ def check_requirements(
     (:func:`~sea_hinf.analysis.passivity.assess_passivity`); ``min_sample_rate`` closes
     the designed controller, Tustin-discretized, around the ZOH-sampled SEA at that rate
     (:func:`~sea_hinf.analysis.discretization.assess_sampling`) and asks for a stable loop.
-    With ``rate_coupling`` (a control rate), ``coupled_stable`` is held on the discrete loop
-    that runs, with its delay, and on the continuous one when it was analysed; with
-    ``rate_margins`` the margin requirements are held on the loop that runs. With
+    With ``as_it_runs`` (a control rate: the discrete loop that runs, with its delay),
+    ``coupled_stable`` is held on it and on the continuous one when it was analysed, the
+    margin requirements on it, and ``passive`` on its admittance as well. With
     ``running`` (the continuous design discretized at the spec's rate, with its delay: the
     loop that runs) ``max_tracking_error`` and ``max_peak_force`` are held on the worse of
     the two loops (a 99.85 N continuous peak passed a 100 N limit while the loop that runs
     peaked at 107 N); for a reduced sampled design ``running`` is the reduced controller's
     loop. ``max_force_noise_rms`` is held on ``encoder_noise``, the loop that
-    runs with the spec's encoders (a missing figure misses it). With ``rate_passivity``,
-    ``passive`` is held on the admittance of the loop that runs as well.
+    runs with the spec's encoders (a missing figure misses it).
     """
+    rate_coupling = as_it_runs.coupling if as_it_runs is not None else None
+    rate_margins = as_it_runs.margins if as_it_runs is not None else None
     req = spec.requirements
     metrics = evaluation.metrics
     checks: list[Check] = []
@@ -176,7 +175,8 @@ def check_requirements(
         if limit is not None:
             checks.append(_held_as_it_runs(spec, name, measured, limit, unit, running))
     if req.passive:
-        checks.append(_passive_check(spec, evaluation, analysis, rate_passivity))
+        at_rate = as_it_runs.passivity if as_it_runs is not None else None
+        checks.append(_passive_check(spec, evaluation, analysis, at_rate))
     if req.coupled_stable and rate_coupling is not None:  # the loop that runs: at its rate
         worst = rate_coupling.worst
         detail = (

@@ -11,15 +11,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sea_hinf.analysis.as_it_runs import AsItRuns
 from sea_hinf.analysis.assessment import Assessment
-from sea_hinf.analysis.margins import Margins
 from sea_hinf.analysis.rate_coupling import RateCoupling
 from sea_hinf.analysis.rate_sweep import RoutePoint
 from sea_hinf.analysis.reduction import ReductionResult
 from sea_hinf.analysis.responses import FrequencyResponses
 from sea_hinf.analysis.safety import LoopSafety
 from sea_hinf.analysis.sampled_loop import EncoderNoise
-from sea_hinf.analysis.sampled_passivity import SampledPassivity
 from sea_hinf.analysis.saturation import SaturationResult
 from sea_hinf.analysis.uncertainty import UncertaintyResult
 from sea_hinf.baseline import BaselineGains
@@ -68,18 +67,13 @@ class Design:
         and the unconstrained H-infinity optimum's step (``synthesis``), kept for the price
         of passivity. ``evaluation``, ``checks``, ``analysis`` and ``responses`` then
         describe the passive controller. None otherwise.
-    rate_coupling, baseline_rate_coupling
+    running, baseline_running
         With ``implementation.control_rate_hz``: the discrete controller that runs (the
-        sampled design, or the continuous one discretized), with its delay, against the
-        spec's environment class at the rate (:mod:`sea_hinf.analysis.rate_coupling`); and
-        the passivity-based baseline's static gains in the same loop (None when the baseline
+        sampled design, or the continuous one discretized), with its delay, in the loop that
+        runs: against the spec's environment class at the rate, its margins and its
+        admittance's passivity (:mod:`sea_hinf.analysis.as_it_runs`); and the
+        passivity-based baseline's static gains in the same loop (None when the baseline
         cannot render the target).
-    rate_margins, baseline_rate_margins
-        The same loops' gain, phase and delay margins at the rate
-        (:mod:`sea_hinf.analysis.sampled_margins`).
-    rate_passivity, baseline_rate_passivity
-        The same loops' admittance F_ext -> link velocity, passive or not as it runs: held
-        force, sampler and delay (:mod:`sea_hinf.analysis.sampled_passivity`).
     rate_saturation, rate_uncertainty
         A sampled design's force step with the applied force clipped at ``max_force``, in
         the loop that runs (:func:`sea_hinf.analysis.sampled_loop.assess_sampled_saturation`),
@@ -102,12 +96,8 @@ class Design:
     routes: tuple[tuple[str, RoutePoint], ...] = ()
     passive: PassiveDesign | None = None
     unconstrained: Evaluation | None = None
-    rate_coupling: RateCoupling | None = None
-    baseline_rate_coupling: RateCoupling | None = None
-    rate_margins: Margins | None = None
-    baseline_rate_margins: Margins | None = None
-    rate_passivity: SampledPassivity | None = None
-    baseline_rate_passivity: SampledPassivity | None = None
+    running: AsItRuns | None = None
+    baseline_running: AsItRuns | None = None
     rate_saturation: SaturationResult | None = None
     rate_uncertainty: UncertaintyResult | None = None
     rate_reduction: ReductionResult | None = None

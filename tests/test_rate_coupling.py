@@ -105,7 +105,7 @@ def test_the_discretized_design_and_the_baseline_are_checked_at_the_rate():
     against light stiff walls, the baseline at k_des 3000 N/m is unstable alone (so against
     every environment); both agree with loops sampled and closed by hand."""
     d = design(spec_with(3000, implementation={"control_rate_hz": 5000, "computation_delay": 1}))
-    ours, base = d.rate_coupling, d.baseline_rate_coupling
+    ours, base = d.running.coupling, d.baseline_running.coupling
     assert (ours.rate_hz, ours.delay) == (5000, 1) and not ours.stable and ours.unstable > 0
     discrete = d.analysis.sampling.controller.as_lti()
     worst = ours.worst

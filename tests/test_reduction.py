@@ -288,7 +288,9 @@ def test_synth_runs_the_reduced_sampled_controller(tmp_path):
     K = d.rate_reduction.selected.controller
     assert K.order == 6 and d.synthesis.controller.order == 8
     again = assess_rate_coupling(d.spec, K, 1e-3, 1, environment_class(d.spec.environment))
-    assert again.radius == d.rate_coupling.radius and again.unstable == d.rate_coupling.unstable
+    assert (
+        again.radius == d.running.coupling.radius and again.unstable == d.running.coupling.unstable
+    )
     folder = write_design(d, tmp_path, plots=False)
     written = read_controller(folder / "reduced_controller.json")
     assert written.order == 6 and written.sample_time == 1e-3

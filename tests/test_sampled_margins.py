@@ -76,4 +76,4 @@ def test_a_margin_requirement_is_held_on_the_loop_that_runs():
     assert not phase.passed and phase.measured == pytest.approx(26.42, abs=0.05)
     assert delay.passed and delay.measured == pytest.approx(1.34e-3, rel=1e-2)
     assert "the loop that runs, at 1 kHz" in phase.detail
-    assert d.rate_margins.delay_margin == pytest.approx(delay.measured)
+    assert d.running.margins.delay_margin == pytest.approx(delay.measured)

@@ -219,7 +219,7 @@ def test_passive_is_held_on_the_loop_that_runs():
     d = design(spec)
     check = {c.name: c for c in d.checks}["passive"]
     assert not check.passed and "the loop that runs, at 1 kHz" in check.detail
-    assert d.rate_passivity.min_real == pytest.approx(-2.242e-3, rel=1e-3)
+    assert d.running.passivity.min_real == pytest.approx(-2.242e-3, rel=1e-3)
     doc = build_report(d, plots=False)["passivity_at_rate"]
     assert not doc["hinf"]["passive"] and doc["hinf"]["sub_samples"] == 16
     assert doc["baseline"]["stable"] is False and doc["baseline"]["min_real"] is None

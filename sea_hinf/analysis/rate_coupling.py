@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,26 +83,26 @@ def assess_rate_coupling(
     sample_time: float,
     delay: int,
     environment: EnvironmentClass,
-    sensors: Sequence[str] | None = None,
     walls: bool = True,
 ) -> RateCoupling:
     """Decide whether the discrete ``controller`` stays stable against the class at its rate.
 
     Parameters
     ----------
+    spec
+        The SEA and the controller's sensors (for the baseline: the spec with the
+        baseline's sensors, :meth:`sea_hinf.spec.Spec.with_sensors`).
     controller
         ``u[k] = C x[k] + D y[k]``, ``x[k+1] = A x[k] + B y[k]`` on the measurements
         (``y_<sensor>``), run every ``sample_time`` s, ``u[k]`` applied ``delay`` samples late.
         A static controller (order 0, e.g. the passivity-based baseline's gains) is its own
         discrete form.
-    sensors
-        The measured signals, when they are not the spec's (the baseline's).
     walls
         Refine each line's stiffest stable wall (a third of the time; ``walls`` is empty
         without it). The verdict, the count and the worst environment come from the grid
         either way: a caller that shows no walls (``schedule.md``) skips the refinement.
     """
-    plant = build_physical_loop_plant(spec, sensors)
+    plant = build_physical_loop_plant(spec)
     columns = [plant.inputs.index(CONTROL), plant.inputs.index("F_ext")]
     Cy = plant.C[[plant.outputs.index(name) for name in controller.inputs]]
     link_mass = spec.sea.link_mass

@@ -112,9 +112,9 @@ def plan_design_plots(design: Design, folder: Path) -> list[Callable[[], Path]]:
             ],
         ),
     ]
-    if design.analysis is not None or design.rate_coupling is not None:
+    if design.analysis is not None or design.running is not None:
         plans.append(partial(write_coupled_plot, design, folder / "coupled.png"))
-    if design.rate_passivity is not None:  # stable: an unstable loop that runs is refused
+    if design.running is not None:  # stable: an unstable loop that runs is refused
         path = folder / "passivity_at_rate.png"
         plans.append(partial(write_passivity_at_rate_plot, design, path))
     plans.append(
@@ -145,7 +145,8 @@ def write_passivity_at_rate_plot(design: Design, path: Path) -> Path:
     from sea_hinf.outputs.plots import Trace, plot_signed_frequency
 
     spec, word = design.spec, delivered_name(design)
-    result, base = design.rate_passivity, design.baseline_rate_passivity
+    result = design.running.passivity
+    base = design.baseline_running.passivity if design.baseline_running else None
     loops = [(result, word, delivered_role(design)), (base, "passivity-based baseline", "baseline")]
     traces = [Trace(r.omega, r.smallest, label, role) for r, label, role in loops
               if r is not None and r.stable]  # fmt: skip
@@ -190,12 +191,12 @@ def write_coupled_plot(design: Design, path: Path) -> Path:
             base = analysis.baseline_safety.coupled
             traces.append(Trace(base.masses, base.limits()[:, 0], "baseline, undamped",
                                 "baseline"))  # fmt: skip
-    rate = design.rate_coupling
-    if rate is not None:
+    if design.running is not None:
+        rate = design.running.coupling
         late = f"at {rate.rate_hz / 1e3:g} kHz, {rate.delay} sample(s) late"
         traces += _rate_traces(rate, f"{word} {late}", "rate")
-        if design.baseline_rate_coupling is not None:
-            traces += _rate_traces(design.baseline_rate_coupling, f"baseline {late}",
+        if design.baseline_running is not None:
+            traces += _rate_traces(design.baseline_running.coupling, f"baseline {late}",
                                    "rate_baseline")  # fmt: skip
     env = design.spec.environment
     stable = (analysis is None or analysis.safety.coupled.stable) and (rate is None or rate.stable)

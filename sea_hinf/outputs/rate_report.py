@@ -30,13 +30,13 @@ from sea_hinf.results import Design
 def rate_documents(design: Design) -> dict:
     """Return the report.json keys of the loop that runs (each None when not analysed)."""
     units, syn = design.spec.units, design.synthesis
-    base = design.baseline_rate_passivity
+    runs, base = design.running, design.baseline_running
     return {
         "passivity_at_rate": {
-            "hinf": sampled_passivity_document(design.rate_passivity),
-            "baseline": sampled_passivity_document(base) if base is not None else None,
+            "hinf": sampled_passivity_document(runs.passivity),
+            "baseline": sampled_passivity_document(base.passivity) if base else None,
         }
-        if design.rate_passivity is not None
+        if runs is not None
         else None,
         "saturation_at_rate": {
             **saturation_document(design.rate_saturation, units),

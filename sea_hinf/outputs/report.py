@@ -180,21 +180,18 @@ def build_report(design: Design, plots: bool = True) -> dict:
 
 def _coupled_documents(design: Design) -> dict:
     analysis, units = design.analysis, design.spec.units
-    at_rate = None
-    if design.rate_coupling is not None:  # the loop that runs, and the baseline at its rate
-        base_rate = design.baseline_rate_coupling
+    at_rate = margins_at_rate = None
+    runs, base = design.running, design.baseline_running
+    if runs is not None:  # the loop that runs, and the baseline at its rate
         at_rate = {
-            **rate_coupling_document(design.rate_coupling, units),
-            "baseline": rate_coupling_document(base_rate, units) if base_rate else None,
+            **rate_coupling_document(runs.coupling, units),
+            "baseline": rate_coupling_document(base.coupling, units) if base else None,
         }
-    margins_at_rate = None
-    if design.rate_margins is not None:
         impl = design.spec.implementation
         timing = (1.0 / impl.control_rate_hz, impl.computation_delay)
-        base_margins = design.baseline_rate_margins
         margins_at_rate = {
-            "hinf": sampled_margins_document(design.rate_margins, *timing),
-            "baseline": sampled_margins_document(base_margins, *timing) if base_margins else None,
+            "hinf": sampled_margins_document(runs.margins, *timing),
+            "baseline": sampled_margins_document(base.margins, *timing) if base else None,
         }
     if analysis is None:
         return {"coupled_stability": at_rate, "margins": margins_at_rate}
@@ -216,8 +213,8 @@ def _coupled_documents(design: Design) -> dict:
 def _drawn(design: Design, name: str) -> bool:
     """True when ``name`` is drawn for ``design`` (with plots on)."""
     if name == "coupled.png":
-        return design.analysis is not None or design.rate_coupling is not None
-    return name != "passivity_at_rate.png" or design.rate_passivity is not None
+        return design.analysis is not None or design.running is not None
+    return name != "passivity_at_rate.png" or design.running is not None
 
 
 def requirements_markdown(requirements: dict) -> list[str]:
