@@ -299,3 +299,8 @@ def test_synth_runs_the_reduced_sampled_controller(tmp_path):
     assert report["reduction_at_rate"]["selected_order"] == 6
     assert report["reduction_at_rate"]["orders"][-1]["required_loop_rate"] is None
     assert "reduced_controller.json" in report["controller"]["files"]
+    from sea_hinf.cli.design import summary_line
+
+    row = d.rate_reduction.selected  # the CLI's line gives the loop that runs as well
+    assert f"as it runs, reduced to order 6: max tracking error " \
+           f"{row.metrics.max_tracking_error * 100:.2f} %" in summary_line(d)  # fmt: skip

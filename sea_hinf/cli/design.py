@@ -139,11 +139,20 @@ def summary_line(result) -> str:
 
 
 def _as_it_runs(result) -> str:
-    """The loop that runs, when the continuous design is discretized at a rate (else '')."""
-    running = dict(result.routes).get("discretized")
-    if running is None or result.spec.implementation.design == "sampled":
-        return ""  # a sampled design's figures above are already those of the loop that runs
+    """The loop that runs, when it is not the design itself: the continuous design
+    discretized at a rate, or a sampled design reduced (else '')."""
     impl, units = result.spec.implementation, result.spec.units
+    if impl.design == "sampled":  # the figures above are of the loop that runs, unless reduced
+        reduction = result.rate_reduction
+        if reduction is None or reduction.selected.order == reduction.orders[-1].order:
+            return ""
+        m = reduction.selected.metrics
+        return (f"; as it runs, reduced to order {reduction.selected.order}: max tracking "
+                f"error {m.max_tracking_error * 100:.2f} %, peak {units.force_word} "
+                f"{units.force.show(m.peak_force, 3)}")  # fmt: skip
+    running = dict(result.routes).get("discretized")
+    if running is None:
+        return ""
     where = (
         f"; as it runs at {impl.control_rate_hz:g} Hz, {impl.computation_delay} sample(s) late: "
     )
