@@ -25,6 +25,7 @@ from sea_hinf.analysis.sampled_loop import (
     assess_sampled_saturation,
     evaluate_sampled,
 )
+from sea_hinf.analysis.saturation import SaturationResult
 from sea_hinf.analysis.uncertainty import assess_uncertainty
 from sea_hinf.baseline import BASELINE_SENSORS, BaselineGains, build_baseline, compute_gains
 from sea_hinf.errors import BaselineUnavailableError, DeploymentError, DesignError
@@ -34,7 +35,7 @@ from sea_hinf.plant import GeneralizedPlant
 from sea_hinf.quantities import loop_rate
 from sea_hinf.requirements import check_requirements
 from sea_hinf.results import Design, RateComparison, RateRow
-from sea_hinf.sampled_plant import build_sampled_plant
+from sea_hinf.sampled_plant import as_sampled, build_sampled_plant
 from sea_hinf.sampled_schedule import SampledSchedule
 from sea_hinf.spec import Spec
 from sea_hinf.synthesis import SynthesisResult, check_assumptions, synthesize
@@ -49,6 +50,16 @@ def running_controller(analysis: Assessment | None) -> tuple[Lti, float, int] | 
     if sampling is None:
         return None
     return sampling.controller.as_lti(), 1.0 / sampling.rate_hz, sampling.delay
+
+
+def assess_running_saturation(
+    spec: Spec, controller: Lti, sample_time: float, delay: int
+) -> SaturationResult:
+    """The discretized controller's force step clipped at ``max_force`` in the loop that
+    runs, with its delay (its linear step simulated between the samples first)."""
+    discrete = as_sampled(controller, sample_time)
+    evaluation = evaluate_sampled(spec, discrete, delay)
+    return assess_sampled_saturation(spec, discrete, delay, evaluation)
 
 
 def assess_member_couplings(spec: Spec, schedule: SampledSchedule) -> tuple[RateCoupling, ...]:

@@ -34,6 +34,7 @@ from sea_hinf.analysis.sweep import (
 from sea_hinf.at_rate import (
     assess_baseline_at_rate,
     assess_member_couplings,
+    assess_running_saturation,
     build_baseline_controller,
     check_safe_at_rate,
     compare_at_rate,
@@ -112,6 +113,7 @@ def design(spec: Spec, analyze: bool = True) -> Design:
     runs = assess_as_it_runs(spec, *running) if running else None
     if runs is not None:
         check_safe_at_rate(spec, runs.coupling)
+    saturation = assess_running_saturation(spec, *running) if running else None
     routes = measure_routes_at_rate(spec, controller, norm)  # the loop that runs, with delay
     noise = assess_deployed_encoder_noise(spec, analysis.sampling if analysis else None)
     checks = check_requirements(spec, controller, norm, evaluation, analysis, runs,
@@ -132,6 +134,7 @@ def design(spec: Spec, analyze: bool = True) -> Design:
         unconstrained=unconstrained if passive else None,
         running=runs,
         baseline_running=assess_baseline_at_rate(spec) if runs else None,
+        rate_saturation=saturation,
     )
 
 

@@ -75,10 +75,12 @@ class Design:
         passivity-based baseline's static gains in the same loop (None when the baseline
         cannot render the target).
     rate_saturation, rate_uncertainty
-        A sampled design's force step with the applied force clipped at ``max_force``, in
-        the loop that runs (:func:`sea_hinf.analysis.sampled_loop.assess_sampled_saturation`),
-        and its loop over the spec's ``uncertainty`` box as it runs (None without one); a
-        continuous design's are ``analysis.saturation`` and ``analysis.uncertainty``.
+        With a control rate, the force step of the controller that runs with the applied
+        force clipped at ``max_force``, in the loop that runs
+        (:func:`sea_hinf.analysis.sampled_loop.assess_sampled_saturation`; beside
+        ``analysis.saturation`` of a continuous design); and a sampled design's loop over
+        the spec's ``uncertainty`` box as it runs (None without one; a continuous design's
+        box is ``analysis.uncertainty``, of its continuous loop).
     rate_reduction
         A sampled design's requested reduction, done in discrete time and verified in the
         loop that runs (:func:`sea_hinf.analysis.reduction.assess_reduction`); the selected

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
-from tests.conftest import paper_design
+from sea_hinf.pipeline import design
+from tests.conftest import paper_design, spec_with
 
 # Issue 2: within 1 % at k_des 300 and within 15 % at k_des 4500 of the desired deflection.
 TRACKING_BOUND = {300: 0.01, 3000: 0.10, 4500: 0.15}
@@ -137,3 +139,20 @@ def test_synth_says_a_stiff_passive_target_cannot_be_rendered(tmp_path):
     assert result.exit_code == 1
     assert "no passive controller renders a stiffness above the series spring's" in result.output
     assert not (tmp_path / "out").exists()
+
+
+def test_a_discretized_design_is_clipped_in_the_loop_that_runs():
+    """Issue 29: saturation at the rate for the continuous design discretized, not only for
+    design: sampled. k_des 4500 N/m at 2 kHz, one sample late, under a 5 N step: clipped at
+    22 N there too, and the clip costs tracking; the applied force never exceeds the limit."""
+    from sea_hinf.outputs.report import build_report
+
+    spec = spec_with(4500, implementation={"control_rate_hz": 2000, "computation_delay": 1},
+                     simulation={"step": 5.0})  # fmt: skip
+    d = design(spec)
+    sat = d.rate_saturation
+    assert sat.saturated and sat.peak_command > 22.0
+    assert sat.clipped.max_tracking_error > sat.linear.max_tracking_error
+    assert np.max(np.abs(sat.response.signal("u"))) <= 22.0 + 1e-9
+    doc = build_report(d, plots=False)["saturation_at_rate"]
+    assert (doc["rate_hz"], doc["delay"]) == (2000, 1) and doc["saturated"]

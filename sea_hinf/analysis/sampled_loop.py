@@ -107,10 +107,17 @@ def simulate_between_samples(
     """
     fine = controller.sample_time / SUBSTEPS
     Phi, Gamma = zoh_matrices(plant.A, plant.B, fine)
+    # x at substep j of a sample from the sample's state and held inputs: P_j x + G_j u
+    P = np.empty((SUBSTEPS + 1, plant.order, plant.order))
+    G = np.empty((SUBSTEPS + 1, *Gamma.shape))
+    P[0], G[0] = np.eye(plant.order), np.zeros(Gamma.shape)
+    for j in range(SUBSTEPS):
+        P[j + 1], G[j + 1] = Phi @ P[j], Phi @ G[j] + Gamma
     rows = [plant.outputs.index(n) for n in controller.inputs]
     x, xk = np.zeros(plant.order), np.zeros(controller.order)
     pending = [0.0] * delay
-    outputs = np.empty((steps * SUBSTEPS + 1, len(plant.outputs)))
+    states, held = np.empty((steps, plant.order)), np.empty((steps, Gamma.shape[1]))
+    inputs = np.zeros(Gamma.shape[1])
     for k in range(steps):
         y = plant.C[rows] @ x  # sensors read states (no feedthrough)
         command = float((controller.C @ xk + controller.D @ y)[0])
@@ -119,9 +126,13 @@ def simulate_between_samples(
         pending.append(command if limit is None else min(max(command, -limit), limit))
         xk = controller.A @ xk + controller.B @ y
         inputs = np.array([amplitude, pending.pop(0)])
-        for j in range(SUBSTEPS):
-            outputs[k * SUBSTEPS + j] = plant.C @ x + plant.D @ inputs
-            x = Phi @ x + Gamma @ inputs
+        states[k], held[k] = x, inputs
+        x = P[SUBSTEPS] @ x + G[SUBSTEPS] @ inputs
+    between = states @ P[:SUBSTEPS].transpose(0, 2, 1) + held @ G[:SUBSTEPS].transpose(0, 2, 1)
+    outputs = np.empty((steps * SUBSTEPS + 1, len(plant.outputs)))
+    outputs[:-1] = (between.transpose(1, 0, 2) @ plant.C.T + (held @ plant.D.T)[:, None]).reshape(
+        -1, len(plant.outputs)
+    )
     outputs[-1] = plant.C @ x + plant.D @ inputs if steps else 0.0
     time = np.arange(steps * SUBSTEPS + 1) * fine
     return StepResponse(time, outputs, plant.outputs, amplitude)

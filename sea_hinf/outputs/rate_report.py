@@ -2,8 +2,8 @@
 
 With a control rate the report holds, beside the continuous analyses, those of the loop
 that runs (its hold, sampler and computation delay): ``passivity_at_rate`` (the controller
-that runs and the baseline's static gains at the same rate), and for a design made at the
-rate (``design: sampled``) ``saturation_at_rate``, ``uncertainty_at_rate`` and
+that runs and the baseline's static gains at the same rate), ``saturation_at_rate``, and for
+a design made at the rate (``design: sampled``) ``uncertainty_at_rate`` and
 ``reduction_at_rate``. Coupled stability and margins at the rate sit in
 :mod:`sea_hinf.outputs.coupled_report`.
 """
@@ -29,7 +29,7 @@ from sea_hinf.results import Design
 
 def rate_documents(design: Design) -> dict:
     """Return the report.json keys of the loop that runs (each None when not analysed)."""
-    units, syn = design.spec.units, design.synthesis
+    units, impl = design.spec.units, design.spec.implementation
     runs, base = design.running, design.baseline_running
     return {
         "passivity_at_rate": {
@@ -40,8 +40,8 @@ def rate_documents(design: Design) -> dict:
         else None,
         "saturation_at_rate": {
             **saturation_document(design.rate_saturation, units),
-            "rate_hz": 1.0 / syn.sample_time,
-            "delay": syn.computation_delay,
+            "rate_hz": impl.control_rate_hz,
+            "delay": impl.computation_delay,
         }
         if design.rate_saturation is not None
         else None,
@@ -61,7 +61,7 @@ def passivity_at_rate_lines(report: dict, name: str) -> list[str]:
 
 
 def rate_analysis_lines(report: dict, units: Units) -> list[str]:
-    """Return a sampled design's "Analyses at the loop rate" section (none for others)."""
+    """Return the "Analyses at the loop rate" section (none without a control rate)."""
     doc = report.get("saturation_at_rate")
     if not doc:
         return []

@@ -393,11 +393,11 @@ def _safety_lines(report: dict, units: Units) -> list[str]:
 
 
 def _analysis_lines(report: dict, units: Units) -> list[str]:
-    if report.get("saturation_at_rate"):  # a sampled design: its loop at the rate
-        return rate_analysis_lines(report, units)
-    if not report.get("analysis"):
-        return []
-    return analysis_markdown(report["analysis"], units, _delivered(report))
+    """The continuous loop's analyses (none for a sampled design), then the loop that runs."""
+    lines = []
+    if report.get("analysis"):
+        lines = analysis_markdown(report["analysis"], units, _delivered(report))
+    return lines + rate_analysis_lines(report, units)
 
 
 def _delivered(report: dict) -> str:
