@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from sea_hinf import pipeline
+from sea_hinf import pipeline, safe_route
 from sea_hinf.analysis.passivity import assess_passivity
 from sea_hinf.cli import app
 from sea_hinf.errors import InfeasibleError
@@ -128,7 +128,7 @@ def test_failed_passive_design_exits_1_with_reason(tmp_path, monkeypatch):
     def infeasible(spec, mode, objective):
         raise InfeasibleError("the convex design problem was not solved", "widen the basis")
 
-    monkeypatch.setattr(pipeline, "design_passive", infeasible)
+    monkeypatch.setattr(safe_route, "design_passive", infeasible)
     result = runner.invoke(app, ["synth", str(SPEC), "--out", str(tmp_path)])
     assert result.exit_code == 1, result.output
     assert "no passive controller found (synthesis.passive: true, passive_objective: weighted)" \
@@ -156,11 +156,11 @@ def test_spec_settings_choose_the_mode_and_objective(monkeypatch, fields, asked,
         calls.append((mode, objective))
         raise InfeasibleError("not solved", "widen the basis")
 
-    monkeypatch.setattr(pipeline, "design_passive", infeasible)
+    monkeypatch.setattr(safe_route, "design_passive", infeasible)
     spec = load_spec(SPECS / "paper-k300.yaml")
     spec = spec.model_copy(update={"synthesis": spec.synthesis.model_copy(update=fields)})
     with pytest.raises(InfeasibleError) as caught:
-        pipeline.design_safe(spec)
+        safe_route.design_safe(spec)
     assert calls == [asked]
     assert caught.value.message == f"{message}: not solved"
     other = "weighted" if asked[1] == "step" else "step"

@@ -112,7 +112,7 @@ def test_encoder_resolution_sets_the_noise_unless_sensor_noise_is_given():
 )
 def test_a_passive_target_stiffer_than_the_spring_is_refused(target, synthesis, actuator, refused):
     from sea_hinf.errors import InfeasibleError
-    from sea_hinf.pipeline import check_passive_bound
+    from sea_hinf.safe_route import check_passive_bound
     from tests.conftest import spec_with
 
     spec = spec_with(3000, target=target, synthesis=synthesis, actuator=actuator)
