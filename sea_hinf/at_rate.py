@@ -213,14 +213,15 @@ def compare_at_rate(
         rows.append(_discretized_row("baseline [17]", timed.with_sensors(BASELINE_SENSORS),
                                      baseline, method))  # fmt: skip
     except BaselineUnavailableError as exc:
-        rows.append(RateRow("baseline [17]", math.inf, None, None, exc.message))
+        rows.append(RateRow("baseline [17]", math.inf, None, None, reason=exc.message))
     if hinf is not None:
         rows.append(_discretized_row("H-infinity, discretized", timed, hinf, method))
     try:
         _, result, evaluation = synthesize_at(timed, rate_hz)
         rows.append(_row("H-infinity, designed sampled", timed, result.controller, evaluation))
     except DesignError as exc:
-        rows.append(RateRow("H-infinity, designed sampled", math.inf, None, None, exc.message))
+        rows.append(RateRow("H-infinity, designed sampled", math.inf, None, None,
+                            reason=exc.message))  # fmt: skip
     if safe is not None:
         rows.append(_discretized_row("safe design, discretized", timed, safe, method))
     return RateComparison(rate_hz, delay, tuple(rows))
@@ -232,15 +233,14 @@ def _discretized_row(label: str, spec: Spec, controller: Lti, method: str) -> Ra
     sampling = assess_sampling(spec, controller, impl.control_rate_hz, method,
                                impl.computation_delay)  # fmt: skip
     if sampling.reason is not None:
-        return RateRow(label, math.inf, None, None, sampling.reason)
+        return RateRow(label, math.inf, None, None, reason=sampling.reason)
     discrete = sampling.controller.as_lti()
     if not sampling.stable:
         return RateRow(label, sampling.spectral_radius, None, None)
-    coupling = assess_rate_coupling(
-        spec, discrete, sampling.controller.sample_time, impl.computation_delay,
-        environment_class(spec.environment),
-    )  # fmt: skip
-    return RateRow(label, sampling.spectral_radius, sampling.metrics, coupling)
+    runs = assess_as_it_runs(spec, discrete, sampling.controller.sample_time,
+                             impl.computation_delay)  # fmt: skip
+    return RateRow(label, sampling.spectral_radius, sampling.metrics, runs.coupling,
+                   runs.passivity)  # fmt: skip
 
 
 def _row(label: str, spec: Spec, controller: Lti, evaluation: Evaluation) -> RateRow:
@@ -248,8 +248,6 @@ def _row(label: str, spec: Spec, controller: Lti, evaluation: Evaluation) -> Rat
     radius = evaluation.loop.spectral_radius()
     if radius >= 1.0:
         return RateRow(label, radius, None, None)
-    impl, environment = spec.implementation, environment_class(spec.environment)
-    coupling = assess_rate_coupling(
-        spec, controller, 1.0 / impl.control_rate_hz, impl.computation_delay, environment
-    )
-    return RateRow(label, radius, evaluation.metrics, coupling)
+    impl = spec.implementation
+    runs = assess_as_it_runs(spec, controller, 1.0 / impl.control_rate_hz, impl.computation_delay)
+    return RateRow(label, radius, evaluation.metrics, runs.coupling, runs.passivity)

@@ -19,6 +19,7 @@ from sea_hinf.analysis.reduction import ReductionResult
 from sea_hinf.analysis.responses import FrequencyResponses
 from sea_hinf.analysis.safety import LoopSafety
 from sea_hinf.analysis.sampled_loop import EncoderNoise
+from sea_hinf.analysis.sampled_passivity import SampledPassivity
 from sea_hinf.analysis.saturation import SaturationResult
 from sea_hinf.analysis.uncertainty import UncertaintyResult
 from sea_hinf.baseline import BaselineGains
@@ -176,6 +177,8 @@ class RateRow:
     coupling
         Against the spec's environment class at the rate (None when unstable alone or
         missing: then every environment is unstable).
+    passivity
+        Its admittance as it runs, passive or not (None when unstable alone or missing).
     reason
         Why the controller is missing (its design failed), else None.
     """
@@ -184,6 +187,7 @@ class RateRow:
     radius: float
     metrics: StepMetrics | None
     coupling: RateCoupling | None
+    passivity: SampledPassivity | None = None
     reason: str | None = None
 
     @property

@@ -9,6 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from sea_hinf.analysis.discretization import discretize_controller
+from sea_hinf.analysis.sampled_passivity import assess_sampled_passivity
 from sea_hinf.at_rate import build_baseline_controller, compare_at_rate
 from sea_hinf.baseline import BASELINE_SENSORS
 from sea_hinf.cli import app
@@ -56,6 +57,9 @@ def test_each_stable_controller_names_the_environment_it_fails_against():
         radius = oracle_radius(spec, controllers[row.label], 1e-3, worst.mass, worst.damping,
                                worst.stiffness)  # fmt: skip
         assert radius == pytest.approx(row.coupling.radius, rel=1e-9) and radius > 1.0
+        # and the admittance as it runs: the same verdict as the lifted test of that loop
+        lifted = assess_sampled_passivity(spec, controllers[row.label], 1e-3, 1)
+        assert not row.passivity.passive and row.passivity.min_real == lifted.min_real
 
 
 def test_compare_at_a_rate_writes_the_table(tmp_path):
@@ -72,6 +76,9 @@ def test_compare_at_a_rate_writes_the_table(tmp_path):
     markdown = (out / "comparison.md").read_text()
     assert "## At 1 kHz, 1 sample(s) of delay" in markdown
     assert "| `paper-k3000` | baseline [17] | **UNSTABLE** (2.3065)" in markdown
+    assert "**no** (-0.00224 at 698 rad/s) |" in markdown  # the sampled design, not passive
+    sampled = at_rate["controllers"][2]
+    assert not sampled["passive"] and sampled["min_real"] == pytest.approx(-2.242e-3, rel=1e-3)
 
 
 @pytest.mark.parametrize(

@@ -50,6 +50,9 @@ def _row_document(row: RateRow) -> dict:
         else {"mass": worst.mass, "damping": worst.damping, "stiffness": worst.stiffness},
         "worst_spectral_radius": coupling.radius if coupling is not None else None,
         "stiffest_wall_at_0_mass": walls[0] if walls and walls[0] != float("inf") else None,
+        "passive": row.passivity.passive if row.passivity is not None else False,
+        "min_real": row.passivity.min_real if row.passivity is not None else None,
+        "worst_force_frequency": row.passivity.at_frequency if row.passivity else None,
     }
 
 
@@ -66,11 +69,14 @@ def render_rate_lines(cases: list[dict]) -> list[str]:
         "continuous ones discretized with the spec's method, the baseline's static gains as "
         "they are) and applied one computation delay late. Alone: the loop's spectral "
         "radius (stable below 1). Coupled: against the spec's environment class sampled at "
-        'the rate (see report.md, "Coupled stability at the loop rate").',
+        'the rate (see report.md, "Coupled stability at the loop rate"). Passive: the '
+        "admittance as it runs, lifted (min eig of He G, (m/s)/N; see report.md, "
+        '"Passivity at the loop rate").',
         "",
         "| case | controller | alone (spectral radius) | max tracking error | coupled-stable at "
-        "the rate | unstable environments | worst environment (spectral radius) |",
-        "|---|---|---|---|---|---|---|",
+        "the rate | unstable environments | worst environment (spectral radius) | passive at "
+        "the rate (min eig He G) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for case in timed:
         units = case["at_rate"]["units"]
@@ -81,13 +87,19 @@ def render_rate_lines(cases: list[dict]) -> list[str]:
 
 def _cells(row: dict, units: dict) -> str:
     if not row["available"]:
-        return f"not available: {row['reason']} | - | - | - | -"
+        return f"not available: {row['reason']} | - | - | - | - | -"
     alone = f"{'stable' if row['stable_alone'] else '**UNSTABLE**'} ({_radius(row)})"
     if not row["stable_alone"]:
-        return f"{alone} | - | **no** (unstable alone) | all | -"
+        return f"{alone} | - | **no** (unstable alone) | all | - | **no** (unstable alone)"
     error = f"{number(row['max_tracking_error'] * 100, 3)} %"
+    passive = (
+        "yes"
+        if row["passive"]
+        else f"**no** ({number(row['min_real'], 3)} at {number(row['worst_force_frequency'])} "
+        "rad/s)"
+    )
     if row["coupled_stable"]:
-        return f"{alone} | {error} | yes | 0 of {row['environments']} | -"
+        return f"{alone} | {error} | yes | 0 of {row['environments']} | - | {passive}"
     worst = row["worst"]
     where = (
         f"m = {number(worst['mass'])} {units['mass']}, b = {number(worst['damping'])} "
@@ -95,7 +107,7 @@ def _cells(row: dict, units: dict) -> str:
         f"({spectral_radius(row['worst_spectral_radius'])})"
     )
     count = f"{row['unstable_environments']} of {row['environments']}"
-    return f"{alone} | {error} | **no** | {count} | {where}"
+    return f"{alone} | {error} | **no** | {count} | {where} | {passive}"
 
 
 def _radius(row: dict) -> str:
