@@ -50,5 +50,5 @@ requirements:            # what the passive design promises, checked on the deli
   # No `passive: true`: it is held on the loop that runs too, and that loop is not passive.
   # The continuous controller is positive real (the exact test, report.json's `passive`),
   # but held, sampled and one sample late at 50 kHz its admittance draws energy: min eig
-  # -1.6e-6 (m/s)/N at 940 rad/s (report.json `passivity_at_rate`; -9e-8 still at 200 kHz
+  # -1.6e-6 (m/s)/N at 938 rad/s (report.json `passivity_at_rate`; -9e-8 still at 200 kHz
   # without delay: the design has no margin for the hold's lag).

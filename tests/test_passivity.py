@@ -11,9 +11,9 @@ import pytest
 
 from sea_hinf.analysis.passivity import (
     SIGN_TOLERANCE,
-    _golden_minimum,
     assess_passivity,
     driving_point_admittance,
+    golden_minimum,
 )
 from sea_hinf.loop import evaluate_controller
 from sea_hinf.lti import Lti
@@ -209,7 +209,7 @@ def test_verdict_agrees_with_a_dense_exact_oracle_oracle(seed):
 def test_golden_search_matches_scipy_bounded_minimizer(function, low, high):
     from scipy.optimize import minimize_scalar
 
-    w, value = _golden_minimum(function, low, high)
+    w, value = golden_minimum(function, low, high)
     ref = minimize_scalar(lambda x: function(np.exp(x)), bounds=(np.log(low), np.log(high)),
                           method="bounded", options={"xatol": 1e-12})  # fmt: skip
     assert np.log(w) == pytest.approx(ref.x, abs=1e-6)

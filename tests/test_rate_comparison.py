@@ -76,7 +76,7 @@ def test_compare_at_a_rate_writes_the_table(tmp_path):
     markdown = (out / "comparison.md").read_text()
     assert "## At 1 kHz, 1 sample(s) of delay" in markdown
     assert "| `paper-k3000` | baseline [17] | **UNSTABLE** (2.3065)" in markdown
-    assert "**no** (-0.00224 at 698 rad/s) |" in markdown  # the sampled design, not passive
+    assert "**no** (-0.00224 at 699 rad/s) |" in markdown  # the sampled design, not passive
     sampled = at_rate["controllers"][2]
     assert not sampled["passive"] and sampled["min_real"] == pytest.approx(-2.242e-3, rel=1e-3)
 

@@ -340,7 +340,7 @@ def _minimum(
     best = int(np.argmin(values))
     minimum, at = float(values[best]), float(points[best])
     for low, high in bands:
-        w, value = _golden_minimum(
+        w, value = golden_minimum(
             lambda w: _real_part(admittance, np.array([w]))[0], max(low, omega[0]), high
         )
         if value < minimum:
@@ -348,7 +348,7 @@ def _minimum(
     return minimum, at
 
 
-def _golden_minimum(
+def golden_minimum(
     function: Callable[[float], float], low: float, high: float, iterations: int = 60
 ) -> tuple[float, float]:
     """Return (w, f(w)) at the minimum of a unimodal ``f`` on [low, high], in log w.

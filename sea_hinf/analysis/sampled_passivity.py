@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sea_hinf.analysis.crossings import negative_intervals, scan_around
+from sea_hinf.analysis.passivity import golden_minimum
 from sea_hinf.lti import Lti
 from sea_hinf.plant import build_physical_loop_plant
 from sea_hinf.sampled_plant import (
@@ -148,6 +149,11 @@ def assess_sampled_passivity(
     values, _ = _hermitian_minimum(lifted, points)
     best = int(np.argmin(values))
     minimum, at = float(values[best]), float(points[best])
+    if 0 < best < len(points) - 1:  # refined between the grid's neighbours
+        w, value = golden_minimum(lambda w: float(_hermitian_minimum(lifted, np.array([w]))[0][0]),
+                                  float(points[best - 1]), float(points[best + 1]))  # fmt: skip
+        if value < minimum:
+            minimum, at = value, w
     return SampledPassivity(
         passive=not bands,
         stable=True,
