@@ -20,6 +20,7 @@ from sea_hinf.analysis.rate_sweep import RoutePoint, assess_discretized, measure
 from sea_hinf.analysis.reduction import assess_reduction, check_reduction
 from sea_hinf.analysis.safety import environment_class
 from sea_hinf.analysis.sampled_loop import (
+    EncoderNoise,
     assess_encoder_noise,
     assess_sampled_responses,
     assess_sampled_saturation,
@@ -35,31 +36,36 @@ from sea_hinf.plant import GeneralizedPlant
 from sea_hinf.quantities import loop_rate
 from sea_hinf.requirements import check_requirements
 from sea_hinf.results import Design, RateComparison, RateRow
-from sea_hinf.sampled_plant import as_sampled, build_sampled_plant
+from sea_hinf.sampled_plant import SampledLti, as_sampled, build_sampled_plant
 from sea_hinf.sampled_schedule import SampledSchedule
 from sea_hinf.spec import Spec
 from sea_hinf.synthesis import SynthesisResult, check_assumptions, synthesize
 from sea_hinf.synthesis.discrete import synthesize_discrete
 
 
-def running_controller(analysis: Assessment | None) -> tuple[Lti, float, int] | None:
-    """The discretized controller that runs, its sample time and delay (None without a
-    control rate or analyses): the one ``controller.h`` exports, already checked stable
-    alone by :func:`sea_hinf.analysis.assessment.check_deployable`."""
+def running_controller(analysis: Assessment | None) -> tuple[SampledLti, int] | None:
+    """The discretized controller that runs and its delay (None without a control rate or
+    analyses): the one ``controller.h`` exports, already checked stable alone by
+    :func:`sea_hinf.analysis.assessment.check_deployable`."""
     sampling = analysis.sampling if analysis is not None else None
     if sampling is None:
         return None
-    return sampling.controller.as_lti(), 1.0 / sampling.rate_hz, sampling.delay
+    discrete = sampling.controller
+    return as_sampled(discrete.as_lti(), discrete.sample_time), sampling.delay
 
 
-def assess_running_saturation(
-    spec: Spec, controller: Lti, sample_time: float, delay: int
-) -> SaturationResult:
-    """The discretized controller's force step clipped at ``max_force`` in the loop that
-    runs, with its delay (its linear step simulated between the samples first)."""
-    discrete = as_sampled(controller, sample_time)
-    evaluation = evaluate_sampled(spec, discrete, delay)
-    return assess_sampled_saturation(spec, discrete, delay, evaluation)
+def assess_running(
+    spec: Spec, controller: SampledLti, delay: int
+) -> tuple[AsItRuns, SaturationResult, EncoderNoise | None]:
+    """The discretized controller in the loop that runs: its safety evidence, its force
+    step clipped at ``max_force`` (the linear step simulated between the samples first)
+    and the encoders' force noise."""
+    evaluation = evaluate_sampled(spec, controller, delay)
+    return (
+        assess_as_it_runs(spec, controller, controller.sample_time, delay),
+        assess_sampled_saturation(spec, controller, delay, evaluation),
+        assess_encoder_noise(spec, controller, delay),
+    )
 
 
 def assess_member_couplings(spec: Spec, schedule: SampledSchedule) -> tuple[RateCoupling, ...]:

@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 
-from sea_hinf.analysis.as_it_runs import assess_as_it_runs
 from sea_hinf.analysis.assessment import assess_design, check_deployable
 from sea_hinf.analysis.discretization import MAX_STEPS
 from sea_hinf.analysis.rate_sweep import (
@@ -21,9 +20,6 @@ from sea_hinf.analysis.rate_sweep import (
 )
 from sea_hinf.analysis.responses import assess_responses
 from sea_hinf.analysis.safety import assess_safety
-from sea_hinf.analysis.sampled_loop import (
-    assess_deployed_encoder_noise,
-)
 from sea_hinf.analysis.sweep import (
     DEFAULT_MAX_ERROR,
     ControllerPoint,
@@ -34,7 +30,7 @@ from sea_hinf.analysis.sweep import (
 from sea_hinf.at_rate import (
     assess_baseline_at_rate,
     assess_member_couplings,
-    assess_running_saturation,
+    assess_running,
     build_baseline_controller,
     check_safe_at_rate,
     compare_at_rate,
@@ -109,12 +105,10 @@ def design(spec: Spec, analyze: bool = True) -> Design:
         analysis = assess_design(spec, plant, controller, evaluation, baseline)
         check_deployable(analysis, spec)
     running = running_controller(analysis)
-    runs = assess_as_it_runs(spec, *running) if running else None
+    runs, saturation, noise = assess_running(spec, *running) if running else (None,) * 3
     if runs is not None:
         check_safe_at_rate(spec, runs.coupling)
-    saturation = assess_running_saturation(spec, *running) if running else None
     routes = measure_routes_at_rate(spec, controller, norm)  # the loop that runs, with delay
-    noise = assess_deployed_encoder_noise(spec, analysis.sampling if analysis else None)
     checks = check_requirements(spec, controller, norm, evaluation, analysis, runs,
                                 dict(routes).get("discretized"), noise)  # fmt: skip
     weighted = replace(result, closed_loop=plant.close(controller)) if passive else result

@@ -17,7 +17,6 @@ from scipy import linalg
 
 from sea_hinf.analysis.discretization import (
     MAX_STEPS,
-    SamplingResult,
     delay_plant,
     simulate_discrete_step,
 )
@@ -221,19 +220,3 @@ def assess_encoder_noise(spec: Spec, controller: SampledLti, delay: int) -> Enco
     variance = np.trace(loop.C @ gramian @ loop.C.T + loop.D @ loop.D.T)
     sensors = tuple(n.removeprefix("y_") for n in controller.inputs)
     return EncoderNoise(sensors, q, float(np.sqrt(variance)), np.abs(controller.D[0]) * q)
-
-
-def assess_deployed_encoder_noise(
-    spec: Spec, sampling: SamplingResult | None
-) -> EncoderNoise | None:
-    """Return the encoders' force noise on the continuous design as it will run.
-
-    The design discretized at ``implementation.control_rate_hz`` when that loop is stable
-    (with its computation delay); None without encoders or a stable discrete loop. A
-    sampled design's own controller goes to :func:`assess_encoder_noise` directly.
-    """
-    if sampling is None or not sampling.stable:
-        return None
-    discrete = sampling.controller
-    controller = as_sampled(discrete.as_lti(), discrete.sample_time)
-    return assess_encoder_noise(spec, controller, sampling.delay)
