@@ -14,7 +14,8 @@ import math
 
 from sea_hinf.analysis.as_it_runs import AsItRuns, assess_as_it_runs
 from sea_hinf.analysis.assessment import Assessment
-from sea_hinf.analysis.discretization import assess_sampling
+from sea_hinf.analysis.class_shortfall import ControllerAt, assess_shortfall
+from sea_hinf.analysis.discretization import assess_sampling, discretize_controller
 from sea_hinf.analysis.rate_coupling import RateCoupling, assess_rate_coupling
 from sea_hinf.analysis.rate_sweep import RoutePoint, assess_discretized, measure_route
 from sea_hinf.analysis.reduction import assess_reduction, check_reduction
@@ -85,25 +86,52 @@ def assess_member_couplings(spec: Spec, schedule: SampledSchedule) -> tuple[Rate
     )
 
 
-def check_safe_at_rate(spec: Spec, coupling: RateCoupling) -> None:
+def check_safe_at_rate(
+    spec: Spec, coupling: RateCoupling, controller: Lti, controller_at: ControllerAt
+) -> None:
     """Raise :class:`DeploymentError` when a design sold as safe is not, as it runs.
 
     A ``synthesis.passive`` design's verdicts are for the continuous controller; the one
-    that runs is discretized and late. When that loop is unstable against environments of
-    the class, the verdicts are contradicted, and the design fails with the worst one.
+    that runs is discretized and late. A sampled design (``design: sampled`` with
+    ``passive: environment``) is delivered only when its loop meets the class. When the
+    loop that runs (``controller``) is unstable against environments of the class, the
+    design fails with the worst one and what the loop is certified for
+    (:func:`sea_hinf.analysis.class_shortfall.assess_shortfall`; ``controller_at`` makes the
+    controller again at another rate).
     """
     if not spec.synthesis.passive or coupling.stable:
         return
+    sampled = spec.implementation.design == "sampled"
     worst = coupling.worst
+    shortfall = assess_shortfall(spec, coupling, controller, controller_at)
+    what = "the sampled design" if sampled else "the safe design, discretized"
+    fixed = (["a sampled design constrained by the class is not built yet (docs/design-note.md, "
+              "'Sampled designs')"]
+             if sampled else ["lower implementation.computation_delay"])  # fmt: skip
+    hint = "; ".join(shortfall.remedies(spec) + fixed)
     raise DeploymentError(
-        f"the safe design, discretized at {loop_rate(coupling.rate_hz)} with {coupling.delay} "
-        f"sample(s) of delay, is unstable against {coupling.unstable} of "
-        f"{coupling.environments} sampled environments of the class (worst "
+        f"{what}, at {loop_rate(coupling.rate_hz)} with {coupling.delay} sample(s) of delay, "
+        f"is unstable against {coupling.unstable} of {coupling.environments} sampled "
+        f"environments of the class (worst "
         f"{spec.units.environment(worst.mass, worst.damping, worst.stiffness)}: spectral "
-        f"radius {coupling.radius:.8g})",
-        "raise implementation.control_rate_hz, lower implementation.computation_delay, or "
-        "narrow the spec's environment class to the contacts the robot makes",
+        f"radius {coupling.radius:.8g}); {shortfall.describe(spec)}",
+        hint,
     )
+
+
+def discretized_at(controller: Lti, method: str) -> ControllerAt:
+    """The continuous ``controller`` discretized by ``method`` at a given rate."""
+
+    def at(rate_hz: float) -> Lti:
+        discrete = discretize_controller(controller, rate_hz, method)
+        return as_sampled(discrete.as_lti(), discrete.sample_time)
+
+    return at
+
+
+def sampled_at(spec: Spec) -> ControllerAt:
+    """The sampled design of ``spec`` synthesized again at a given rate."""
+    return lambda rate_hz: synthesize_at(spec, rate_hz)[1].controller
 
 
 def assess_baseline_at_rate(spec: Spec) -> AsItRuns | None:
@@ -157,6 +185,7 @@ def design_sampled(spec: Spec, plant: GeneralizedPlant) -> Design:
         deployed = reduction.selected.controller
         running = evaluate_sampled(spec, deployed, delay)
     runs = assess_as_it_runs(spec, deployed, T, delay)
+    check_safe_at_rate(spec, runs.coupling, deployed, sampled_at(spec))
     noise = assess_encoder_noise(spec, deployed, delay)
     route = measure_route(evaluation, result.norm)
     reduced_route = measure_route(running, reduction.selected.norm) if reduction else None

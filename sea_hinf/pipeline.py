@@ -35,6 +35,7 @@ from sea_hinf.at_rate import (
     check_safe_at_rate,
     compare_at_rate,
     design_sampled,
+    discretized_at,
     measure_routes_at_rate,
     running_controller,
     synthesize_at,
@@ -107,7 +108,9 @@ def design(spec: Spec, analyze: bool = True) -> Design:
     running = running_controller(analysis)
     runs, saturation, noise = assess_running(spec, *running) if running else (None,) * 3
     if runs is not None:
-        check_safe_at_rate(spec, runs.coupling)
+        reduced = analysis.reduction.selected.controller if analysis.reduction else controller
+        again = discretized_at(reduced, spec.implementation.discretization)
+        check_safe_at_rate(spec, runs.coupling, running[0], again)
     routes = measure_routes_at_rate(spec, controller, norm)  # the loop that runs, with delay
     checks = check_requirements(spec, controller, norm, evaluation, analysis, runs,
                                 dict(routes).get("discretized"), noise)  # fmt: skip

@@ -56,7 +56,10 @@ class Synthesis(StrictModel):
         "against every passive environment (sea_hinf.passive_design). environment: stable "
         "against the spec's environment class only, checked exactly in stiffness; choose it "
         "when full passivity costs too much tracking (targets near the spring's stiffness). "
-        "false: the H-infinity optimum of the gamma search.",
+        "With implementation.design: sampled only environment is accepted, and it verifies "
+        "rather than constrains: the sampled design is delivered when its loop at the rate "
+        "meets the class, else the design fails with the stiffest wall, rate and contact "
+        "damping it is certified for. false: the H-infinity optimum of the gamma search.",
     )
     passive_objective: Literal["step", "weighted"] = Field(
         "step",

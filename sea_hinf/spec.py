@@ -156,8 +156,8 @@ class Spec(StrictModel):
         impl = self.implementation
         refused = [f"requirements.{name}" for name in SAMPLED_UNSUPPORTED
                    if getattr(self.requirements, name)]  # fmt: skip
-        if self.synthesis.passive:
-            refused.append("synthesis.passive")
+        if self.synthesis.passive is True:
+            refused.append("synthesis.passive: true")
         if impl.anti_windup:
             refused.append("implementation.anti_windup")
         if refused:

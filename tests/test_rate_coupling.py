@@ -12,11 +12,12 @@ from scipy import linalg
 from sea_hinf.analysis.coupled import EnvironmentClass
 from sea_hinf.analysis.discretization import assess_sampling
 from sea_hinf.analysis.rate_coupling import assess_rate_coupling
-from sea_hinf.at_rate import build_baseline_controller, check_safe_at_rate
+from sea_hinf.at_rate import build_baseline_controller, check_safe_at_rate, discretized_at
 from sea_hinf.baseline import BASELINE_SENSORS
 from sea_hinf.errors import DeploymentError
 from sea_hinf.loading import load_spec
 from sea_hinf.pipeline import design
+from sea_hinf.settings import EnvironmentRange
 from sea_hinf.spec_fields import SIGNAL_ROWS
 from tests.conftest import SPECS, spec_with
 
@@ -122,18 +123,24 @@ def test_a_safe_design_unstable_at_its_rate_fails_with_the_worst_wall(k300_passi
     (undamped walls included): spectral radius 1.0000025 at 0 kg, 1.65e5 N/m, so the
     passive verdict is contradicted and the design fails (the shipped spec narrows the
     class to 0.1 N s/m and more, where it is stable)."""
-    spec = load_spec(SPECS / "k300-passive.yaml")
+    shipped = load_spec(SPECS / "k300-passive.yaml")
+    spec = shipped.model_copy(update={"environment": EnvironmentRange()})  # the default class
     sampling = assess_sampling(spec, k300_passive_design.controller, 50000, "tustin", 1)
     K = sampling.controller.as_lti()
     result = assess_rate_coupling(spec, K, 2e-5, 1, EnvironmentClass())
     assert not result.stable and 1.0 < result.radius < 1.0001
     worst = result.worst
     assert oracle_radius(spec, K, 2e-5, worst.mass, worst.damping, worst.stiffness) >= 1.0
-    with pytest.raises(DeploymentError, match=r"unstable against .* sampled environments"):
-        check_safe_at_rate(spec, result)
+    again = discretized_at(k300_passive_design.controller, "tustin")
+    with pytest.raises(DeploymentError, match=r"unstable against .* sampled environments") as e:
+        check_safe_at_rate(spec, result, K, again)
+    text = " ".join(str(e.value).split())  # what it is certified for (test_class_shortfall.py)
+    assert "certified at 50 kHz for walls up to" in text
+    floor = float(re.search(r"met from ([\d.e+-]+) N s/m of contact damping", text).group(1))
+    assert floor <= 0.1  # consistent with the shipped spec's class, stable from 0.1 N s/m
     narrowed = assess_rate_coupling(spec, K, 2e-5, 1, EnvironmentClass(damping=(0.1, 100.0)))
     assert narrowed.stable
-    check_safe_at_rate(spec, narrowed)  # no error
+    check_safe_at_rate(shipped, narrowed, K, again)  # no error
 
 
 def test_the_verdict_without_walls_is_the_same():

@@ -362,6 +362,14 @@ def render_markdown(report: dict) -> str:
     return "\n".join(lines)
 
 
+VERIFIED_SAMPLED = (
+    "Delivered for `synthesis.passive: environment` because the loop that runs is stable "
+    "against the whole class (the test above): the sampled H-infinity design, verified "
+    "against the class, not constrained by it (a sampled design constrained by the class is "
+    "not built yet; without this verdict the design fails)."
+)
+
+
 def _safety_lines(report: dict, units: Units) -> list[str]:
     coupled, margins = report.get("coupled_stability"), report.get("margins")
     if coupled is None:
@@ -370,6 +378,8 @@ def _safety_lines(report: dict, units: Units) -> list[str]:
     name = _delivered(report)
     if coupled.get("time_domain") == "sampled":
         lines += rate_coupling_markdown(coupled, units, name)
+        if report["spec"]["synthesis"]["passive"] == "environment":
+            lines += [VERIFIED_SAMPLED, ""]
         if margins:
             lines += margins_markdown(margins["hinf"], margins["baseline"], name, at_rate=True)
         lines += passivity_at_rate_lines(report, name)

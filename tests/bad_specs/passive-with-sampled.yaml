@@ -1,4 +1,4 @@
-# expect: {file}:15: implementation.design: sampled cannot yet be combined with synthesis.passive (each assumes a continuous controller; use design: discretize for them)
+# expect: {file}:15: implementation.design: sampled cannot yet be combined with synthesis.passive: true (each assumes a continuous controller; use design: discretize for them)
 # schema: not structural (only the loader's checks catch it)
 actuator:
   spring_stiffness: 5500
@@ -9,7 +9,7 @@ actuator:
   max_force: 22
 target: {mass: 0.2, damping: 15, stiffness: 300}
 synthesis:
-  passive: environment
+  passive: true
 implementation:
   control_rate_hz: 10000
   design: sampled

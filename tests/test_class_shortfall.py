@@ -1,0 +1,142 @@
+"""A safe sampled design (``design: sampled`` with ``passive: environment``) is delivered
+only when its loop at the rate meets the class; otherwise the design fails (exit 1) with
+what it is certified for: the stiffest wall, the slowest rate and the least contact damping
+at which the class is met (issue 29). Every figure is checked against loops closed by hand.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from sea_hinf.analysis.class_shortfall import (
+    DAMPING_POINTS,
+    RATE_BISECTIONS,
+    find_least,
+    find_slowest_rate,
+)
+from sea_hinf.cli import app
+from sea_hinf.outputs.report import VERIFIED_SAMPLED
+from tests.conftest import SPECS
+from tests.test_rate_coupling import oracle_radius, sampled_design
+
+SAFE_SAMPLED = {
+    "synthesis": {"passive": "environment"},
+    "implementation": {"control_rate_hz": 1000, "design": "sampled", "computation_delay": 1},
+}
+MASSES = (0.0, 0.1, 0.5, 1.0, 5.0, 20.0)
+STIFFNESSES = (0.0, *np.geomspace(1.0, 1e6, 31))
+
+
+@pytest.mark.parametrize(
+    ("threshold", "expected"),
+    [(0.5, 1.0), (1.0, 1.0), (3.0, 4.0), (8.0, 8.0), (16.0, 16.0), (17.0, None)],
+)
+def test_find_least_returns_the_smallest_passing_grid_value(threshold, expected):
+    grid = [1.0, 2.0, 4.0, 8.0, 16.0]
+    calls = []
+
+    def meets(x):
+        calls.append(x)
+        return x >= threshold
+
+    assert find_least(meets, grid) == expected
+    assert len(calls) <= math.ceil(math.log2(len(grid))) + 1  # a bisection, not a scan
+    assert find_least(meets, []) is None
+
+
+@pytest.mark.parametrize("threshold", [1100.0, 1500.0, 2000.0, 3000.0, 9000.0, 16000.0])
+def test_find_slowest_rate_brackets_the_threshold_within_the_bisections(threshold):
+    passed = []
+
+    def meets(hz):
+        if hz >= threshold:
+            passed.append(hz)
+        return hz >= threshold
+
+    found = find_slowest_rate(meets, 1000.0, 16000.0)
+    assert found in passed  # the figure is a rate that was tested and met the class
+    assert threshold <= found <= threshold * 2.0 ** (1.0 / 2**RATE_BISECTIONS) * (1 + 1e-12)
+
+
+def test_find_slowest_rate_is_none_when_no_searched_rate_meets():
+    tried = []
+    assert find_slowest_rate(lambda hz: tried.append(hz) or False, 1000.0, 16000.0) is None
+    assert tried == [2000.0, 4000.0, 8000.0, 16000.0]
+
+
+def synth(tmp: str, name: str, environment: dict | None = None, k_des: int = 3000):
+    """``seahinf synth`` on the paper's spec made a safe sampled design."""
+    data = yaml.safe_load((SPECS / f"paper-k{k_des}.yaml").read_text())
+    for section, fields in SAFE_SAMPLED.items():
+        data[section] = {**data.get(section, {}), **fields}
+    if environment:
+        data["environment"] = environment
+    spec = f"{tmp}/{name}.yaml"
+    with open(spec, "w") as f:
+        yaml.safe_dump(data, f)
+    return CliRunner().invoke(app, ["synth", spec, "--out", f"{tmp}/out-{name}", "--no-plots"])
+
+
+def test_an_unsafe_sampled_design_fails_with_what_it_is_certified_for(tmp_path):
+    """Paper k_des 3000 N/m at 1 kHz, one sample late, the default class: exit 1, nothing
+    written, and each figure of the message holds in loops closed by hand: the certified
+    wall on every line of the class, no rate up to 16 kHz, and the damping floor (stable
+    from it up, a light wall unstable one grid step below it)."""
+    result = synth(str(tmp_path), "k3000")
+    assert result.exit_code == 1, result.output
+    text = " ".join(result.output.split())
+    assert "Traceback" not in text and not (tmp_path / "out-k3000" / "paper-k3000").exists()
+    assert "the sampled design, at 1 kHz with 1 sample(s) of delay, is unstable against" in text
+    assert "no rate up to 16 kHz meets the class" in text
+    assert "a sampled design constrained by the class is not built yet" in text
+    wall = float(re.search(r"walls up to ([\d.e+-]+) N/m at every mass", text).group(1))
+    floor = float(re.search(r"met from ([\d.e+-]+) N s/m of contact damping", text).group(1))
+    assert f"narrow environment.damping to [{floor:.3g}, 100]" in text
+
+    d = sampled_design(3000)  # the same controller: passive: environment does not change it
+    spec, K, T = d.spec, d.synthesis.controller, d.synthesis.sample_time
+    dampings = np.linspace(0.0, 100.0, 5)  # the class's lines (default grid)
+    masses = np.concatenate([[0.0], np.geomspace(0.01, 20.0, 20)])
+    radii = [oracle_radius(spec, K, T, m, b, 0.999 * wall) for m in masses for b in dampings]
+    assert max(radii) < 1.0  # certified: the wall (3 digits) is stable on every line
+    assert oracle_radius(spec, K, T, 0.0, 0.0, 1.01 * wall) >= 1.0  # and it is the stiffest
+    assert 2e4 < wall < 2e5
+
+    above = [oracle_radius(spec, K, T, m, b, k) for m in MASSES
+             for b in (floor, 2 * floor, 100.0) for k in STIFFNESSES]  # fmt: skip
+    assert max(above) < 1.0
+    step = (100.0 / 1e-2) ** (1.0 / (DAMPING_POINTS - 1))  # the floor's grid
+    below = [oracle_radius(spec, K, T, 0.0, floor / step * 1.001, k)
+             for k in np.geomspace(1e4, 1e6, 41)]  # fmt: skip
+    assert max(below) >= 1.0
+    assert 10.0 < floor < 100.0
+
+    fast = sampled_design(3000, 16000.0)  # the design made again at 16 kHz
+    c = fast.running.coupling
+    assert not c.stable
+    worst = c.worst
+    assert oracle_radius(fast.spec, fast.synthesis.controller, 1 / 16000, worst.mass,
+                         worst.damping, worst.stiffness) >= 1.0  # fmt: skip
+
+
+def test_a_sampled_design_that_meets_the_class_is_delivered_and_says_how(tmp_path):
+    """Paper k_des 300 N/m at 1 kHz against contacts of 1 N s/m or more: stable against the
+    whole class, so it is delivered (exit 0); loops closed by hand on the reference masses
+    and stiffnesses agree, and the report says the design was verified, not constrained."""
+    result = synth(str(tmp_path), "k300", {"damping": [1.0, 100.0]}, 300)
+    assert result.exit_code == 0, result.output
+    report = (tmp_path / "out-k300" / "paper-k300" / "report.md").read_text()
+    assert VERIFIED_SAMPLED in report and "**stable** against all 2625" in report
+
+    d = sampled_design(300)
+    spec, K, T = d.spec, d.synthesis.controller, d.synthesis.sample_time
+    radii = [oracle_radius(spec, K, T, m, b, k) for m in MASSES for b in (1.0, 10.0, 100.0)
+             for k in STIFFNESSES]  # fmt: skip
+    assert max(radii) < 1.0
+    assert oracle_radius(spec, K, T, 0.0, 0.0, 3.0e5) >= 1.0  # undamped: why the class is narrowed
