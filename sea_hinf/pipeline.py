@@ -27,6 +27,7 @@ from sea_hinf.analysis.sweep import (
     measure_point,
     run_sweep,
 )
+from sea_hinf.analysis.uncertainty import assess_uncertainty
 from sea_hinf.at_rate import (
     assess_baseline_at_rate,
     assess_member_couplings,
@@ -131,6 +132,9 @@ def design(spec: Spec, analyze: bool = True) -> Design:
         running=runs,
         baseline_running=assess_baseline_at_rate(spec) if runs else None,
         rate_saturation=saturation,
+        rate_uncertainty=assess_uncertainty(spec, running[0], spec.uncertainty, running[1])
+        if runs is not None and spec.uncertainty is not None
+        else None,
     )
 
 

@@ -10,7 +10,6 @@ from the loop's modes rather than read off the last samples (:func:`measure_step
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -125,18 +124,34 @@ def simulate_step(system: Lti, settings: Simulation) -> StepResponse:
     return StepResponse(time, outputs, system.outputs, settings.step, system, states)
 
 
+CHUNK = 64
+"""Samples per block of :func:`iterate_states`: one batched product per block instead of
+one per sample (a 15,000-sample loop at 50 kHz, or its 150,000 substeps, went from 0.36 s to
+a few ms); more buys little, the powers' set-up grows with it."""
+
+
 def iterate_states(phi: np.ndarray, gamma: np.ndarray, count: int) -> np.ndarray:
     """Return ``x[0..count-1]`` (rows) of ``x[k] = Phi x[k-1] + Gamma`` from ``x[0] = 0``.
 
-    One matrix-vector product per step, written straight into its row (``out=``), then
-    ``Gamma`` added there: the loop runs 3,001 times per step response by default, and its
-    temporaries and copies were half its time. The same BLAS product, hence the same bits.
+    In blocks of :data:`CHUNK` samples: ``x[k0 + j] = Phi^j x[k0] + S_j`` with
+    ``S_j = sum_{i<j} Phi^i Gamma``, both built once by the recurrence itself, so that each
+    block is one batched product. The result is the recurrence's to rounding (tested against
+    it and against the closed form); error does not accumulate faster than step by step,
+    since each block starts from the state the last one reached.
     """
-    states = np.zeros((count, len(gamma)))
-    rows, dot, add = list(states), np.dot, np.add  # row views, and local names for the loop
-    for previous, row in itertools.pairwise(rows):
-        dot(phi, previous, out=row)
-        add(row, gamma, out=row)
+    n = len(gamma)
+    states = np.zeros((count, n))
+    size = min(CHUNK, count - 1)
+    if size < 1:
+        return states
+    powers, sums = np.empty((size, n, n)), np.empty((size, n))
+    power, total = np.eye(n), np.zeros(n)
+    for j in range(size):
+        power, total = phi @ power, phi @ total + gamma
+        powers[j], sums[j] = power, total
+    for start in range(0, count - 1, size):
+        block = min(size, count - 1 - start)
+        states[start + 1 : start + 1 + block] = powers[:block] @ states[start] + sums[:block]
     return states
 
 

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from sea_hinf.analysis.discretization import simulate_discrete_step
-from sea_hinf.analysis.sampled_loop import SUBSTEPS, evaluate_sampled
+from sea_hinf.analysis.sampled_loop import SUBSTEPS, evaluate_sampled, simulate_between_samples
+from sea_hinf.plant import build_physical_loop_plant
 from sea_hinf.sampled_plant import build_sampled_plant
 from sea_hinf.synthesis.discrete import synthesize_discrete
 from tests.conftest import paper_spec
@@ -27,6 +28,22 @@ def test_sampled_design_step_between_samples_matches_the_discrete_loop():
     error = np.abs(q - q_des) / abs(ev.metrics.desired_deflection)
     assert ev.metrics.max_tracking_error == pytest.approx(error.max())
     assert error.max() >= error[::SUBSTEPS].max()
+
+
+@pytest.mark.parametrize(("k_des", "rate", "delay"), [(3000, 1000.0, 1), (300, 5000.0, 2),
+                                                     (4500, 2000.0, 0)])  # fmt: skip
+def test_the_linear_step_is_the_sample_by_sample_loop(k_des, rate, delay):
+    """Without a clip the loop at the samples is iterated as one LTI system in blocks; with
+    a clip no force reaches, the loop runs sample by sample: the same step to 1e-10 (for
+    0, 1 and 2 samples of delay)."""
+    spec = paper_spec(k_des)
+    plant = build_sampled_plant(spec, rate, delay)
+    K = synthesize_discrete(plant, 1 / rate, spec.synthesis, delay).controller
+    sea = build_physical_loop_plant(spec)
+    linear = simulate_between_samples(sea, K, delay, 1.0, 400)
+    looped = simulate_between_samples(sea, K, delay, 1.0, 400, limit=1e300)
+    scale = np.max(np.abs(looped.outputs), axis=0)
+    assert np.all(np.max(np.abs(linear.outputs - looped.outputs), axis=0) <= 1e-10 * scale)
 
 
 def quantized_force_noise(spec, controller, delay: int, q: np.ndarray, steps: int) -> float:
@@ -152,3 +169,32 @@ def test_a_sampled_design_over_the_uncertainty_box_as_it_runs(tmp_path):
     folder = pipeline.write_design(design, tmp_path, plots=False)
     text = (folder / "report.md").read_text()
     assert "### Parameter uncertainty, in the loop at 1 kHz, 1 sample(s) late" in text
+
+
+def test_a_discretized_design_over_the_uncertainty_box_as_it_runs():
+    """Issue 29: a continuous design with a control rate has the spec's tolerances in the
+    loop that runs too (the Tustin controller one sample late). Each case checked by another
+    route: stability by the loop sampled with scipy's expm and closed by hand, the norm by
+    AB13DD on the Cayley transform; the wide box has stable and unstable actuators."""
+    from sea_hinf import pipeline
+    from sea_hinf.analysis.uncertainty import perturbed_spec
+    from sea_hinf.sampled_schedule import sampled_norm
+    from tests.conftest import spec_with
+    from tests.test_rate_coupling import oracle_radius
+
+    implementation = {"control_rate_hz": 1000.0, "computation_delay": 1}
+    uncertainty = {"spring_stiffness": 0.4, "link_mass": 0.5, "motor_mass": 0.3, "samples": 8}
+    design = pipeline.design(spec_with(3000, implementation=implementation,
+                                       uncertainty=uncertainty))  # fmt: skip
+    box, K = design.rate_uncertainty, design.analysis.sampling.controller.as_lti()
+    assert len(box.cases) == 16 and design.analysis.uncertainty is not None
+    verdicts = set()
+    for case in box.cases:
+        perturbed = perturbed_spec(design.spec, case.factors)
+        radius = oracle_radius(perturbed, K, 1e-3, 0.0, 0.0, 0.0)
+        assert case.stable == (radius < 1.0), (case.factors, radius)
+        verdicts.add(case.stable)
+        if case.stable:
+            loop = build_sampled_plant(perturbed, 1000.0, 1).close(K)
+            assert case.norm == pytest.approx(sampled_norm(loop), rel=1e-6)
+    assert verdicts == {True, False}

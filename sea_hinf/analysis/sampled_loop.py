@@ -27,7 +27,7 @@ from sea_hinf.loop import Evaluation
 from sea_hinf.lti import Lti, lower_lft
 from sea_hinf.plant import build_desired, build_physical_loop_plant
 from sea_hinf.sampled_plant import SampledLti, as_sampled, sample_system, zoh_matrices
-from sea_hinf.simulate import StepResponse, measure_step
+from sea_hinf.simulate import StepResponse, iterate_states, measure_step
 from sea_hinf.spec import Spec
 from sea_hinf.synthesis import SynthesisResult
 
@@ -112,21 +112,14 @@ def simulate_between_samples(
     P[0], G[0] = np.eye(plant.order), np.zeros(Gamma.shape)
     for j in range(SUBSTEPS):
         P[j + 1], G[j + 1] = Phi @ P[j], Phi @ G[j] + Gamma
-    rows = [plant.outputs.index(n) for n in controller.inputs]
-    x, xk = np.zeros(plant.order), np.zeros(controller.order)
-    pending = [0.0] * delay
-    states, held = np.empty((steps, plant.order)), np.empty((steps, Gamma.shape[1]))
-    inputs = np.zeros(Gamma.shape[1])
-    for k in range(steps):
-        y = plant.C[rows] @ x  # sensors read states (no feedthrough)
-        command = float((controller.C @ xk + controller.D @ y)[0])
-        if commands is not None:
-            commands.append(command)
-        pending.append(command if limit is None else min(max(command, -limit), limit))
-        xk = controller.A @ xk + controller.B @ y
-        inputs = np.array([amplitude, pending.pop(0)])
-        states[k], held[k] = x, inputs
-        x = P[SUBSTEPS] @ x + G[SUBSTEPS] @ inputs
+    sensors = plant.C[[plant.outputs.index(n) for n in controller.inputs]]
+    if limit is None and commands is None:  # linear: the loop at the samples is one LTI system
+        states, held, x = _linear_samples(sensors, controller, delay, P[SUBSTEPS],
+                                          G[SUBSTEPS], amplitude, steps)  # fmt: skip
+    else:
+        states, held, x = _clipped_samples(sensors, controller, delay, P[SUBSTEPS], G[SUBSTEPS],
+                                           amplitude, steps, limit, commands)  # fmt: skip
+    inputs = held[-1] if steps else np.zeros(Gamma.shape[1])
     between = states @ P[:SUBSTEPS].transpose(0, 2, 1) + held @ G[:SUBSTEPS].transpose(0, 2, 1)
     outputs = np.empty((steps * SUBSTEPS + 1, len(plant.outputs)))
     outputs[:-1] = (between.transpose(1, 0, 2) @ plant.C.T + (held @ plant.D.T)[:, None]).reshape(
@@ -135,6 +128,67 @@ def simulate_between_samples(
     outputs[-1] = plant.C @ x + plant.D @ inputs if steps else 0.0
     time = np.arange(steps * SUBSTEPS + 1) * fine
     return StepResponse(time, outputs, plant.outputs, amplitude)
+
+
+def _clipped_samples(
+    sensors: np.ndarray,
+    controller: SampledLti,
+    delay: int,
+    Phi: np.ndarray,
+    Gamma: np.ndarray,
+    amplitude: float,
+    steps: int,
+    limit: float | None,
+    commands: list[float] | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The SEA's state at each sample, the held inputs ``[F_ext, u]`` there and the state
+    after the last, sample by sample (the command clipped at ``+-limit`` when given)."""
+    x, xk = np.zeros(Phi.shape[0]), np.zeros(controller.order)
+    pending = [0.0] * delay
+    states, held = np.empty((steps, Phi.shape[0])), np.empty((steps, Gamma.shape[1]))
+    for k in range(steps):
+        y = sensors @ x  # sensors read states (no feedthrough)
+        command = float((controller.C @ xk + controller.D @ y)[0])
+        if commands is not None:
+            commands.append(command)
+        pending.append(command if limit is None else min(max(command, -limit), limit))
+        xk = controller.A @ xk + controller.B @ y
+        inputs = np.array([amplitude, pending.pop(0)])
+        states[k], held[k] = x, inputs
+        x = Phi @ x + Gamma @ inputs
+    return states, held, x
+
+
+def _linear_samples(
+    sensors: np.ndarray,
+    controller: SampledLti,
+    delay: int,
+    Phi: np.ndarray,
+    Gamma: np.ndarray,
+    amplitude: float,
+    steps: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_clipped_samples` without a clip: the loop at the samples, state
+    ``[x, x_K, u[k-d] .. u[k-1]]``, iterated in blocks (:func:`iterate_states`) instead of one
+    sample at a time (the same figures to rounding; 15,000 samples at 50 kHz in a few ms)."""
+    n, nk = Phi.shape[0], controller.order
+    size = n + nk + delay
+    command = np.zeros(size)  # u[k] = C_K x_K + D_K y, y = sensors x
+    command[:n], command[n : n + nk] = (controller.D @ sensors)[0], controller.C[0]
+    applied = np.eye(size)[n + nk] if delay else command  # the oldest pending command
+    M, g = np.zeros((size, size)), np.zeros(size)
+    M[:n, :n] = Phi
+    M[:n] += np.outer(Gamma[:, 1], applied)
+    g[:n] = Gamma[:, 0] * amplitude
+    M[n : n + nk, :n], M[n : n + nk, n : n + nk] = controller.B @ sensors, controller.A
+    for j in range(delay - 1):  # the delay line moves up by one
+        M[n + nk + j, n + nk + j + 1] = 1.0
+    if delay:
+        M[-1] = command
+    z = iterate_states(M, g, steps + 1)
+    held = np.empty((steps, Gamma.shape[1]))
+    held[:, 0], held[:, 1] = amplitude, z[:steps] @ applied
+    return z[:steps, :n], held, z[steps, :n]
 
 
 def assess_sampled_saturation(

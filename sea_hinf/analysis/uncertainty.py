@@ -127,7 +127,8 @@ def assess_uncertainty(
         Tolerances, sample count and seed.
     delay
         Given: ``controller`` is discrete (:class:`~sea_hinf.sampled_plant.SampledLti`, a
-        ``design: sampled`` controller) and runs ``delay`` samples late; every actuator's
+        ``design: sampled`` controller or a continuous one discretized at the spec's rate)
+        and runs ``delay`` samples late; every actuator's
         loop is then the sampled one (the generalized plant ZOH-sampled with the delay, its
         discrete norm, the step between the samples): the loop as it runs.
     """

@@ -2,10 +2,10 @@
 
 With a control rate the report holds, beside the continuous analyses, those of the loop
 that runs (its hold, sampler and computation delay): ``passivity_at_rate`` (the controller
-that runs and the baseline's static gains at the same rate), ``saturation_at_rate``, and for
-a design made at the rate (``design: sampled``) ``uncertainty_at_rate`` and
-``reduction_at_rate``. Coupled stability and margins at the rate sit in
-:mod:`sea_hinf.outputs.coupled_report`.
+that runs and the baseline's static gains at the same rate), ``saturation_at_rate``,
+``uncertainty_at_rate`` (the spec's tolerance box in the loop that runs), and for a design
+made at the rate (``design: sampled``) ``reduction_at_rate``. Coupled stability and margins
+at the rate sit in :mod:`sea_hinf.outputs.coupled_report`.
 """
 
 from __future__ import annotations
