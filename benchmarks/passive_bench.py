@@ -51,7 +51,42 @@ def measure(cases: tuple[str, ...] = CASES) -> dict:
                 rows[f"{mode}/{objective}"] = row
         results[case] = rows
     results["profile"] = profile(paths["paper-k3000"])
+    results["sampled_environment"] = measure_sampled({c: paths[c] for c in cases})
     return results
+
+
+SAMPLED = {"control_rate_hz": 1000.0, "design": "sampled", "computation_delay": 1}
+SAMPLED_GOAL_SECONDS = 5.0
+"""Issue 29's aim for a sampled ``passive: environment`` design, CPU."""
+
+
+def measure_sampled(paths: dict) -> dict:
+    """``design: sampled`` with ``passive: environment`` at 1 kHz, one sample late, per case
+    (the default class: each fails, with its certified figures searched) and paper k_des
+    300 N/m against contacts of 1 N s/m or more (delivered): CPU seconds and the outcome."""
+    from sea_hinf.pipeline import design
+
+    runs = [(case, path, None) for case, path in paths.items()]
+    runs.append(("paper-k300, contact damping >= 1 N s/m", paths["paper-k300"], [1.0, 100.0]))
+    rows: dict = {"goal_seconds": SAMPLED_GOAL_SECONDS}
+    for name, path, damping in runs:
+        data = load_spec(path).model_dump()
+        data["synthesis"]["passive"] = "environment"
+        data["implementation"].update(SAMPLED)
+        if damping:
+            data["environment"]["damping"] = damping
+        spec = type(load_spec(path)).model_validate(data)
+        cpu = time.process_time()
+        try:
+            result = design(spec)
+        except DesignError as error:
+            outcome = {"delivered": False, "reason": error.message}
+        else:
+            coupling = result.running.coupling
+            outcome = {"delivered": True, "stable_in_class": coupling.stable,
+                       "step_error": result.evaluation.metrics.max_tracking_error}  # fmt: skip
+        rows[name] = {**outcome, "cpu_seconds": time.process_time() - cpu}
+    return rows
 
 
 def profile(path, top: int = 10) -> dict:

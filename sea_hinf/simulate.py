@@ -10,6 +10,7 @@ from the loop's modes rather than read off the last samples (:func:`measure_step
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -124,24 +125,37 @@ def simulate_step(system: Lti, settings: Simulation) -> StepResponse:
     return StepResponse(time, outputs, system.outputs, settings.step, system, states)
 
 
-CHUNK = 64
-"""Samples per block of :func:`iterate_states`: one batched product per block instead of
-one per sample (a 15,000-sample loop at 50 kHz, or its 150,000 substeps, went from 0.36 s to
-a few ms); more buys little, the powers' set-up grows with it."""
+BLOCK = 64
+"""Samples per block for the long runs of sampled loops (:func:`iterate_states`' ``block``):
+one batched product per block instead of one per sample (15,000 samples at 50 kHz, or their
+150,000 substeps, went from 0.36 s to a few ms); more buys little, the powers' set-up grows
+with it."""
 
 
-def iterate_states(phi: np.ndarray, gamma: np.ndarray, count: int) -> np.ndarray:
+def iterate_states(phi: np.ndarray, gamma: np.ndarray, count: int, block: int = 1) -> np.ndarray:
     """Return ``x[0..count-1]`` (rows) of ``x[k] = Phi x[k-1] + Gamma`` from ``x[0] = 0``.
 
-    In blocks of :data:`CHUNK` samples: ``x[k0 + j] = Phi^j x[k0] + S_j`` with
-    ``S_j = sum_{i<j} Phi^i Gamma``, both built once by the recurrence itself, so that each
-    block is one batched product. The result is the recurrence's to rounding (tested against
-    it and against the closed form); error does not accumulate faster than step by step,
-    since each block starts from the state the last one reached.
+    ``block = 1``: one matrix-vector product per step, written straight into its row
+    (``out=``), the plain recurrence's bits. The continuous step keeps it: the passive
+    designs' cone programs read these rows, and their optimum moves with the last bits
+    (measured: the k_des 3000 N/m environment design's static compliance went from within
+    0.1 % of the target to 0.2 % off when the rows were computed in blocks).
+
+    ``block > 1`` (the sampled loops' long runs, :data:`BLOCK`): ``x[k0 + j] = Phi^j x[k0]
+    + S_j`` with ``S_j = sum_{i<j} Phi^i Gamma``, both built once by the recurrence itself,
+    so that each block is one batched product. The recurrence's figures to rounding (tested
+    against it and the closed form); error does not grow faster than step by step, since
+    each block starts from the state the last one reached.
     """
     n = len(gamma)
     states = np.zeros((count, n))
-    size = min(CHUNK, count - 1)
+    if block == 1:
+        rows, dot, add = list(states), np.dot, np.add  # row views, local names for the loop
+        for previous, row in itertools.pairwise(rows):
+            dot(phi, previous, out=row)
+            add(row, gamma, out=row)
+        return states
+    size = min(block, count - 1)
     if size < 1:
         return states
     powers, sums = np.empty((size, n, n)), np.empty((size, n))
@@ -150,8 +164,8 @@ def iterate_states(phi: np.ndarray, gamma: np.ndarray, count: int) -> np.ndarray
         power, total = phi @ power, phi @ total + gamma
         powers[j], sums[j] = power, total
     for start in range(0, count - 1, size):
-        block = min(size, count - 1 - start)
-        states[start + 1 : start + 1 + block] = powers[:block] @ states[start] + sums[:block]
+        length = min(size, count - 1 - start)
+        states[start + 1 : start + 1 + length] = powers[:length] @ states[start] + sums[:length]
     return states
 
 

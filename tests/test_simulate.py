@@ -12,7 +12,7 @@ from sea_hinf.lti import Lti
 from sea_hinf.pipeline import design_baseline
 from sea_hinf.plant import build_desired
 from sea_hinf.settings import Simulation
-from sea_hinf.simulate import iterate_states, measure_step, simulate_step
+from sea_hinf.simulate import BLOCK, iterate_states, measure_step, simulate_step
 from tests.conftest import ACROSS_MACHINES, paper_design, paper_spec, spec_with
 
 
@@ -238,12 +238,28 @@ def test_iterated_states_follow_the_closed_form():
         np.testing.assert_allclose(states[k], expected, rtol=1e-10, atol=1e-12)
 
 
+@pytest.mark.parametrize("order", [1, 2, 11, 14])
+def test_iterated_states_are_the_plain_recurrence_bit_for_bit(order):
+    """Written into the rows in place, the product is still ``np.dot(Phi, x) + Gamma``'s bits
+    (the continuous step's rows, which the passive designs' cone programs read)."""
+    rng = np.random.default_rng(order)
+    phi = rng.normal(size=(order, order))
+    phi *= 0.99 / np.max(np.abs(np.linalg.eigvals(phi)))
+    gamma = rng.normal(size=order)
+    x, plain = np.zeros(order), [np.zeros(order)]
+    for _ in range(299):
+        x = np.dot(phi, x) + gamma
+        plain.append(x)
+    assert iterate_states(phi, gamma, 300).tobytes() == np.array(plain).tobytes()
+    assert iterate_states(phi, gamma, 0).shape == (0, order)
+
+
 ITERATED = [(1, 0.99, 300), (2, 0.99, 64), (11, 0.99, 65), (14, 0.99999, 20000)]
 
 
 @pytest.mark.parametrize(("order", "radius", "count"), ITERATED)
-def test_iterated_states_are_the_plain_recurrence_to_rounding(order, radius, count):
-    """In blocks of CHUNK samples the states are ``np.dot(Phi, x) + Gamma``'s, step by step,
+def test_iterated_states_in_blocks_are_the_plain_recurrence_to_rounding(order, radius, count):
+    """In blocks of BLOCK samples the states are ``np.dot(Phi, x) + Gamma``'s, step by step,
     to rounding: also over 20,000 samples of a mode at radius 0.99999 (a 50 kHz loop's
     slowest), where an error that grew with the blocks would show; and at block edges."""
     rng = np.random.default_rng(order)
@@ -255,11 +271,11 @@ def test_iterated_states_are_the_plain_recurrence_to_rounding(order, radius, cou
         x = np.dot(phi, x) + gamma
         plain.append(x)
     plain = np.array(plain)
-    states = iterate_states(phi, gamma, count)
+    states = iterate_states(phi, gamma, count, BLOCK)
     scale = np.max(np.abs(plain))
     assert states.shape == plain.shape and np.max(np.abs(states - plain)) <= 1e-11 * scale
-    assert iterate_states(phi, gamma, 0).shape == (0, order)
-    assert iterate_states(phi, gamma, 1).tolist() == [[0.0] * order]
+    assert iterate_states(phi, gamma, 0, BLOCK).shape == (0, order)
+    assert iterate_states(phi, gamma, 1, BLOCK).tolist() == [[0.0] * order]
 
 
 def test_a_slow_mode_cannot_hide_behind_the_run():

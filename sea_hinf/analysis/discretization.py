@@ -30,7 +30,7 @@ from sea_hinf.analysis.timing import SAMPLES_PER_MODE, required_loop_rate
 from sea_hinf.lti import Lti, connect, lower_lft
 from sea_hinf.plant import CONTROL, build_desired, build_physical_loop_plant
 from sea_hinf.sampled_plant import APPLIED, build_delay, sample_system, zoh_matrices
-from sea_hinf.simulate import StepMetrics, StepResponse, iterate_states, measure_step
+from sea_hinf.simulate import BLOCK, StepMetrics, StepResponse, iterate_states, measure_step
 from sea_hinf.spec import Spec
 from sea_hinf.spec_fields import MIN_RATE_HZ
 
@@ -306,7 +306,7 @@ def simulate_discrete_step(
     system: Lti, amplitude: float, steps: int, sample_time: float
 ) -> StepResponse:
     """Return the response of a discrete system (matrices in ``system``) to a step."""
-    states = iterate_states(system.A, system.B[:, 0] * amplitude, steps + 1)
+    states = iterate_states(system.A, system.B[:, 0] * amplitude, steps + 1, BLOCK)
     outputs = states @ system.C.T + system.D[:, 0] * amplitude
     time = np.arange(steps + 1) * sample_time
     return StepResponse(time, outputs, system.outputs, amplitude)

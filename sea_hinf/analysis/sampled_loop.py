@@ -27,7 +27,7 @@ from sea_hinf.loop import Evaluation
 from sea_hinf.lti import Lti, lower_lft
 from sea_hinf.plant import build_desired, build_physical_loop_plant
 from sea_hinf.sampled_plant import SampledLti, as_sampled, sample_system, zoh_matrices
-from sea_hinf.simulate import StepResponse, iterate_states, measure_step
+from sea_hinf.simulate import BLOCK, StepResponse, iterate_states, measure_step
 from sea_hinf.spec import Spec
 from sea_hinf.synthesis import SynthesisResult
 
@@ -185,7 +185,7 @@ def _linear_samples(
         M[n + nk + j, n + nk + j + 1] = 1.0
     if delay:
         M[-1] = command
-    z = iterate_states(M, g, steps + 1)
+    z = iterate_states(M, g, steps + 1, BLOCK)
     held = np.empty((steps, Gamma.shape[1]))
     held[:, 0], held[:, 1] = amplitude, z[:steps] @ applied
     return z[:steps, :n], held, z[steps, :n]
