@@ -160,11 +160,13 @@ class Spec(StrictModel):
             refused.append("synthesis.passive: true")
         if impl.anti_windup:
             refused.append("implementation.anti_windup")
+        accepted = ("; synthesis.passive: environment is accepted with design: sampled"
+                    if self.synthesis.passive is True else "")  # fmt: skip
         if refused:
             raise FieldError(
                 ("implementation", "design"),
                 "sampled cannot yet be combined with " + ", ".join(refused) + " (each "
-                "assumes a continuous controller; use design: discretize for them)",
+                f"assumes a continuous controller; use design: discretize for them{accepted})",
             )
 
     def _encoder_noise(self, n_sensors: int) -> None:
