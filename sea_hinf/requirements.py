@@ -228,7 +228,10 @@ def check_requirements(
                 "min_delay_margin": margins.delay_margin,
             }[name]
             passed = margins.closed_loop_stable and measured >= limit
-            checks.append(Check(name, float(measured), limit, unit, passed, False, detail))
+            default = name not in req.model_fields_set  # filled by Spec: a safe sampled design
+            why = (f"{detail}; the floor of a design sold as safe, unless requirements.{name} "
+                   "sets another" if default else detail)  # fmt: skip
+            checks.append(Check(name, float(measured), limit, unit, passed, False, why))
     if req.max_force_noise_rms is not None:
         rms = encoder_noise.rms_force if encoder_noise is not None else None
         detail = ("the encoders' quantization through the loop that runs" if rms is not None

@@ -41,6 +41,10 @@ from sea_hinf.weights import Weights
 
 SAMPLED_UNSUPPORTED = ("min_sample_rate",)
 """Requirements whose checks assume a continuous controller (not yet for design: sampled)."""
+SAFE_SAMPLED_MARGINS = {"min_gain_margin": 6.0, "min_phase_margin": 45.0}
+"""The margins a sampled design sold as safe (``passive: environment``) holds at its rate
+unless the spec sets them, with a delay margin of one sample (issue 29): floors an engineer
+accepts for hardware (the unconstrained sampled designs have 2.6 to 5.7 dB at 1 kHz)."""
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$(?!\n)")
 """A spec name, which names its output folder; the JSON Schema carries the same pattern.
 
@@ -143,7 +147,23 @@ class Spec(StrictModel):
             update = {"max_peak_force": max_force}
             requirements = self.requirements.model_copy(update=update)
             object.__setattr__(self, "requirements", requirements)
+        self._safe_sampled_margins()
         return self
+
+    def _safe_sampled_margins(self) -> None:
+        """Fill :data:`SAFE_SAMPLED_MARGINS` and one sample of delay margin for a sampled design
+        sold as safe, each unless the spec sets it (0 dB or 0 deg waives the gain or phase
+        floor); the report lists them with the other requirements, held on the loop that
+        runs."""
+        impl = self.implementation
+        if impl.design != "sampled" or self.synthesis.passive != "environment":
+            return
+        floors = {**SAFE_SAMPLED_MARGINS, "min_delay_margin": 1.0 / impl.control_rate_hz}
+        req = self.requirements
+        update = {name: value for name, value in floors.items() if getattr(req, name) is None}
+        requirements = req.model_copy(update=update)
+        requirements.__pydantic_fields_set__.difference_update(update)  # defaults, not choices
+        object.__setattr__(self, "requirements", requirements)
 
     def _check_sampled_combinations(self) -> None:
         """Refuse, all in one message, what ``design: sampled`` does not yet do.

@@ -70,13 +70,21 @@ def test_find_slowest_rate_is_none_when_no_searched_rate_meets():
     assert tried == [2000.0, 4000.0, 8000.0, 16000.0]
 
 
-def synth(tmp: str, name: str, environment: dict | None = None, k_des: int = 3000):
+def synth(
+    tmp: str,
+    name: str,
+    environment: dict | None = None,
+    k_des: int = 3000,
+    requirements: dict | None = None,
+):
     """``seahinf synth`` on the paper's spec made a safe sampled design."""
     data = yaml.safe_load((SPECS / f"paper-k{k_des}.yaml").read_text())
     for section, fields in SAFE_SAMPLED.items():
         data[section] = {**data.get(section, {}), **fields}
     if environment:
         data["environment"] = environment
+    if requirements:
+        data["requirements"] = requirements
     spec = f"{tmp}/{name}.yaml"
     with open(spec, "w") as f:
         yaml.safe_dump(data, f)
@@ -125,14 +133,24 @@ def test_an_unsafe_sampled_design_fails_with_what_it_is_certified_for(tmp_path):
                          worst.damping, worst.stiffness) >= 1.0  # fmt: skip
 
 
-def test_a_sampled_design_that_meets_the_class_is_delivered_and_says_how(tmp_path):
+def test_a_sampled_design_that_meets_the_class_is_held_to_safe_margins(tmp_path):
     """Paper k_des 300 N/m at 1 kHz against contacts of 1 N s/m or more: stable against the
-    whole class, so it is delivered (exit 0); loops closed by hand on the reference masses
-    and stiffnesses agree, and the report says the design was verified, not constrained."""
-    result = synth(str(tmp_path), "k300", {"damping": [1.0, 100.0]}, 300)
-    assert result.exit_code == 0, result.output
+    whole class (loops closed by hand on the reference masses and stiffnesses agree), and
+    the report says it was verified, not constrained; but its margins at the rate miss a
+    safe design's default floors, so exit 1 with the figures; waived, it is delivered."""
+    damped = {"damping": [1.0, 100.0]}
+    result = synth(str(tmp_path), "k300", damped, 300)
+    assert result.exit_code == 1, result.output
+    text = " ".join(result.output.split())
+    assert "requirement missed: min_gain_margin: 2.64" in text and "< limit 6 dB" in text
+    assert "requirement missed: min_phase_margin:" in text and "< limit 45 deg" in text
+    assert "the floor of a design sold as safe" in text and "min_delay_margin" not in text
     report = (tmp_path / "out-k300" / "paper-k300" / "report.md").read_text()
     assert VERIFIED_SAMPLED in report and "**stable** against all 2625" in report
+
+    waived = synth(str(tmp_path), "k300-waived", damped, 300,
+                   {"min_gain_margin": 0, "min_phase_margin": 0})  # fmt: skip
+    assert waived.exit_code == 0, waived.output
 
     d = sampled_design(300)
     spec, K, T = d.spec, d.synthesis.controller, d.synthesis.sample_time

@@ -31,6 +31,35 @@ def test_minimal_spec_uses_paper_defaults():
     assert spec.weights.error.transfer_function(3000).coefficients()[0].tolist() == [3e5]
 
 
+SAFE_SAMPLED = ("actuator: {spring_stiffness: 5500, link_damping: 0, motor_damping: 10,"
+                " link_mass: 0.2, motor_mass: 0.45, max_force: 22}\n"
+                "target: {mass: 0.2, damping: 49, stiffness: 3000}\n"
+                "synthesis: {passive: environment}\n"
+                "implementation: {control_rate_hz: 2000, design: sampled}\n")  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("requirements", "expected"),
+    [
+        ("", (6.0, 45.0, 5e-4)),  # a safe design's floors, the delay margin one sample
+        ("requirements: {min_gain_margin: 3}\n", (3.0, 45.0, 5e-4)),
+        ("requirements: {min_gain_margin: 0, min_phase_margin: 0}\n", (0.0, 0.0, 5e-4)),
+        ("requirements: {min_delay_margin: 1.0e-6}\n", (6.0, 45.0, 1e-6)),
+    ],
+)
+def test_a_safe_sampled_spec_holds_default_margins(requirements, expected):
+    """Issue 29: design: sampled with passive: environment holds 6 dB, 45 deg and one sample
+    unless the spec sets them; they are defaults (not in the spec's set fields), so a check
+    can say so. A spec that is not both keeps no margin requirement."""
+    spec = parse_spec(SAFE_SAMPLED + requirements, default_name="safe")
+    req = spec.requirements
+    assert (req.min_gain_margin, req.min_phase_margin, req.min_delay_margin) == expected
+    assert "min_phase_margin" not in req.model_fields_set or "min_phase_margin" in requirements
+    plain = parse_spec(SAFE_SAMPLED.replace("synthesis: {passive: environment}\n", ""),
+                       default_name="plain")  # fmt: skip
+    assert plain.requirements.min_gain_margin is None
+
+
 # Bad specs are a catalogue of files, tested end to end through the CLI (exit code,
 # file:line: field: message): tests/bad_specs/ and tests/test_bad_specs.py.
 

@@ -363,10 +363,11 @@ def render_markdown(report: dict) -> str:
 
 
 VERIFIED_SAMPLED = (
-    "Delivered for `synthesis.passive: environment` because the loop that runs is stable "
-    "against the whole class (the test above): the sampled H-infinity design, verified "
+    "The loop that runs is stable against the whole class (the test above), as "
+    "`synthesis.passive: environment` asks: this is the sampled H-infinity design, verified "
     "against the class, not constrained by it (a sampled design constrained by the class is "
-    "not built yet; without this verdict the design fails)."
+    "not built yet; without this verdict the design fails). Its margins at the rate are held "
+    "to a safe design's floors unless the spec sets them (see Requirements)."
 )
 
 
