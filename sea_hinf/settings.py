@@ -14,6 +14,7 @@ from pydantic import (
 
 from sea_hinf.spec_fields import (
     MAX_MAGNITUDE,
+    MAX_RATE_HZ,
     MIN_RATE_HZ,
     YAML_BOOLEANS,
     FieldError,
@@ -229,7 +230,7 @@ class Implementation(StrictModel):
     is asked for, the discretization and the C header use the reduced controller.
     """
 
-    control_rate_hz: Annotated[float, Field(ge=MIN_RATE_HZ, le=1e7)] | None = Field(
+    control_rate_hz: Annotated[float, Field(ge=MIN_RATE_HZ, le=MAX_RATE_HZ)] | None = Field(
         None,
         description="Control loop rate of the target hardware, Hz. Given: the controller is "
         "discretized at this rate and checked in a sampled loop (stability, force step), "

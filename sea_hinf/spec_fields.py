@@ -66,6 +66,8 @@ MIN_RATE_HZ = 10.0
 """Slowest accepted loop rate, Hz: an actuator's spring-mass mode lies at tens of hertz
 (Table I: 26 Hz), so a slower loop cannot control it and a smaller value is a unit slip
 (Hz for kHz). At 1e-300 Hz the discretization's matrix exponentials overflowed."""
+MAX_RATE_HZ = 1e7
+"""Fastest accepted control rate, Hz (also the ceiling of the searches for a rate)."""
 
 
 SignalName = Literal[

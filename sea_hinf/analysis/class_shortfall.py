@@ -33,6 +33,7 @@ from sea_hinf.errors import DesignError
 from sea_hinf.lti import Lti
 from sea_hinf.quantities import loop_rate
 from sea_hinf.spec import Spec
+from sea_hinf.spec_fields import MAX_RATE_HZ
 
 RATE_FACTOR_LIMIT = 16
 """The fastest rate searched, in multiples of the spec's (four doublings): 16 kHz for a
@@ -129,7 +130,7 @@ def assess_shortfall(
 
     low, high = spec.environment.damping
     floors = np.geomspace(max(low, high * 1e-4), high, DAMPING_POINTS) if high > 0 else []
-    fastest = rate * RATE_FACTOR_LIMIT
+    fastest = min(rate * RATE_FACTOR_LIMIT, MAX_RATE_HZ)
     return ClassShortfall(
         coupling=coupling,
         stiffest_wall=min((wall for _, _, wall in coupling.walls), default=0.0),

@@ -30,10 +30,7 @@ from sea_hinf.loop import Evaluation
 from sea_hinf.lti import Lti
 from sea_hinf.sampled_plant import as_sampled
 from sea_hinf.spec import Spec
-from sea_hinf.spec_fields import MIN_RATE_HZ
-
-MAX_RATE_HZ = 1e7
-"""Fastest rate swept: ``implementation.control_rate_hz``'s bound."""
+from sea_hinf.spec_fields import MAX_RATE_HZ, MIN_RATE_HZ
 
 
 @dataclass(frozen=True)
