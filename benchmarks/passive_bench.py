@@ -63,16 +63,20 @@ SAMPLED_GOAL_SECONDS = 5.0
 def measure_sampled(paths: dict) -> dict:
     """``design: sampled`` with ``passive: environment`` at 1 kHz, one sample late, per case
     (the default class: each fails, with its certified figures searched) and paper k_des
-    300 N/m against contacts of 1 N s/m or more (delivered): CPU seconds and the outcome."""
+    300 N/m against contacts of 1 N s/m or more (it meets the class, not the default margin
+    floors; delivered with them waived): CPU seconds in process and the outcome."""
     from sea_hinf.pipeline import design
 
-    runs = [(case, path, None) for case, path in paths.items()]
-    runs.append(("paper-k300, contact damping >= 1 N s/m", paths["paper-k300"], [1.0, 100.0]))
+    runs = [(case, path, None, {}) for case, path in paths.items()]
+    damped = ("paper-k300, contact damping >= 1 N s/m", paths["paper-k300"], [1.0, 100.0])
+    runs += [(*damped, {}), (damped[0] + ", margin floors waived", *damped[1:],
+                             {"min_gain_margin": 0.0, "min_phase_margin": 0.0})]  # fmt: skip
     rows: dict = {"goal_seconds": SAMPLED_GOAL_SECONDS}
-    for name, path, damping in runs:
+    for name, path, damping, waived in runs:
         data = load_spec(path).model_dump()
         data["synthesis"]["passive"] = "environment"
         data["implementation"].update(SAMPLED)
+        data["requirements"].update(waived)
         if damping:
             data["environment"]["damping"] = damping
         spec = type(load_spec(path)).model_validate(data)
@@ -81,9 +85,10 @@ def measure_sampled(paths: dict) -> dict:
             result = design(spec)
         except DesignError as error:
             outcome = {"delivered": False, "reason": error.message}
-        else:
-            coupling = result.running.coupling
-            outcome = {"delivered": True, "stable_in_class": coupling.stable,
+        else:  # designed: delivered (exit 0) only when every requirement holds
+            missed = [c.name for c in result.checks if not c.passed]
+            outcome = {"delivered": not missed, "missed_requirements": missed,
+                       "stable_in_class": result.running.coupling.stable,
                        "step_error": result.evaluation.metrics.max_tracking_error}  # fmt: skip
         rows[name] = {**outcome, "cpu_seconds": time.process_time() - cpu}
     return rows
