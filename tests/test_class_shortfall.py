@@ -12,6 +12,7 @@ import re
 import numpy as np
 import pytest
 import yaml
+from scipy import linalg
 from typer.testing import CliRunner
 
 from sea_hinf.analysis.class_shortfall import (
@@ -20,9 +21,10 @@ from sea_hinf.analysis.class_shortfall import (
     find_least,
     find_slowest_rate,
 )
+from sea_hinf.at_rate import synthesize_at
 from sea_hinf.cli import app
 from sea_hinf.outputs.report import VERIFIED_SAMPLED
-from tests.conftest import SPECS
+from tests.conftest import SPECS, paper_spec
 from tests.test_rate_coupling import oracle_radius, sampled_design
 
 SAFE_SAMPLED = {
@@ -76,11 +78,13 @@ def synth(
     environment: dict | None = None,
     k_des: int = 3000,
     requirements: dict | None = None,
+    delay: int = 1,
 ):
     """``seahinf synth`` on the paper's spec made a safe sampled design."""
     data = yaml.safe_load((SPECS / f"paper-k{k_des}.yaml").read_text())
     for section, fields in SAFE_SAMPLED.items():
         data[section] = {**data.get(section, {}), **fields}
+    data["implementation"]["computation_delay"] = delay
     if environment:
         data["environment"] = environment
     if requirements:
@@ -158,3 +162,53 @@ def test_a_sampled_design_that_meets_the_class_is_held_to_safe_margins(tmp_path)
              for k in STIFFNESSES]  # fmt: skip
     assert max(radii) < 1.0
     assert oracle_radius(spec, K, T, 0.0, 0.0, 3.0e5) >= 1.0  # undamped: why the class is narrowed
+
+
+def test_the_rate_the_message_names_meets_the_class(tmp_path):
+    """Paper k_des 300 N/m with two samples of delay against contacts of 1 N s/m or more
+    fails at 1 kHz; the message names a faster rate (bisected between two doublings), and
+    the design made there is stable against the class in loops closed by hand with the
+    same delay, where the one at 1 kHz is not."""
+    damped, waived = {"damping": [1.0, 100.0]}, {"min_gain_margin": 0, "min_phase_margin": 0}
+    spec = paper_spec(300)
+    result = synth(str(tmp_path), "k300-late", damped, 300, waived, delay=2)
+    assert result.exit_code == 1, result.output
+    text = " ".join(result.output.split())
+    rate = 1e3 * float(re.search(r"the class is met at ([\d.]+) kHz", text).group(1))
+    assert 1000.0 < rate <= 2000.0 and f"raise implementation.control_rate_hz to {rate:.4g}" in text
+
+    def worst(hz: float) -> float:
+        K = synthesize_at(spec_at(spec, hz, 2), hz)[1].controller
+        return max(delayed_radius(spec, K, 1 / hz, 2, m, b, k) for m in MASSES
+                   for b in (1.0, 10.0, 100.0) for k in STIFFNESSES)  # fmt: skip
+
+    assert worst(rate) < 1.0 and worst(1000.0) >= 1.0
+
+
+def spec_at(spec, rate: float, delay: int):
+    """``spec`` run at ``rate`` with ``delay`` samples of computation delay."""
+    impl = spec.implementation.model_copy(
+        update={"control_rate_hz": rate, "design": "sampled", "computation_delay": delay}
+    )
+    return spec.model_copy(update={"implementation": impl})
+
+
+def delayed_radius(spec, K, T: float, delay: int, mass: float, damping: float, k: float):
+    """:func:`oracle_radius` with ``delay`` samples: the SEA and the environment sampled with
+    scipy's expm, the force applied ``delay`` samples late through a shift register."""
+    a = spec.actuator
+    ml, mm, ks = a.link_mass + mass, a.motor_mass, a.spring_stiffness
+    A = np.array([[0, 1, 0, 0], [-ks / mm, -a.motor_damping / mm, ks / mm, 0], [0, 0, 0, 1],
+                  [ks / ml, 0, -(ks + k) / ml, -(a.link_damping + damping) / ml]])  # fmt: skip
+    block = np.zeros((5, 5))
+    block[:4, :4], block[:4, 4] = A * T, np.array([0.0, 1 / mm, 0.0, 0.0]) * T
+    flow = linalg.expm(block)
+    Cy = np.array([[1.0, 0, 0, 0], [0, 0, 1.0, 0]])
+    n, nk = 4 + delay, K.order
+    M = np.zeros((n + nk, n + nk))
+    M[:4, :4], M[:4, 4] = flow[:4, :4], flow[:4, 4]  # the oldest command is applied
+    for j in range(delay - 1):
+        M[4 + j, 5 + j] = 1.0
+    M[n - 1, :4], M[n - 1, n:] = (K.D @ Cy)[0], K.C[0]  # the newest command enters
+    M[n:, :4], M[n:, n:] = K.B @ Cy, K.A
+    return float(np.max(np.abs(np.linalg.eigvals(M))))
