@@ -7,6 +7,7 @@ by the tests; its controller is checked independently of the report, from contro
 from __future__ import annotations
 
 import json
+import re
 from types import SimpleNamespace
 
 import numpy as np
@@ -99,6 +100,9 @@ def test_report_prices_passivity(passive_out):
     markdown = (folder / "report.md").read_text()
     assert "## Price of passivity" in markdown and "## Passive design (delivered)" in markdown
     assert "| time: solver / whole design |" in markdown
+    seconds = re.search(r"/ ([\d.]+) s \(([\d.]+) s a round\) \|", markdown)  # issue 30
+    assert float(seconds.group(2)) == pytest.approx(float(seconds.group(1)) / passive["rounds"],
+                                                    abs=0.01)  # fmt: skip
 
 
 def test_no_reader_calls_the_delivered_passive_controller_h_infinity(passive_out):

@@ -123,9 +123,9 @@ def passive_markdown(document: dict | None, timing: dict | None, units: Units) -
         f"| frequencies constrained in the last round | {document['grid_points']} |",
     ]
     if timing is not None:
-        lines.append(
-            f"| time: solver / whole design | {timing['solver']:.2f} s / {timing['total']:.2f} s |"
-        )
+        per_round = timing["total"] / max(document["rounds"], 1)
+        lines.append(f"| time: solver / whole design | {timing['solver']:.2f} s / "
+                     f"{timing['total']:.2f} s ({per_round:.2f} s a round) |")  # fmt: skip
     lines += ["", f"Method: {document['method']}.", "", "## Price of passivity", ""]
     lines += [f"| | {name} (delivered) | unconstrained H-infinity |", "|---|---|---|"]
     price = document["price"]
