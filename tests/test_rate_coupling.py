@@ -154,3 +154,34 @@ def test_the_verdict_without_walls_is_the_same():
     assert (quick.stable, quick.unstable, quick.environments, quick.worst, quick.radius) == (
         full.stable, full.unstable, full.environments, full.worst, full.radius)  # fmt: skip
     assert quick.walls == () and len(full.walls) == 105
+
+
+def test_a_stable_verdict_holds_between_the_sampled_masses_and_dampings():
+    """The class is sampled on its (mass, damping) grid (21 x 5); a stable verdict must not
+    hide an unstable environment between those lines. The sampled k_des 300 N/m design at
+    1 kHz against contacts of 1 N s/m or more, stable on the default grid, is stable on one
+    four times finer on each axis (81 x 17 lines), and the largest radius moves by 1e-5."""
+    from sea_hinf.analysis.safety import environment_class
+    from sea_hinf.settings import EnvironmentRange
+
+    d = sampled_design(300)
+    K, T = d.synthesis.controller, d.synthesis.sample_time
+    coarse = EnvironmentRange(damping=[1.0, 100.0])
+    fine = EnvironmentRange(damping=[1.0, 100.0], mass_points=81, damping_points=17)
+    a = assess_rate_coupling(d.spec, K, T, 1, environment_class(coarse), walls=False)
+    b = assess_rate_coupling(d.spec, K, T, 1, environment_class(fine), walls=False)
+    assert a.stable and b.stable and b.environments > 10 * a.environments
+    assert b.radius == pytest.approx(a.radius, abs=1e-5)
+
+
+@pytest.mark.oracle
+def test_the_shipped_passive_spec_is_stable_between_its_sampled_lines(k300_passive_design):
+    """``specs/k300-passive.yaml``'s discretized loop at 50 kHz against its class (0.1 N s/m
+    and more): stable on the default grid and on one three times finer (61 x 13 lines)."""
+    from sea_hinf.analysis.safety import environment_class
+
+    spec = load_spec(SPECS / "k300-passive.yaml")
+    K = discretized_at(k300_passive_design.controller, "tustin")(50000.0)
+    fine = spec.environment.model_copy(update={"mass_points": 61, "damping_points": 13})
+    result = assess_rate_coupling(spec, K, 2e-5, 1, environment_class(fine), walls=False)
+    assert result.stable and result.environments == 61 * 13 * 25
