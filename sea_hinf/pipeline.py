@@ -333,6 +333,8 @@ def _hinf_point(spec: Spec, max_error: float) -> ControllerPoint:
 
 
 def _passive_point(spec: Spec, max_error: float) -> ControllerPoint:
+    if spec.implementation.design == "sampled":  # the sampled design, verified against the class
+        return _hinf_point(spec, max_error)
     try:
         passive = design_safe(spec)
     except DesignError as exc:

@@ -212,3 +212,26 @@ def delayed_radius(spec, K, T: float, delay: int, mass: float, damping: float, k
     M[n - 1, :4], M[n - 1, n:] = (K.D @ Cy)[0], K.C[0]  # the newest command enters
     M[n:, :4], M[n:, n:] = K.B @ Cy, K.A
     return float(np.max(np.abs(np.linalg.eigvals(M))))
+
+
+def test_a_sweep_of_a_safe_sampled_spec_draws_the_verified_design():
+    """``seahinf sweep`` on a safe sampled spec: its third curve is the sampled design where
+    the class and the margins hold (the same loop as the H-infinity curve there), and
+    unavailable with the shortfall where they do not, not a continuous passive design."""
+    from sea_hinf.pipeline import sweep
+    from tests.conftest import spec_with
+
+    spec = spec_with(
+        300,
+        synthesis={"passive": "environment"},
+        implementation={"control_rate_hz": 1000.0, "design": "sampled", "computation_delay": 1},
+        environment={"damping": [1.0, 100.0]},
+        requirements={"min_gain_margin": 0.0, "min_phase_margin": 0.0},
+    )
+    low, high = sweep(spec, {"stiffness": [300.0, 600.0]}).points
+    assert low.passive.available and low.passive.gamma == low.hinf.gamma
+    assert low.passive.max_tracking_error == low.hinf.max_tracking_error
+    assert not high.passive.available and high.hinf.available
+    assert (
+        "is unstable against" in high.passive.reason and "certified at 1 kHz" in high.passive.reason
+    )
