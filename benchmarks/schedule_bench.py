@@ -57,6 +57,40 @@ def measure(repeats: int = 20) -> dict:
         "prepare_s": prepare,
         "worst_ratio": float(np.max(ratios)),
         "targets": TARGETS,
+        "eight_members": measure_schedule(path),
+    }
+
+
+MEMBERS = 8
+"""Issue 30's schedule: 8 members over 300 to 4500 N/m, its goal 8 s of CPU."""
+
+
+def measure_schedule(path, top: int = 6) -> dict:
+    """``seahinf schedule``'s design of :data:`MEMBERS` members (BLAS on one thread, as the
+    command runs it) under cProfile: CPU seconds, the shared realization's order, and the top
+    entries by own time; the members' class tests at the rate (eigenvalues of each member's
+    loop with each of the class's 2625 sampled environments) are the floor issue 30 meets."""
+    import cProfile
+    import pstats
+    from pathlib import Path
+
+    from sea_hinf.pipeline import schedule
+
+    profiler, cpu = cProfile.Profile(), time.process_time()
+    with threadpool_limits(limits=1, user_api="blas"):
+        profiler.enable()
+        result = schedule(load_spec(path), "stiffness", np.linspace(300.0, 4500.0, MEMBERS))
+        profiler.disable()
+    cpu = time.process_time() - cpu
+    rows = sorted(pstats.Stats(profiler).stats.items(), key=lambda item: -item[1][2])[:top]
+    return {
+        "goal_cpu_seconds": 8.0,
+        "cpu_seconds_profiled": cpu,
+        "shared_states": int(result.sampled.A.shape[0]),
+        "top_own_time": [
+            {"function": f"{Path(file).name}:{line}({name})", "calls": calls, "seconds": own}
+            for (file, line, name), (_, calls, own, _, _) in rows
+        ],
     }
 
 
