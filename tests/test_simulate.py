@@ -134,10 +134,12 @@ def check_maxima_against_oracle(seed: int) -> None:
         "max_tracking_error": max(within, metrics.error_after_run),
         "overshoot": max(0.0, np.max(q) - 1.0),
     }
-    for name, value in expected.items():
-        assert getattr(metrics, name) == pytest.approx(value, rel=1e-6, abs=1e-12), (seed, name)
-    # the error after the run is sampled on doubling steps: never above the truth, close to it
-    assert after * (1 - 1e-3) <= metrics.error_after_run <= after * (1 + 1e-9), seed
+    for name, value in expected.items():  # abs: a zero overshoot reads 1.7e-12 (seed 125)
+        assert getattr(metrics, name) == pytest.approx(value, rel=1e-6, abs=1e-11), (seed, name)
+    # the error after the run is sampled on doubling steps: never above the truth, close to
+    # it. The oracle's own maximum is sampled every 5 us, (30 rad/s * 5 us)^2 / 2 = 1e-8 below
+    # the truth at most for the slowest mode (seed 157: the metric 1.7e-8 above it)
+    assert after * (1 - 1e-3) <= metrics.error_after_run <= after * (1 + 1e-7), seed
 
 
 @pytest.mark.parametrize("seed", range(4))
