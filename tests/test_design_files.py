@@ -40,3 +40,14 @@ def test_a_sampled_design_writes_its_plots(tmp_path, k_des):
     assert saturation["rate_hz"] == 1000 and saturation["delay"] == 1
     assert not saturation["saturated"] and saturation["clipped"] == saturation["linear"]
     assert all((tmp_path / name).stat().st_size > 1000 for name in pngs)
+
+
+def test_a_continuous_design_stable_in_its_class_writes_its_plots(tmp_path):
+    """``coupled.png`` of a continuous design with no control rate that is stable in its
+    class read the rate's verdict before setting it: exit 3 on ``specs/k3000-passive.yaml``
+    (found by make oracle). Paper k_des 3000 N/m against contacts of 100 N s/m is such a
+    design, and its plot's title says so."""
+    design = pipeline.design(spec_with(3000, environment={"damping": [100.0, 100.0]}))
+    assert design.analysis.safety.coupled.stable and design.running is None
+    report = write_design_files(design, tmp_path, plots=True)
+    assert "coupled.png" in report["plots"] and (tmp_path / "coupled.png").stat().st_size > 1000

@@ -191,8 +191,8 @@ def write_coupled_plot(design: Design, path: Path) -> Path:
             base = analysis.baseline_safety.coupled
             traces.append(Trace(base.masses, base.limits()[:, 0], "baseline, undamped",
                                 "baseline"))  # fmt: skip
-    if design.running is not None:
-        rate = design.running.coupling
+    rate = design.running.coupling if design.running is not None else None
+    if rate is not None:
         late = f"at {rate.rate_hz / 1e3:g} kHz, {rate.delay} sample(s) late"
         traces += _rate_traces(rate, f"{word} {late}", "rate")
         if design.baseline_running is not None:
