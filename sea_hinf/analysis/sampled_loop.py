@@ -113,12 +113,11 @@ def simulate_between_samples(
     for j in range(SUBSTEPS):
         P[j + 1], G[j + 1] = Phi @ P[j], Phi @ G[j] + Gamma
     sensors = plant.C[[plant.outputs.index(n) for n in controller.inputs]]
+    loop = _SampleLoop(sensors, controller, delay, P[SUBSTEPS], G[SUBSTEPS], amplitude, steps)
     if limit is None and commands is None:  # linear: the loop at the samples is one LTI system
-        states, held, x = _linear_samples(sensors, controller, delay, P[SUBSTEPS],
-                                          G[SUBSTEPS], amplitude, steps)  # fmt: skip
+        states, held, x = _linear_samples(loop)
     else:
-        states, held, x = _clipped_samples(sensors, controller, delay, P[SUBSTEPS], G[SUBSTEPS],
-                                           amplitude, steps, limit, commands)  # fmt: skip
+        states, held, x = _clipped_samples(loop, limit, commands)
     inputs = held[-1] if steps else np.zeros(Gamma.shape[1])
     between = states @ P[:SUBSTEPS].transpose(0, 2, 1) + held @ G[:SUBSTEPS].transpose(0, 2, 1)
     outputs = np.empty((steps * SUBSTEPS + 1, len(plant.outputs)))
@@ -130,19 +129,28 @@ def simulate_between_samples(
     return StepResponse(time, outputs, plant.outputs, amplitude)
 
 
+@dataclass(frozen=True)
+class _SampleLoop:
+    """The loop at the samples: the SEA's sensor rows and period map ``(Phi, Gamma)`` (inputs
+    ``[F_ext, u]``), the discrete controller and its delay, the step and its length."""
+
+    sensors: np.ndarray
+    controller: SampledLti
+    delay: int
+    Phi: np.ndarray
+    Gamma: np.ndarray
+    amplitude: float
+    steps: int
+
+
 def _clipped_samples(
-    sensors: np.ndarray,
-    controller: SampledLti,
-    delay: int,
-    Phi: np.ndarray,
-    Gamma: np.ndarray,
-    amplitude: float,
-    steps: int,
-    limit: float | None,
-    commands: list[float] | None,
+    loop: _SampleLoop, limit: float | None, commands: list[float] | None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The SEA's state at each sample, the held inputs ``[F_ext, u]`` there and the state
     after the last, sample by sample (the command clipped at ``+-limit`` when given)."""
+    sensors, controller, delay, Phi, Gamma = (loop.sensors, loop.controller, loop.delay,
+                                              loop.Phi, loop.Gamma)  # fmt: skip
+    amplitude, steps = loop.amplitude, loop.steps
     x, xk = np.zeros(Phi.shape[0]), np.zeros(controller.order)
     pending = [0.0] * delay
     states, held = np.empty((steps, Phi.shape[0])), np.empty((steps, Gamma.shape[1]))
@@ -159,18 +167,13 @@ def _clipped_samples(
     return states, held, x
 
 
-def _linear_samples(
-    sensors: np.ndarray,
-    controller: SampledLti,
-    delay: int,
-    Phi: np.ndarray,
-    Gamma: np.ndarray,
-    amplitude: float,
-    steps: int,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _linear_samples(loop: _SampleLoop) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_clipped_samples` without a clip: the loop at the samples, state
     ``[x, x_K, u[k-d] .. u[k-1]]``, iterated in blocks (:func:`iterate_states`) instead of one
     sample at a time (the same figures to rounding; 15,000 samples at 50 kHz in a few ms)."""
+    sensors, controller, delay, Phi, Gamma = (loop.sensors, loop.controller, loop.delay,
+                                              loop.Phi, loop.Gamma)  # fmt: skip
+    amplitude, steps = loop.amplitude, loop.steps
     n, nk = Phi.shape[0], controller.order
     size = n + nk + delay
     command = np.zeros(size)  # u[k] = C_K x_K + D_K y, y = sensors x
