@@ -19,7 +19,7 @@ from sea_hinf.lti import Lti, lower_lft
 from sea_hinf.pipeline import design
 from sea_hinf.plant import build_generalized_plant
 from sea_hinf.synthesis import balance_states, check_assumptions, peak_gain, search, synthesize
-from sea_hinf.synthesis.certificate import check_gamma
+from sea_hinf.synthesis.certificate import _error_bound, check_gamma
 from tests.conftest import SPECS, paper_spec, spec_with
 
 # Optimal gamma at sensor noise 1e-6 m: ../shared/numerics.md, section 1, measured
@@ -54,11 +54,14 @@ def test_optimum_matches_numerics_notes(k_des):
     assert syn.gamma_upper == pytest.approx(NUMERICS_OPTIMUM[k_des], rel=0.01)
     # The bisection converged: the largest gamma not achieved lies within the tolerance.
     # The lower end is a failed gamma that the Riccati conditions certify infeasible
-    # (issue 26: refusals alone were no certificate); on these cases it is tight.
+    # (issue 26: refusals alone were no certificate). It is tight to 1e-3 on k_des 3000
+    # and 4500; on 300 rho(X Y) is within its error bound (X near 4e3, Y near 0.04) there,
+    # and the lower end rests on X indefinite at 0.9955 times the optimum.
     failed = max(a.gamma for a in syn.attempts if not a.achieved and a.gamma < syn.gamma_upper)
     assert syn.gamma_upper - failed <= 1e-4 * syn.gamma_upper
     assert 0 < syn.gamma_lower <= failed and "Riccati conditions" in syn.lower_evidence
-    assert syn.gamma_upper - syn.gamma_lower <= 1e-3 * syn.gamma_upper
+    gap = 5e-3 if k_des == 300 else 1e-3
+    assert syn.gamma_upper - syn.gamma_lower <= gap * syn.gamma_upper
     assert check_gamma(paper_design(k_des).plant, syn.gamma_lower).status == "infeasible"
     assert syn.gamma_design == pytest.approx(syn.gamma_upper * 1.01, rel=1e-9)
 
@@ -418,9 +421,31 @@ def check_certificate(seed: int) -> None:
     assert syn.gamma_lower <= min(a.norm for a in syn.attempts if a.norm is not None)
 
 
-@pytest.mark.parametrize("seed", range(6))
+# 103 and 149 (three sensors): the computed Y carried eigenvalues of -6.6e-8 and -1.6e-8
+# within an error bound near 10, and "not positive semidefinite" contradicted a verified
+# controller; the lower ends (0.4071, 0.3706) rested on it.
+@pytest.mark.parametrize("seed", [*range(6), 103, 149])
 def test_certificate_never_contradicts_a_verified_controller(seed):
     check_certificate(seed)
+
+
+def test_riccati_error_bound_covers_a_perturbed_solution():
+    """The first-order bound ||res|| / sep covers the true error of a perturbed solution of
+    a Riccati equation solved independently (scipy's solve_continuous_are)."""
+    rng = np.random.default_rng(4)
+    n = 5
+    A = rng.normal(size=(n, n)) - 3 * np.eye(n)
+    B = rng.normal(size=(n, 2))
+    C = rng.normal(size=(2, n))
+    R, Q = B @ B.T, C.T @ C
+    exact = linalg.solve_continuous_are(A, B, Q, np.eye(2))
+    for size in (1e-9, 1e-6, 1e-4):
+        error = rng.normal(size=(n, n))
+        error = size * (error + error.T) / np.linalg.norm(error + error.T)
+        X = exact + error
+        residual = A.T @ X + X @ A - X @ R @ X + Q
+        bound = _error_bound(A - R @ X, np.linalg.norm(residual), 0.0)
+        assert 0.99 * size <= bound <= 100 * size
 
 
 @pytest.mark.oracle

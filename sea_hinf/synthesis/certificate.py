@@ -18,6 +18,17 @@ negative eigenvalue, or ``rho(X Y) >= gamma^2``. Since feasibility is monotone i
 certified gamma is a lower bound. Where a Hamiltonian has no clean stable subspace (a
 near-axis eigenvalue, an ill-conditioned basis) nothing is certified: the verdict is
 "undecided", never "infeasible" on a doubt.
+
+"A clear margin" is measured against each solution's forward error, not only against its
+own size. A small relative residual does not make a solution accurate: with 1e-8 m sensor
+noise the normalized measurement term ``C2' C2`` of the ``Y`` equation is near 1e15, its
+stabilizing solution is near 1e-3, and the computed one carried eigenvalues of -6.6e-8
+where a verified controller achieved gamma (seeded plants with three sensors). The first-order
+error bound ``||residual|| / sep(A_cl', -A_cl)`` (the residual, or its rounding, over the
+least singular value of the closed-loop Lyapunov operator) was near 10 there: such a
+solution decides nothing. A condition certifies only when it fails by more than that bound
+(Weyl's inequality for the eigenvalues; for ``rho(X Y)``, which equals the largest
+eigenvalue of ``X^1/2 Y X^1/2``, by ``eX ||Y|| + eY ||X|| + eX eY``).
 """
 
 from __future__ import annotations
@@ -36,10 +47,17 @@ eigenvalue of X below ``-MARGIN`` times its largest)."""
 CERTIFIED_TRIES = 12
 """Failed gammas, from the largest down, tested for the lower end (each test is two ordered
 Schur forms of the plant's size: a fraction of a ms)."""
+REFINE_STEPS = 8
+"""Bisections of the lower end between a certified gamma and the undecided one above it
+(1/256 of their gap; a few ms each on these plants)."""
 RESIDUAL = 1e-8
 """Largest relative Riccati residual of a solution used as evidence."""
 CONDITION = 1e12
 """Largest condition number of the stable subspace's basis block that is inverted."""
+ROUNDING = np.finfo(float).eps
+ACCURACY = 1e-2
+"""Largest error bound, as a share of the solution's norm, of a solution used as evidence:
+the bound is first order, and a larger one says the solution is not known."""
 
 
 @dataclass(frozen=True)
@@ -82,67 +100,130 @@ def check_gamma(plant: GeneralizedPlant, gamma: float) -> RiccatiVerdict:
     Ay = A - B1 @ D21.T @ C2
     Qy = B1 @ (np.eye(n_w) - D21.T @ D21) @ B1.T
     Ry = C2.T @ C2 - inv_g2 * C1.T @ C1
-    X, why = _stabilizing(Ax, Rx, Qx)
-    if X is None:
-        return RiccatiVerdict("undecided", f"X: {why}")
-    Y, why = _stabilizing(Ay.T, Ry, Qy)
-    if Y is None:
-        return RiccatiVerdict("undecided", f"Y: {why}")
-    for name, solution in (("X", X), ("Y", Y)):
+    solutions = []
+    for name, equation in (("X", (Ax, Rx, Qx)), ("Y", (Ay.T, Ry, Qy))):
+        solution, why, error = _stabilizing(*equation)
+        if solution is None:
+            return RiccatiVerdict("undecided", f"{name}: {why}")
         eig = np.linalg.eigvalsh(solution)
-        if eig[0] < -MARGIN * max(abs(eig[-1]), abs(eig[0])):
-            return RiccatiVerdict("infeasible", f"{name} is not positive semidefinite "
-                                  f"(eigenvalue {eig[0]:.3g})")  # fmt: skip
+        if eig[0] < -max(MARGIN * max(abs(eig[-1]), abs(eig[0])), error):
+            return RiccatiVerdict("infeasible", f"{name} is not positive semidefinite (eigen"
+                                  f"value {eig[0]:.3g}, error bound {error:.3g})")  # fmt: skip
+        if eig[0] < 0 and error > MARGIN * eig[-1]:
+            return RiccatiVerdict("undecided", f"{name}'s least eigenvalue {eig[0]:.3g} is "
+                                  f"within its error bound {error:.3g}")  # fmt: skip
+        solutions.append((solution, error))
+    (X, x_error), (Y, y_error) = solutions
     # X Y in balanced coordinates is similar to the original (T^-1 X Y T): the same rho.
     rho = float(np.max(np.abs(np.linalg.eigvals(X @ Y))))
-    if rho >= gamma**2 * (1.0 + MARGIN):
+    x_size, y_size = np.linalg.norm(X, 2), np.linalg.norm(Y, 2)
+    spread = x_error * y_size + y_error * x_size + x_error * y_error
+    if rho - spread >= gamma**2 * (1.0 + MARGIN):
         return RiccatiVerdict("infeasible", f"rho(X Y) = {rho:.6g} >= gamma^2 = {gamma**2:.6g}")
-    if rho < gamma**2 * (1.0 - MARGIN):
+    if rho + spread < gamma**2 * (1.0 - MARGIN):
         return RiccatiVerdict("feasible", f"X, Y >= 0 and rho(X Y) = {rho:.6g} < gamma^2")
-    return RiccatiVerdict("undecided", "rho(X Y) within rounding of gamma^2")
+    return RiccatiVerdict("undecided", f"rho(X Y) = {rho:.6g} within its error bound "
+                          f"({spread:.3g}) or rounding of gamma^2")  # fmt: skip
 
 
-def _stabilizing(A: np.ndarray, R: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray | None, str]:
-    """The stabilizing solution of ``A'X + XA - X R X + Q = 0``, or None and why not.
+def _stabilizing(
+    A: np.ndarray, R: np.ndarray, Q: np.ndarray
+) -> tuple[np.ndarray | None, str, float]:
+    """The stabilizing solution of ``A'X + XA - X R X + Q = 0`` and its error bound, or None
+    and why not.
 
     From the ordered real Schur form of the Hamiltonian ``[[A, -R], [-Q, -A']]``: its ``n``
-    stable eigenvalues must be clear of the imaginary axis, the basis block invertible, and
-    the solution must satisfy the equation to :data:`RESIDUAL`.
+    stable eigenvalues must be clear of the imaginary axis, the basis block invertible, the
+    solution must satisfy the equation to :data:`RESIDUAL`, and after one Newton step its
+    error bound (:func:`_error_bound`) must be at most :data:`ACCURACY` of its size: beyond
+    that a first-order bound is no bound.
     """
     n = A.shape[0]
     H = np.block([[A, -R], [-Q, -A.T]])
     try:
         T, U, stable = linalg.schur(H, sort="lhp")
     except (np.linalg.LinAlgError, ValueError) as exc:  # LAPACK could not order it
-        return None, f"the Hamiltonian's ordered Schur form failed ({exc})"
+        return None, f"the Hamiltonian's ordered Schur form failed ({exc})", np.inf
     if stable != n:
-        return None, f"{stable} of {2 * n} Hamiltonian eigenvalues are stable, not {n}"
+        return None, f"{stable} of {2 * n} Hamiltonian eigenvalues are stable, not {n}", np.inf
     eigenvalues = np.linalg.eigvals(T)
     if np.min(np.abs(eigenvalues.real)) <= 1e-9 * np.max(np.abs(eigenvalues)):
-        return None, "a Hamiltonian eigenvalue within rounding of the imaginary axis"
+        return None, "a Hamiltonian eigenvalue within rounding of the imaginary axis", np.inf
     U11, U21 = U[:n, :n], U[n:, :n]
     if np.linalg.cond(U11) > CONDITION:
-        return None, "the stable subspace is not a graph (ill-conditioned basis)"
+        return None, "the stable subspace is not a graph (ill-conditioned basis)", np.inf
     try:
         X = linalg.solve(U11.T, U21.T).T
     except (np.linalg.LinAlgError, ValueError):
-        return None, "the stable subspace is not a graph (singular basis)"
+        return None, "the stable subspace is not a graph (singular basis)", np.inf
     X = (X + X.T) / 2.0
-    residual = A.T @ X + X @ A - X @ R @ X + Q
+    residual = _residual(A, R, Q, X)
     size = (np.linalg.norm(A) * np.linalg.norm(X) * 2 + np.linalg.norm(X) ** 2
             * np.linalg.norm(R) + np.linalg.norm(Q))  # fmt: skip
     if np.linalg.norm(residual) > RESIDUAL * size:
-        return None, "the Riccati residual is above rounding"
-    return X, ""
+        return None, "the Riccati residual is above rounding", np.inf
+    lyapunov = _lyapunov(A - R @ X)
+    step = np.linalg.lstsq(lyapunov, -residual.ravel(order="F"), rcond=None)[0]
+    step = step.reshape((n, n), order="F")
+    refined = X + (step + step.T) / 2.0
+    if np.linalg.norm(_residual(A, R, Q, refined)) < np.linalg.norm(residual):
+        X, residual, lyapunov = refined, _residual(A, R, Q, refined), _lyapunov(A - R @ refined)
+    error = _error_bound(lyapunov, float(np.linalg.norm(residual)), _rounding(A, R, Q, X))
+    if error > ACCURACY * np.linalg.norm(X):
+        return (
+            None,
+            f"the solution's error bound is {error / np.linalg.norm(X):.2g} of its size",
+            error,
+        )
+    return X, "", error
+
+
+def _residual(A: np.ndarray, R: np.ndarray, Q: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """The Riccati residual ``A'X + XA - X R X + Q``."""
+    return A.T @ X + X @ A - X @ R @ X + Q
+
+
+def _lyapunov(closed: np.ndarray) -> np.ndarray:
+    """The Kronecker form of ``E -> closed' E + E closed`` on column-major ``vec(E)``
+    (``n^2`` square: the plants here have 6 to 8 states)."""
+    eye = np.eye(closed.shape[0])
+    return np.kron(eye, closed.T) + np.kron(closed.T, eye)
+
+
+def _rounding(A: np.ndarray, R: np.ndarray, Q: np.ndarray, X: np.ndarray) -> float:
+    """Bound on the rounding of a computed Riccati residual (Frobenius): ``n eps`` times the
+    componentwise sizes of its terms (Higham, *Accuracy and Stability of Numerical
+    Algorithms*, 2002, Section 3.5)."""
+    magnitude = np.abs(X)
+    terms = np.abs(A.T) @ magnitude + magnitude @ np.abs(A)
+    terms += magnitude @ np.abs(R) @ magnitude + np.abs(Q)
+    return float(A.shape[0] * ROUNDING * np.linalg.norm(terms))
+
+
+def _error_bound(lyapunov: np.ndarray, residual: float, rounding: float) -> float:
+    """First-order bound on the Frobenius error of a Riccati solution.
+
+    The error ``E`` of a solution with residual ``res`` satisfies ``A_cl' E + E A_cl = res``
+    to first order, so ``||E|| <= ||res|| / sep`` with ``sep`` the least singular value of
+    the closed loop's ``lyapunov`` operator. The residual counts at least its own
+    ``rounding``.
+    """
+    sep = np.linalg.svd(lyapunov, compute_uv=False)[-1]
+    if sep == 0.0:
+        return np.inf
+    return max(residual, rounding) / sep
 
 
 def certify_lower(plant: GeneralizedPlant, failed: list[float], routine: str) -> tuple[float, str]:
-    """The largest of the ``failed`` gammas certified infeasible, and what it rests on.
+    """The largest gamma certified infeasible among the ``failed`` ones, refined, and what
+    it rests on.
 
     Tried from the largest down, at most :data:`CERTIFIED_TRIES`; 0 when none is certified
-    (a refusal of ``routine`` alone is no certificate), with the reason.
+    (a refusal of ``routine`` alone is no certificate), with the reason. A certified gamma
+    below an undecided one is then moved up by :data:`REFINE_STEPS` bisections between the
+    two: any gamma the conditions certify is a lower bound, tried by the search or not.
     """
-    feasible, reasons = 0, []
+    feasible, reasons, above = 0, [], None
     for gamma in sorted(set(failed), reverse=True)[:CERTIFIED_TRIES]:
         verdict = check_gamma(plant, gamma)
         if verdict.status == "infeasible":
@@ -152,11 +233,29 @@ def certify_lower(plant: GeneralizedPlant, failed: list[float], routine: str) ->
                 if feasible
                 else ""
             )
+            if above is not None:
+                gamma, verdict = _refine(plant, gamma, verdict, above)
             return gamma, f"Riccati conditions at gamma={gamma:.6g}: {verdict.reason}{note}"
         feasible += verdict.status == "feasible"
         reasons.append(verdict.reason)
+        above = gamma
     why = reasons[0] if reasons else "no gamma below the upper end failed"
     return 0.0, (
         f"no gamma certified infeasible by the Riccati conditions ({len(reasons)} tried; "
         f"the largest: {why}); {routine} refusals are no certificate"
     )
+
+
+def _refine(
+    plant: GeneralizedPlant, certified: float, verdict: RiccatiVerdict, above: float
+) -> tuple[float, RiccatiVerdict]:
+    """Bisect between a ``certified`` gamma and the uncertified one ``above`` it
+    (feasibility is monotone in gamma), keeping the largest certified and its verdict."""
+    for _ in range(REFINE_STEPS):
+        middle = (certified + above) / 2.0
+        trial = check_gamma(plant, middle)
+        if trial.status == "infeasible":
+            certified, verdict = middle, trial
+        else:
+            above = middle
+    return certified, verdict
