@@ -57,6 +57,10 @@ def sampled_of(values: tuple[float, ...], rate_hz: float = RATE_HZ) -> SampledSc
     return design_sampled_schedule(paper_spec(3000), "stiffness", values, rate_hz)
 
 
+NILPOTENT = 1e-4
+"""Eigenvalues of a sampled loop below this modulus count as the nilpotent ones at 0."""
+
+
 def sea_of(schedule: SampledSchedule):
     return sample_sea(schedule.spec, schedule.observer.measurements, schedule.sample_time,
                       schedule.delay)  # fmt: skip
@@ -83,8 +87,18 @@ def check_sampled_cascade(schedule: SampledSchedule) -> None:
         for K in member_controllers(schedule, range(len(schedule.members)))
     ]
     assert all(np.max(np.abs(s)) < 1.0 for s in spectra)
+    count, rest = split_nilpotent(spectra[0])
     for s in spectra[1:]:
-        assert np.allclose(s, spectra[0], rtol=1e-6, atol=1e-6)
+        assert split_nilpotent(s)[0] == count
+        assert np.allclose(split_nilpotent(s)[1], rest, rtol=1e-6, atol=1e-6)
+
+
+def split_nilpotent(spectrum: np.ndarray) -> tuple[int, np.ndarray]:
+    """The count of eigenvalues at 0 and the others. Those at 0 (the delay and the FIR
+    parts) form nilpotent blocks: rounding of eps splits a block of size m by eps^(1/m),
+    up to 2e-6 at 1 kHz, so they are compared by count."""
+    zero = np.abs(spectrum) < NILPOTENT
+    return int(np.sum(zero)), spectrum[~zero]
 
 
 def check_sampled_random_switching(schedule: SampledSchedule) -> None:
