@@ -56,7 +56,7 @@ def test_optimum_matches_numerics_notes(k_des):
     # The lower end is a failed gamma that the Riccati conditions certify infeasible
     # (issue 26: refusals alone were no certificate). It is tight to 1e-3 on k_des 3000
     # and 4500; on 300 rho(X Y) is within its error bound (X near 4e3, Y near 0.04) there,
-    # and the lower end rests on X indefinite at 0.9955 times the optimum.
+    # and the lower end rests on X indefinite at 0.995 times the optimum.
     failed = max(a.gamma for a in syn.attempts if not a.achieved and a.gamma < syn.gamma_upper)
     assert syn.gamma_upper - failed <= 1e-4 * syn.gamma_upper
     assert 0 < syn.gamma_lower <= failed and "Riccati conditions" in syn.lower_evidence

@@ -47,9 +47,9 @@ eigenvalue of X below ``-MARGIN`` times its largest)."""
 CERTIFIED_TRIES = 12
 """Failed gammas, from the largest down, tested for the lower end (each test is two ordered
 Schur forms of the plant's size: a fraction of a ms)."""
-REFINE_STEPS = 8
+REFINE_STEPS = 4
 """Bisections of the lower end between a certified gamma and the undecided one above it
-(1/256 of their gap; a few ms each on these plants)."""
+(to 1/16 of their gap; about 1.5 ms each on these plants)."""
 RESIDUAL = 1e-8
 """Largest relative Riccati residual of a solution used as evidence."""
 CONDITION = 1e12
@@ -163,11 +163,14 @@ def _stabilizing(
     if np.linalg.norm(residual) > RESIDUAL * size:
         return None, "the Riccati residual is above rounding", np.inf
     lyapunov = _lyapunov(A - R @ X)
-    step = np.linalg.lstsq(lyapunov, -residual.ravel(order="F"), rcond=None)[0]
-    step = step.reshape((n, n), order="F")
+    try:
+        step = np.linalg.solve(lyapunov, -residual.ravel(order="F")).reshape((n, n), order="F")
+    except np.linalg.LinAlgError:
+        return None, "the closed loop's Lyapunov operator is singular", np.inf
     refined = X + (step + step.T) / 2.0
-    if np.linalg.norm(_residual(A, R, Q, refined)) < np.linalg.norm(residual):
-        X, residual, lyapunov = refined, _residual(A, R, Q, refined), _lyapunov(A - R @ refined)
+    after = _residual(A, R, Q, refined)
+    if np.linalg.norm(after) < np.linalg.norm(residual):
+        X, residual, lyapunov = refined, after, _lyapunov(A - R @ refined)
     error = _error_bound(lyapunov, float(np.linalg.norm(residual)), _rounding(A, R, Q, X))
     if error > ACCURACY * np.linalg.norm(X):
         return (
@@ -186,8 +189,12 @@ def _residual(A: np.ndarray, R: np.ndarray, Q: np.ndarray, X: np.ndarray) -> np.
 def _lyapunov(closed: np.ndarray) -> np.ndarray:
     """The Kronecker form of ``E -> closed' E + E closed`` on column-major ``vec(E)``
     (``n^2`` square: the plants here have 6 to 8 states)."""
-    eye = np.eye(closed.shape[0])
-    return np.kron(eye, closed.T) + np.kron(closed.T, eye)
+    n = closed.shape[0]
+    eye = np.eye(n)
+    # (I kron M)[i n + a, j n + b] = d_ij M_ab and (M kron I)[i n + a, j n + b] = M_ij d_ab
+    left = np.einsum("ij,ab->iajb", eye, closed.T)
+    right = np.einsum("ij,ab->iajb", closed.T, eye)
+    return (left + right).reshape(n * n, n * n)
 
 
 def _rounding(A: np.ndarray, R: np.ndarray, Q: np.ndarray, X: np.ndarray) -> float:
