@@ -40,6 +40,11 @@ SCAN = (1e-2, 1e6, 3001)
 """Dense scan of ``Re(M dP)`` of an actuator found unstable, for its cutting planes."""
 NEIGHBOURS = (0.98, 1.0, 1.02)
 """Each broken frequency is added with these multiples of it."""
+WIDE_SCAN = (1e-3, 1e8, 4401)
+"""The scan of an actuator whose crossings :data:`SCAN` finds only where rows already are."""
+BAND = tuple(np.geomspace(0.97, 1.03, 7))
+"""Multiples of an interpolated crossing added on :data:`WIDE_SCAN` (a band: with three
+points the rotary harmonic-drive design's crossing stayed between them)."""
 
 
 def box_factors(tolerances: dict[str, float]) -> list[dict[str, float]]:
@@ -137,26 +142,41 @@ class BoxRows:
     def cut(self, controller: Lti, unstable: list[int]) -> bool:
         """Add rows where ``Re(M dP) > 1 - ROBUST_MARGIN`` for these actuators.
 
-        Returns False when no new row is found (the rows then cannot see the instability:
-        the sufficient condition's premises fail, e.g. ``dP`` has a pole on the axis).
+        At the crossings found on :data:`SCAN`; for an actuator whose crossings there all
+        have rows already, at those of :data:`WIDE_SCAN`, interpolated. Returns False when
+        no new row is found (the rows then cannot see the instability: the sufficient
+        condition's premises fail, e.g. ``dP`` has a pole on the axis).
         """
-        scan = np.geomspace(*SCAN[:2], SCAN[2])
-        gain = _injection_loop(self.spec, controller).scan_response(scan)[:, 0, :]  # (w, n_y)
-        base = self.nominal.scan_response(scan)[:, :, 0]
+        gain = _injection_loop(self.spec, controller)
         added = False
         for i in unstable:
-            delta = self.perturbed[i].scan_response(scan)[:, :, 0] - base
-            loop = np.sum(gain * delta, axis=1)
-            # where the Nyquist curve of M dP crosses the real axis beyond the critical point
-            crossing = np.flatnonzero((np.sign(loop.imag[:-1]) != np.sign(loop.imag[1:]))
-                                      & (np.maximum(loop.real[:-1], loop.real[1:])
-                                         > 1.0 - ROBUST_MARGIN))  # fmt: skip
-            found = np.concatenate([scan[crossing] * f for f in NEIGHBOURS])
             old = self.active.get(i, np.zeros(0))
-            new = np.setdiff1d(found, old)
+            new = np.setdiff1d(self._crossings(gain, i, SCAN, False), old)
+            if not new.size:  # the crossing lies between fixed scan points already in rows
+                new = np.setdiff1d(self._crossings(gain, i, WIDE_SCAN, True), old)
             added |= bool(new.size)
             self.active[i] = np.union1d(old, new)
         return added
+
+    def _crossings(
+        self, gain: Lti, i: int, scan: tuple[float, float, int], interpolated: bool
+    ) -> np.ndarray:
+        """Frequencies where the Nyquist curve of ``M dP_i`` crosses the real axis beyond
+        the critical point on ``scan``: the scan points with :data:`NEIGHBOURS`, or
+        (``interpolated``) each crossing interpolated between its points with :data:`BAND`
+        (a point the next round would not find again)."""
+        omega = np.geomspace(*scan[:2], scan[2])
+        injection = gain.scan_response(omega)[:, 0, :]  # (w, n_y)
+        delta = self.perturbed[i].scan_response(omega)[:, :, 0]
+        loop = np.sum(injection * (delta - self.nominal.scan_response(omega)[:, :, 0]), axis=1)
+        crossing = np.flatnonzero((np.sign(loop.imag[:-1]) != np.sign(loop.imag[1:]))
+                                  & (np.maximum(loop.real[:-1], loop.real[1:])
+                                     > 1.0 - ROBUST_MARGIN))  # fmt: skip
+        if not interpolated:
+            return np.concatenate([omega[crossing] * f for f in NEIGHBOURS])
+        low, high = loop.imag[crossing], loop.imag[crossing + 1]
+        at = omega[crossing] * (omega[crossing + 1] / omega[crossing]) ** (low / (low - high))
+        return np.concatenate([at * f for f in BAND])
 
 
 def _with_injection(plant: Lti, measured: list[str]) -> Lti:

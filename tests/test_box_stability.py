@@ -5,9 +5,10 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+from scipy import optimize
 
 from sea_hinf.analysis.uncertainty import SAFETY_BOX
-from sea_hinf.box_stability import ROBUST_MARGIN, BoxRows, _injection_loop, box_factors
+from sea_hinf.box_stability import BAND, ROBUST_MARGIN, BoxRows, _injection_loop, box_factors
 from sea_hinf.loading import load_spec
 from sea_hinf.pipeline import design_safe
 from sea_hinf.youla import build_basis, build_observer, realize_controller
@@ -71,3 +72,37 @@ def test_the_shipped_passive_design_is_stable_on_45_actuators_of_the_box():
     assert len(actuators) == 45 and max(growth) < 0.0
     assert design.box.stable == design.box.cases == 27  # the report's count agrees
     assert design.passivity.passive
+
+
+def test_a_crossing_already_in_the_rows_is_cut_again_between_the_scan_points():
+    """The rotary harmonic-drive passive designs failed over the box in every mode: an
+    unstable actuator's crossing found again at scan points already in its rows gave no new
+    row, and the cuts stopped. Cut twice with the same controller: the second cut now adds a
+    band around the crossing interpolated on the wide scan, and the true crossing of
+    ``Im(M dP)`` (found by bisection on the LU frequency response) lies inside it."""
+    spec = paper_spec(3000)
+    observer = build_observer(spec, disturbance=0.022)
+    basis = build_basis(observer, np.geomspace(10.0, 1e4, 4))
+    rng = np.random.default_rng(5)
+    while True:  # the first seeded controller unstable on an actuator of the box
+        box = BoxRows.build(spec, observer, basis, dict(SAFETY_BOX))
+        controller = realize_controller(observer, basis, rng.normal(size=len(basis)) * 1e4)
+        if unstable := box.unstable(controller):
+            break
+    i = unstable[0]
+    assert box.cut(controller, [i])
+    first = box.active[i].copy()
+    assert box.cut(controller, [i])  # before: False, nothing new at the same scan points
+    added = np.setdiff1d(box.active[i], first)
+    assert added.size and added.size % len(BAND) == 0
+    M = _injection_loop(spec, controller)
+
+    def imag(w: float) -> float:
+        delta = box.perturbed[i].freqresp([w]) - box.nominal.freqresp([w])
+        return float(np.sum(M.freqresp([w])[0, 0, :] * delta[0, :, 0]).imag)
+
+    for centre in added.reshape(-1, len(BAND))[:, len(BAND) // 2]:
+        low, high = centre * 0.99, centre * 1.01
+        assert np.sign(imag(low)) != np.sign(imag(high))
+        root = optimize.brentq(imag, low, high, xtol=1e-12 * centre)
+        assert BAND[0] * centre <= root <= BAND[-1] * centre
