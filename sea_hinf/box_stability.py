@@ -148,27 +148,35 @@ class BoxRows:
         condition's premises fail, e.g. ``dP`` has a pole on the axis).
         """
         gain = _injection_loop(self.spec, controller)
+        scans: dict[tuple, tuple] = {}  # per scan, once: its frequencies, M and the nominal P
+
+        def sampled(scan: tuple[float, float, int]) -> tuple:
+            if scan not in scans:
+                omega = np.geomspace(*scan[:2], scan[2])
+                scans[scan] = (omega, gain.scan_response(omega)[:, 0, :],
+                               self.nominal.scan_response(omega)[:, :, 0])  # fmt: skip
+            return scans[scan]
+
         added = False
         for i in unstable:
             old = self.active.get(i, np.zeros(0))
-            new = np.setdiff1d(self._crossings(gain, i, SCAN, False), old)
+            new = np.setdiff1d(self._crossings(i, *sampled(SCAN), False), old)
             if not new.size:  # the crossing lies between fixed scan points already in rows
-                new = np.setdiff1d(self._crossings(gain, i, WIDE_SCAN, True), old)
+                new = np.setdiff1d(self._crossings(i, *sampled(WIDE_SCAN), True), old)
             added |= bool(new.size)
             self.active[i] = np.union1d(old, new)
         return added
 
     def _crossings(
-        self, gain: Lti, i: int, scan: tuple[float, float, int], interpolated: bool
+        self, i: int, omega: np.ndarray, gain: np.ndarray, base: np.ndarray, interpolated: bool
     ) -> np.ndarray:
         """Frequencies where the Nyquist curve of ``M dP_i`` crosses the real axis beyond
-        the critical point on ``scan``: the scan points with :data:`NEIGHBOURS`, or
-        (``interpolated``) each crossing interpolated between its points with :data:`BAND`
-        (a point the next round would not find again)."""
-        omega = np.geomspace(*scan[:2], scan[2])
-        injection = gain.scan_response(omega)[:, 0, :]  # (w, n_y)
-        delta = self.perturbed[i].scan_response(omega)[:, :, 0]
-        loop = np.sum(injection * (delta - self.nominal.scan_response(omega)[:, :, 0]), axis=1)
+        the critical point on the scan ``omega`` (``gain`` is M there, ``base`` the nominal
+        plant): the scan points with :data:`NEIGHBOURS`, or (``interpolated``) each crossing
+        interpolated between its points with :data:`BAND` (a point the next round would not
+        find again)."""
+        delta = self.perturbed[i].scan_response(omega)[:, :, 0] - base
+        loop = np.sum(gain * delta, axis=1)
         crossing = np.flatnonzero((np.sign(loop.imag[:-1]) != np.sign(loop.imag[1:]))
                                   & (np.maximum(loop.real[:-1], loop.real[1:])
                                      > 1.0 - ROBUST_MARGIN))  # fmt: skip

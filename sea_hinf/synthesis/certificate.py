@@ -46,7 +46,7 @@ MARGIN = 1e-6
 eigenvalue of X below ``-MARGIN`` times its largest)."""
 CERTIFIED_TRIES = 12
 """Failed gammas, from the largest down, tested for the lower end (each test is two ordered
-Schur forms of the plant's size: a fraction of a ms)."""
+Schur forms of the plant's size and two Lyapunov operators' SVDs: about 2 ms)."""
 REFINE_STEPS = 4
 """Bisections of the lower end between a certified gamma and the undecided one above it
 (to 1/16 of their gap; about 1.5 ms each on these plants)."""
@@ -55,6 +55,7 @@ RESIDUAL = 1e-8
 CONDITION = 1e12
 """Largest condition number of the stable subspace's basis block that is inverted."""
 ROUNDING = np.finfo(float).eps
+"""Unit roundoff of the residual's rounding bound (:func:`_rounding`)."""
 ACCURACY = 1e-2
 """Largest error bound, as a share of the solution's norm, of a solution used as evidence:
 the bound is first order, and a larger one says the solution is not known."""
