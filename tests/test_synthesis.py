@@ -19,7 +19,7 @@ from sea_hinf.lti import Lti, lower_lft
 from sea_hinf.pipeline import design
 from sea_hinf.plant import build_generalized_plant
 from sea_hinf.synthesis import balance_states, check_assumptions, peak_gain, search, synthesize
-from sea_hinf.synthesis.certificate import _error_bound, check_gamma
+from sea_hinf.synthesis.certificate import _error_bound, _lyapunov, check_gamma
 from tests.conftest import SPECS, paper_spec, spec_with
 
 # Optimal gamma at sensor noise 1e-6 m: ../shared/numerics.md, section 1, measured
@@ -444,7 +444,7 @@ def test_riccati_error_bound_covers_a_perturbed_solution():
         error = size * (error + error.T) / np.linalg.norm(error + error.T)
         X = exact + error
         residual = A.T @ X + X @ A - X @ R @ X + Q
-        bound = _error_bound(A - R @ X, np.linalg.norm(residual), 0.0)
+        bound = _error_bound(_lyapunov(A - R @ X), np.linalg.norm(residual), 0.0)
         assert 0.99 * size <= bound <= 100 * size
 
 
