@@ -134,6 +134,20 @@ def main(spec: Path, runs: int = 5) -> dict:
         }
 
 
+def wrap_everywhere(owner: object, attribute: str, wrap) -> None:
+    """Replace ``owner.attribute`` by ``wrap(original)``, also where sea_hinf's modules bound it
+    by a from-import (a timer around a product function, seen by every caller)."""
+    original = getattr(owner, attribute, None)
+    if original is None:
+        return
+    wrapper = wrap(original)
+    setattr(owner, attribute, wrapper)
+    for module in list(sys.modules.values()):
+        mine = module.__name__.startswith("sea_hinf") and module is not owner
+        if mine and getattr(module, attribute, None) is original:
+            setattr(module, attribute, wrapper)
+
+
 def _child(spec: str, out: str, result: str) -> None:
     """Phase profile of one synth run: wrap the product's functions with timers."""
     totals: dict[str, float] = defaultdict(float)
@@ -162,23 +176,18 @@ def _child(spec: str, out: str, result: str) -> None:
     t = mark(PHASE_ORDER[2], t)
 
     def timed(owner: object, attribute: str, name: str) -> None:
-        original = getattr(owner, attribute, None)
-        if original is None:
-            return
+        def wrap(original):
+            def wrapper(*args, **kwargs):
+                begin, begin_cpu = time.perf_counter(), time.process_time()
+                try:
+                    return original(*args, **kwargs)
+                finally:
+                    totals[name] += time.perf_counter() - begin
+                    cpu[name] += time.process_time() - begin_cpu
 
-        def wrapper(*args, **kwargs):
-            begin, begin_cpu = time.perf_counter(), time.process_time()
-            try:
-                return original(*args, **kwargs)
-            finally:
-                totals[name] += time.perf_counter() - begin
-                cpu[name] += time.process_time() - begin_cpu
+            return wrapper
 
-        setattr(owner, attribute, wrapper)
-        for module in list(sys.modules.values()):  # also names bound by from-imports
-            mine = module.__name__.startswith("sea_hinf") and module is not owner
-            if mine and getattr(module, attribute, None) is original:
-                setattr(module, attribute, wrapper)
+        wrap_everywhere(owner, attribute, wrap)
 
     timed(loading, "load_spec", "spec loading")
     timed(pipeline, "build_generalized_plant", "synthesis")

@@ -40,9 +40,9 @@ HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 SPEC = HERE.parent / "specs" / "paper-k3000.yaml"
 LIBRARIES = ("numpy", "scipy", "control", "slycot", "matplotlib", "pydantic", "typer")
-EXTRA_BENCHES = ("passive_bench", "schedule_bench", "tune_bench")
-"""Benchmarks of other commands (the passive design, the scheduled family), imported and run
-only when their file exists: each has ``measure() -> dict``."""
+EXTRA_BENCHES = ("wait_goals", "passive_bench", "schedule_bench", "tune_bench")
+"""Benchmarks of other commands (issue 30's goals, the passive design, the scheduled family),
+imported and run only when their file exists: each has ``measure() -> dict``."""
 
 
 def machine() -> dict:
@@ -92,9 +92,14 @@ def extra_benches() -> dict:
 
 
 def extra_markdown(extra: dict) -> list[str]:
-    """A section per extra benchmark: its figures as a two-column table."""
+    """A section per extra benchmark: its own ``markdown(figures)`` where it has one, else its
+    figures as a two-column table."""
     lines = []
     for name, figures in extra.items():
+        module = importlib.import_module(name) if (HERE / f"{name}.py").exists() else None
+        if hasattr(module, "markdown") and "error" not in figures:  # a bench's own table
+            lines += module.markdown(figures)
+            continue
         lines += ["", f"## {name}", "", "| figure | value |", "|---|---|"]
         lines += [f"| {key} | {json.dumps(value)} |" for key, value in figures.items()]
     return lines

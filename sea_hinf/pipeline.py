@@ -104,7 +104,8 @@ def design(spec: Spec, analyze: bool = True) -> Design:
             baseline = (base, close_physical_loop(spec, base, BASELINE_SENSORS))
         except BaselineUnavailableError:
             baseline = None
-        analysis = assess_design(spec, plant, controller, evaluation, baseline)
+        verdicts = (passive.passivity, passive.coupled) if passive else None
+        analysis = assess_design(spec, plant, controller, evaluation, baseline, verdicts)
         check_deployable(analysis, spec)
     running = running_controller(analysis)
     runs, saturation, noise = assess_running(spec, *running) if running else (None,) * 3
@@ -210,7 +211,8 @@ def compare(
     if mode:
         try:
             safe = design_safe(_with_synthesis(spec, passive=mode))
-            safe_safety = assess_safety(spec, safe.controller, safe.evaluation.loop, safe.sensors)
+            safe_safety = assess_safety(spec, safe.controller, safe.evaluation.loop, safe.sensors,
+                                        (safe.passivity, safe.coupled))  # fmt: skip
         except DesignError as exc:
             safe_error = exc
     try:

@@ -15,7 +15,9 @@ import pytest
 from typer.testing import CliRunner
 
 from sea_hinf import pipeline, safe_route
+from sea_hinf.analysis.coupled import assess_coupled_stability
 from sea_hinf.analysis.passivity import assess_passivity
+from sea_hinf.analysis.safety import environment_class
 from sea_hinf.cli import app
 from sea_hinf.errors import InfeasibleError
 from sea_hinf.loading import load_spec
@@ -62,6 +64,25 @@ def test_synth_writes_the_passive_controller(passive_out):
     for name in ("controller.json", "controller.h", "report.json", "report.md", "report.html"):
         assert (folder / name).is_file(), name
     assert "delivered passive design" in output
+
+
+def test_report_verdicts_are_the_exact_tests_of_the_written_controller(passive_out):
+    """The analyses take the design's last-round verdicts rather than run them again: they
+    must be what the exact tests say of the controller in controller.json, run here."""
+    folder, _ = passive_out
+    spec = load_spec(SPEC)
+    loop = evaluate_controller(spec, read_controller(folder)).loop
+    report = json.loads((folder / "report.json").read_text())
+    passivity = assess_passivity(loop)
+    written = report["analysis"]["passivity"]["hinf"]
+    assert written["passive"] is passivity.passive is True
+    assert written["crossings"] == pytest.approx(passivity.crossings, rel=1e-9)
+    coupled = assess_coupled_stability(loop, environment_class(spec.environment))
+    section = report["coupled_stability"]
+    assert section["stable"] is coupled.stable is True
+    assert section["growth_rate"] == pytest.approx(coupled.growth_rate, rel=1e-6, abs=1e-12)
+    walls = [line["stiffest_wall_undamped"] or np.inf for line in section["boundary"]]  # null: inf
+    assert walls == pytest.approx(list(coupled.limits()[:, 0]), rel=1e-9)
 
 
 def test_controller_json_is_passive_independently_of_the_report(passive_out):

@@ -18,6 +18,7 @@ from sea_hinf.analysis.anti_windup import (
     build_anti_windup,
     discretize_anti_windup,
 )
+from sea_hinf.analysis.coupled import CoupledStability
 from sea_hinf.analysis.discretization import (
     DiscreteController,
     SamplingResult,
@@ -25,6 +26,7 @@ from sea_hinf.analysis.discretization import (
     find_implementable_rate,
 )
 from sea_hinf.analysis.discretization import deployment_failure as sampling_failure
+from sea_hinf.analysis.passivity import PassivityResult
 from sea_hinf.analysis.reduction import ReductionResult, assess_reduction, check_reduction
 from sea_hinf.analysis.safety import LoopSafety, assess_safety
 from sea_hinf.analysis.saturation import SaturationResult, assess_saturation
@@ -103,6 +105,7 @@ def assess_design(
     controller: Lti,
     evaluation: Evaluation,
     baseline: tuple[Lti, Lti] | None = None,
+    verdicts: tuple[PassivityResult, CoupledStability] | None = None,
 ) -> Assessment:
     """Run the analyses ``spec`` asks for on a verified design.
 
@@ -115,6 +118,9 @@ def assess_design(
         (:func:`~sea_hinf.loop.evaluate_controller`): its loop and step are reused.
     baseline
         The baseline's controller and physical loop, if the baseline exists for this target.
+    verdicts
+        The positive-real and class tests of ``evaluation.loop``, when the design already ran
+        them (a safe design): see :func:`sea_hinf.analysis.safety.assess_safety`.
     """
     impl = spec.implementation
     reduction = None
@@ -145,7 +151,7 @@ def assess_design(
     )
     saturation = assess_saturation(spec, controller, evaluation)
     return Assessment(
-        safety=assess_safety(spec, controller, evaluation.loop),
+        safety=assess_safety(spec, controller, evaluation.loop, verdicts=verdicts),
         baseline_safety=assess_safety(spec, *baseline, BASELINE_SENSORS)
         if baseline is not None
         else None,

@@ -43,16 +43,27 @@ class LoopSafety:
 
 
 def assess_safety(
-    spec: Spec, controller: Lti, loop: Lti, sense: Sequence[str] | None = None
+    spec: Spec,
+    controller: Lti,
+    loop: Lti,
+    sense: Sequence[str] | None = None,
+    verdicts: tuple[PassivityResult, CoupledStability] | None = None,
 ) -> LoopSafety:
     """Return the contact-safety verdicts of ``controller`` closed around ``spec``'s SEA.
 
     ``loop`` is the physical closed loop (F_ext first); ``sense`` names the controller's
-    measurements when they are not the spec's sensors (the baseline's).
+    measurements when they are not the spec's sensors (the baseline's). ``verdicts``: the
+    positive-real and class tests already run on this very ``loop`` against the spec's
+    class (a safe design's last round, :class:`sea_hinf.passive_design.PassiveDesign`),
+    taken as they are: the same deterministic tests again cost 1.5 s of a passive synth.
     """
+    passivity, coupled = verdicts or (
+        assess_passivity(loop),
+        assess_coupled_stability(loop, environment_class(spec.environment)),
+    )
     return LoopSafety(
-        passivity=assess_passivity(loop),
-        coupled=assess_coupled_stability(loop, environment_class(spec.environment)),
+        passivity=passivity,
+        coupled=coupled,
         margins=assess_margins(build_physical_loop_plant(spec, sense), controller),
     )
 
