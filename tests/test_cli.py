@@ -320,3 +320,18 @@ def test_cli_promises_through_a_real_process(tmp_path, arguments, code, message)
     assert done.returncode == code, done.stderr
     assert message in done.stderr + done.stdout and "Traceback" not in done.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_synth_without_plots_never_loads_matplotlib(tmp_path):
+    """matplotlib takes about 0.9 s to import: a ``--no-plots`` run (and a batch without
+    plots) must not pay it. Two output modules once imported the plots at module level."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from sea_hinf.cli import app; "
+        f"app(['synth', {str(SPECS / 'paper-k300.yaml')!r}, '--no-plots', '-o', "
+        f"{str(tmp_path)!r}], standalone_mode=False); print('matplotlib' in sys.modules)"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert run.stdout.strip().splitlines()[-1] == "False"

@@ -10,7 +10,6 @@ import numpy as np
 
 from sea_hinf.analysis.rate_sweep import RateSweep
 from sea_hinf.outputs.documents import gain, number, percent, rate, value
-from sea_hinf.outputs.plots import Trace, plot_panels
 from sea_hinf.quantities import RATE, Quantity
 
 ROUTES = (
@@ -99,6 +98,8 @@ def rate_sweep_markdown(doc: dict, force_quantity: Quantity) -> str:
 
 def plot_rate_sweep(result: RateSweep, path: Path) -> Path:
     """Plot spectral radius, tracking error and peak force against the rate (log axis)."""
+    from sea_hinf.outputs.plots import Trace, plot_panels  # matplotlib: only when drawn
+
     rates = np.array([p.rate_hz for p in result.points])
     force = result.spec.units.force
 

@@ -21,7 +21,6 @@ from sea_hinf.outputs.c_header import c_array
 from sea_hinf.outputs.controller_files import shaft_conversion, sign_convention
 from sea_hinf.outputs.documents import number, spectral_radius
 from sea_hinf.outputs.documents import rate as show_rate
-from sea_hinf.outputs.plots import Panel, Trace, plot_columns
 from sea_hinf.results import ScheduleDesign
 from sea_hinf.sampled_schedule import SampledSchedule, interpolation_coordinate
 from sea_hinf.schedule import Schedule
@@ -235,6 +234,8 @@ def _relative(value: float, reference: float) -> str:
 
 def plot_ramp(result: ScheduleDesign, path: Path) -> Path:
     """Plot the ramp: link position against the time-varying target, force; both families."""
+    from sea_hinf.outputs.plots import Panel, Trace, plot_columns  # matplotlib: when drawn
+
     units, spec = result.schedule.spec.units, result.schedule.spec
     position, force = units.position, units.force
     time = result.ramp.time
