@@ -132,7 +132,8 @@ def markdown(figures: dict) -> list[str]:
     ]
     for name, row in figures["goals"].items():
         if ", passive: " in name:
-            what = f"CPU beyond the plain synth (process {row['ratio']:.1f}x the plain one)"
+            what = (f"CPU beyond the plain synth (process {row['ratio']:.1f}x the plain one, "
+                    f"goal {GOALS['ratio']:g}x)")  # fmt: skip
         elif name.startswith("schedule"):
             what = "CPU"
         else:
