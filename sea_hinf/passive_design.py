@@ -159,6 +159,12 @@ class PassiveDesign:
     box: BoxSafety | None = None
 
     @property
+    def verdicts(self) -> tuple[PassivityResult, CoupledStability]:
+        """The exact tests of :attr:`evaluation`'s loop, for analyses that would run them
+        again (:func:`sea_hinf.analysis.safety.assess_safety`)."""
+        return self.passivity, self.coupled
+
+    @property
     def verified(self) -> bool:
         """True when the exact tests of the mode passed (passive: both)."""
         return self.coupled.stable and (self.passivity.passive or self.mode == "coupled")

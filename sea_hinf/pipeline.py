@@ -104,7 +104,7 @@ def design(spec: Spec, analyze: bool = True) -> Design:
             baseline = (base, close_physical_loop(spec, base, BASELINE_SENSORS))
         except BaselineUnavailableError:
             baseline = None
-        verdicts = (passive.passivity, passive.coupled) if passive else None
+        verdicts = passive.verdicts if passive else None
         analysis = assess_design(spec, plant, controller, evaluation, baseline, verdicts)
         check_deployable(analysis, spec)
     running = running_controller(analysis)
@@ -212,7 +212,7 @@ def compare(
         try:
             safe = design_safe(_with_synthesis(spec, passive=mode))
             safe_safety = assess_safety(spec, safe.controller, safe.evaluation.loop, safe.sensors,
-                                        (safe.passivity, safe.coupled))  # fmt: skip
+                                        safe.verdicts)  # fmt: skip
         except DesignError as exc:
             safe_error = exc
     try:
