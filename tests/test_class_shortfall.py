@@ -12,7 +12,6 @@ import re
 import numpy as np
 import pytest
 import yaml
-from scipy import linalg
 from typer.testing import CliRunner
 
 from sea_hinf.analysis.class_shortfall import (
@@ -179,7 +178,7 @@ def test_the_rate_the_message_names_meets_the_class(tmp_path):
 
     def worst(hz: float) -> float:
         K = synthesize_at(spec_at(spec, hz, 2), hz)[1].controller
-        return max(delayed_radius(spec, K, 1 / hz, 2, m, b, k) for m in MASSES
+        return max(oracle_radius(spec, K, 1 / hz, m, b, k, delay=2) for m in MASSES
                    for b in (1.0, 10.0, 100.0) for k in STIFFNESSES)  # fmt: skip
 
     assert worst(rate) < 1.0 and worst(1000.0) >= 1.0
@@ -191,27 +190,6 @@ def spec_at(spec, rate: float, delay: int):
         update={"control_rate_hz": rate, "design": "sampled", "computation_delay": delay}
     )
     return spec.model_copy(update={"implementation": impl})
-
-
-def delayed_radius(spec, K, T: float, delay: int, mass: float, damping: float, k: float):
-    """:func:`oracle_radius` with ``delay`` samples: the SEA and the environment sampled with
-    scipy's expm, the force applied ``delay`` samples late through a shift register."""
-    a = spec.actuator
-    ml, mm, ks = a.link_mass + mass, a.motor_mass, a.spring_stiffness
-    A = np.array([[0, 1, 0, 0], [-ks / mm, -a.motor_damping / mm, ks / mm, 0], [0, 0, 0, 1],
-                  [ks / ml, 0, -(ks + k) / ml, -(a.link_damping + damping) / ml]])  # fmt: skip
-    block = np.zeros((5, 5))
-    block[:4, :4], block[:4, 4] = A * T, np.array([0.0, 1 / mm, 0.0, 0.0]) * T
-    flow = linalg.expm(block)
-    Cy = np.array([[1.0, 0, 0, 0], [0, 0, 1.0, 0]])
-    n, nk = 4 + delay, K.order
-    M = np.zeros((n + nk, n + nk))
-    M[:4, :4], M[:4, 4] = flow[:4, :4], flow[:4, 4]  # the oldest command is applied
-    for j in range(delay - 1):
-        M[4 + j, 5 + j] = 1.0
-    M[n - 1, :4], M[n - 1, n:] = (K.D @ Cy)[0], K.C[0]  # the newest command enters
-    M[n:, :4], M[n:, n:] = K.B @ Cy, K.A
-    return float(np.max(np.abs(np.linalg.eigvals(M))))
 
 
 def test_a_sweep_of_a_safe_sampled_spec_draws_the_verified_design():

@@ -33,26 +33,50 @@ MOTOR_AND_LINK = np.array([[1.0, 0, 0, 0], [0, 0, 1.0, 0]])
 
 
 def oracle_radius(
-    spec, controller, T: float, mass: float, damping: float, k: float, Cy=MOTOR_AND_LINK
+    spec,
+    controller,
+    T: float,
+    mass: float,
+    damping: float,
+    k: float,
+    Cy=MOTOR_AND_LINK,
+    delay: float = 1,
+    gain: complex = 1.0,
 ) -> float:
-    """The SEA with the environment written out, sampled with scipy's expm, one sample of
-    delay and the controller closed by hand: the spectral radius. ``Cy``: the sensor rows
-    (default motor and link position)."""
+    """The SEA with the environment written out, sampled with scipy's expm, the controller
+    closed by hand: the spectral radius. ``Cy``: the sensor rows (default motor and link
+    position). The force ``u[k]`` is applied ``delay`` samples late, a fraction of a sample
+    included (the hold then switches inside the period: ``u[k-N-1]`` for the first ``f T``,
+    ``u[k-N]`` after, ``N + f = delay``), and multiplied by ``gain`` (a complex one turns
+    the loop's phase)."""
     a = spec.actuator
     ml, mm, ks = a.link_mass + mass, a.motor_mass, a.spring_stiffness
     A = np.array([[0, 1, 0, 0], [-ks / mm, -a.motor_damping / mm, ks / mm, 0], [0, 0, 0, 1],
                   [ks / ml, 0, -(ks + k) / ml, -(a.link_damping + damping) / ml]])  # fmt: skip
-    B = np.array([[0.0], [1 / mm], [0.0], [0.0]])
-    block = np.zeros((5, 5))
-    block[:4, :4], block[:4, 4:] = A * T, B * T
-    flow = linalg.expm(block)
-    Phi, Gu = flow[:4, :4], flow[:4, 4]
-    K = controller
-    n, nk = 4, K.order
-    M = np.zeros((n + 1 + nk, n + 1 + nk))
-    M[:n, :n], M[:n, n] = Phi, Gu  # the force of the previous sample is applied
-    M[n, :n], M[n, n + 1 :] = (K.D @ Cy)[0], K.C[0]
-    M[n + 1 :, :n], M[n + 1 :, n + 1 :] = K.B @ Cy, K.A
+    B = np.array([0.0, 1 / mm, 0.0, 0.0])
+
+    def flow(h: float) -> tuple[np.ndarray, np.ndarray]:
+        block = np.zeros((5, 5))
+        block[:4, :4], block[:4, 4] = A * h, B * h
+        exact = linalg.expm(block)
+        return exact[:4, :4], exact[:4, 4]
+
+    whole, fraction = int(delay // 1), delay % 1
+    Phi = flow(T)[0]
+    rest, after = flow((1 - fraction) * T)
+    older = rest @ flow(fraction * T)[1]  # u[k-N-1], held for the first f T
+    K, n = controller, 5 + whole  # state [x, u[k-1] .. u[k-N-1], x_K]
+    command = np.concatenate([(K.D @ Cy)[0], np.zeros(whole + 1), K.C[0]])  # u[k]
+    M = np.zeros((n + K.order, n + K.order), dtype=complex)
+    M[:4, :4] = Phi
+    for force, lag in ((older, whole + 1), (after, whole)):
+        if lag:
+            M[:4, 3 + lag] += gain * force
+        else:
+            M[:4] += gain * np.outer(force, command)
+    M[4] = command
+    M[5:n, 4 : n - 1] = np.eye(whole)
+    M[n:, :4], M[n:, n:] = K.B @ Cy, K.A
     return float(np.max(np.abs(np.linalg.eigvals(M))))
 
 
@@ -185,3 +209,78 @@ def test_the_shipped_passive_spec_is_stable_between_its_sampled_lines(k300_passi
     fine = spec.environment.model_copy(update={"mass_points": 61, "damping_points": 13})
     result = assess_rate_coupling(spec, K, 2e-5, 1, environment_class(fine), walls=False)
     assert result.stable and result.environments == 61 * 13 * 25
+
+
+@cache
+def random_sampled_designs(seed: int, count: int) -> tuple[tuple, ...]:
+    """``design: sampled`` at random targets (300 to 4500 N/m, 20 to 60 N s/m), rates (1, 2
+    or 5 kHz) and delays (1 or 2 samples): ``(spec, controller, sample time, delay)``."""
+    rng = np.random.default_rng(seed)
+    cases = []
+    for _ in range(count):
+        rate, delay = float(rng.choice([1000.0, 2000.0, 5000.0])), int(rng.integers(1, 3))
+        target = {"mass": 0.2, "damping": rng.uniform(20, 60), "stiffness": rng.uniform(300, 4500)}
+        implementation = {"control_rate_hz": rate, "design": "sampled", "computation_delay": delay}
+        d = design(spec_with(3000, target=target, implementation=implementation))
+        cases.append((d.spec, d.synthesis.controller, 1.0 / rate, delay))
+    return tuple(cases)
+
+
+def random_class(rng: np.random.Generator) -> EnvironmentClass:
+    """A class with a random heaviest load, softest contact and stiffest wall."""
+    return EnvironmentClass(
+        mass=(0.0, float(rng.choice([0.5, 5.0, 20.0]))),
+        damping=(float(rng.choice([0.0, 0.3, 3.0, 30.0])), 100.0),
+        stiffness=(0.0, float(rng.choice([1e4, 1e5, 1e6]))),
+    )
+
+
+def check_class_against_oracle(case: tuple, rng: np.random.Generator, count: int) -> bool:
+    """The verdict, its worst environment and its walls against loops closed by hand, on
+    ``count`` random environments of the class (none on its grid) and on a stiffness grid
+    below each wall 2.5 times finer than the verdict's; True when stable."""
+    spec, K, T, delay = case
+    environment = random_class(rng)
+    result = assess_rate_coupling(spec, K, T, delay, environment)
+
+    def radius(mass: float, damping: float, stiffness: float) -> float:
+        return oracle_radius(spec, K, T, mass, damping, stiffness, delay=delay)
+
+    worst = result.worst
+    assert radius(worst.mass, worst.damping, worst.stiffness) == pytest.approx(result.radius,
+                                                                             rel=1e-9)  # fmt: skip
+    (m_low, m_high), (b_low, b_high) = environment.mass, environment.damping
+    masses = np.where(rng.random(count) < 0.3, m_low, rng.uniform(m_low, m_high, count))
+    dampings = np.where(rng.random(count) < 0.3, b_low, rng.uniform(b_low, b_high, count))
+    stiffnesses = np.exp(rng.uniform(0.0, np.log(environment.stiffness[1]), count))
+    radii = [radius(*env) for env in zip(masses, dampings, stiffnesses, strict=True)]
+    if result.stable:
+        assert max(radii) < 1.0 and result.radius < 1.0
+    else:
+        assert result.radius >= 1.0 and result.unstable > 0
+    for mass, damping, wall in result.walls[::5]:
+        if wall == 0.0:
+            assert radius(mass, damping, 0.0) >= 1.0
+            continue
+        below = np.geomspace(1.0, min(wall, environment.stiffness[1]), 60)
+        assert max(radius(mass, damping, k) for k in (0.0, *below)) < 1.0
+        if np.isfinite(wall):  # the next unstable stiffness is within 0.6 % above
+            assert max(radius(mass, damping, wall * f) for f in np.geomspace(1, 1.006, 13)) >= 1
+    return result.stable
+
+
+def test_verdicts_agree_with_loops_closed_by_hand_on_seeded_random_designs():
+    """Issue 29: the verdict at the rate, its worst environment and its walls, on sampled
+    designs at random targets, rates and delays against random classes, agree with loops
+    closed by hand between the verdict's sampled masses, dampings and stiffnesses."""
+    rng = np.random.default_rng(7)
+    outcomes = [check_class_against_oracle(case, rng, 150) for case in random_sampled_designs(0, 6)]
+    assert any(outcomes) and not all(outcomes)  # both verdicts occur
+
+
+@pytest.mark.oracle
+def test_verdicts_agree_with_loops_closed_by_hand_on_a_large_family():
+    rng = np.random.default_rng(8)
+    outcomes = [check_class_against_oracle(case, rng, 600)
+                for case in random_sampled_designs(100, 24)]  # fmt: skip
+    assert any(outcomes) and not all(outcomes)

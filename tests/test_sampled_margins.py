@@ -11,6 +11,7 @@ from sea_hinf.analysis.sampled_margins import assess_sampled_margins, sampled_lo
 from sea_hinf.pipeline import design
 from sea_hinf.sampled_plant import SampledLti
 from tests.conftest import spec_with
+from tests.test_rate_coupling import oracle_radius, random_sampled_designs
 
 SAMPLED = {"control_rate_hz": 1000, "design": "sampled", "computation_delay": 1}
 
@@ -77,3 +78,51 @@ def test_a_margin_requirement_is_held_on_the_loop_that_runs():
     assert delay.passed and delay.measured == pytest.approx(1.34e-3, rel=1e-2)
     assert "the loop that runs, at 1 kHz" in phase.detail
     assert d.running.margins.delay_margin == pytest.approx(delay.measured)
+
+
+def check_margins_against_oracle(case: tuple) -> None:
+    """Each margin against the loop closed by hand at it, just inside and just outside: the
+    gain factors, the phase as a complex gain of unit modulus, the delay as a longer
+    computation delay, a fraction of a sample included (the hold switching inside the
+    period, not a phase of exp(-j w tau): the two agree to 0.04 % on this family)."""
+    spec, K, T, delay = case
+    margins = assess_sampled_margins(spec, K, T, delay)
+
+    def radius(gain: complex = 1.0, extra: float = 0.0) -> float:
+        return oracle_radius(spec, K, T, 0.0, 0.0, 0.0, delay=delay + extra, gain=gain)
+
+    assert margins.closed_loop_stable == (radius() < 1.0)
+    if not margins.closed_loop_stable:
+        return
+    inside, outside = 1 - 1e-4, 1 + 1e-4
+    if np.isfinite(margins.gain_margin):
+        gm = margins.gain_margin
+        assert radius(gm * inside) < 1.0 <= radius(gm * outside)
+    if margins.lower_gain_margin > 0:
+        low = margins.lower_gain_margin
+        assert radius(low * outside) < 1.0 <= radius(low * inside)
+    if np.isfinite(margins.phase_margin):
+        turn = np.radians(margins.phase_margin)
+        assert radius(np.exp(-1j * turn * inside)) < 1.0 <= radius(np.exp(-1j * turn * outside))
+    if np.isfinite(margins.delay_margin):
+        samples = margins.delay_margin / T
+        assert radius(extra=samples * (1 - 1e-3)) < 1.0 <= radius(extra=samples * (1 + 1e-3))
+
+
+@pytest.mark.parametrize("k_des", [300, 3000, 4500])
+def test_margins_of_the_paper_designs_agree_with_loops_closed_by_hand(k_des):
+    d = sampled_design(k_des)
+    check_margins_against_oracle((d.spec, d.synthesis.controller, 1e-3, 1))
+
+
+def test_margins_agree_with_loops_closed_by_hand_on_seeded_random_designs():
+    """Issue 29: the margins at the rate of sampled designs at random targets, rates and
+    delays, each where the loop closed by hand turns unstable."""
+    for case in random_sampled_designs(0, 6):
+        check_margins_against_oracle(case)
+
+
+@pytest.mark.oracle
+def test_margins_agree_with_loops_closed_by_hand_on_a_large_family():
+    for case in random_sampled_designs(100, 24):
+        check_margins_against_oracle(case)
