@@ -84,7 +84,8 @@ def check_margins_against_oracle(case: tuple) -> None:
     """Each margin against the loop closed by hand at it, just inside and just outside: the
     gain factors, the phase as a complex gain of unit modulus, the delay as a longer
     computation delay, a fraction of a sample included (the hold switching inside the
-    period, not a phase of exp(-j w tau): the two agree to 0.04 % on this family)."""
+    period, not a phase of exp(-j w tau), which was within 0.04 % of it on this family),
+    and stable at shorter delays."""
     spec, K, T, delay = case
     margins = assess_sampled_margins(spec, K, T, delay)
 
@@ -106,7 +107,8 @@ def check_margins_against_oracle(case: tuple) -> None:
         assert radius(np.exp(-1j * turn * inside)) < 1.0 <= radius(np.exp(-1j * turn * outside))
     if np.isfinite(margins.delay_margin):
         samples = margins.delay_margin / T
-        assert radius(extra=samples * (1 - 1e-3)) < 1.0 <= radius(extra=samples * (1 + 1e-3))
+        assert radius(extra=samples * (1 - 1e-6)) < 1.0 <= radius(extra=samples * (1 + 1e-6))
+        assert max(radius(extra=samples * f) for f in (0.2, 0.4, 0.6, 0.8)) < 1.0
 
 
 @pytest.mark.parametrize("k_des", [300, 3000, 4500])

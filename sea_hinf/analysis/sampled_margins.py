@@ -8,18 +8,25 @@ where ``|L| = 1`` and phase crossovers where ``L`` is real are the sign changes 
 ``log |L|`` and ``Im L / |L|``, sampled on a log grid and around every loop pole's
 frequency, every local extremum refined and every sign change bisected
 (:func:`sea_hinf.analysis.crossings.find_roots`); the Nyquist frequency, where ``L`` is
-real, is a phase crossover of its own. The delay margin is the phase margin over its
-crossover frequency, in seconds and in samples (a delay of a fraction of a sample counts:
-the hold and the computation add such delays). Stability: the spectral radius of the
-closed loop.
+real, is a phase crossover of its own. The delay margin is the smallest extra delay, in
+seconds and in samples, at which a closed-loop pole reaches the unit circle, a fraction of a
+sample included: the hold then switches inside the period, which is not a phase of
+``exp(-j w tau)`` on ``L`` (that is only its first estimate, the phase margin over the
+crossover frequency, within 0.04 % of the exact figure on the seeded family of the tests).
+From each gain crossover's estimate, Newton's method solves ``1 + L_tau(exp(j theta)) = 0``
+for the angle and the delay, ``L_tau`` the loop with that longer delay. Stability: the
+spectral radius of the closed loop.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
 from sea_hinf.analysis.crossings import find_roots, scan_around
 from sea_hinf.analysis.margins import CHECK_TOLERANCE, Margins, collect_margins
+from sea_hinf.errors import DesignError
 from sea_hinf.lti import Lti
 from sea_hinf.sampled_plant import SampledLti, sample_sea
 from sea_hinf.spec import Spec
@@ -28,10 +35,16 @@ METHOD = (
     "loop broken at the commanded motor force, L(z) = -K(z) z^-d P(z) with the SEA "
     "ZOH-sampled; crossovers on the unit circle z = exp(j w T) up to the Nyquist frequency, "
     "sampled (log grid, scans around every pole, refined extrema, bisected sign changes) "
-    "and checked against L; closed-loop stability by the spectral radius"
+    "and checked against L; the delay margin solved exactly for the loop with the longer "
+    "delay (a fraction of a sample: the hold switching inside the period); closed-loop "
+    "stability by the spectral radius"
 )
 SAMPLE_POINTS = 2000
 """Log-spaced points from 1e-4 times the Nyquist frequency to it (plus the pole scans)."""
+NEWTON_STEPS, NEWTON_TOLERANCE = 20, 1e-8
+"""Newton steps on ``1 + L_tau = 0`` from each crossover's estimate (1 to 3 are taken), and
+the residual at which a delay is solved; a branch that does not converge fails the analysis
+rather than keep its estimate."""
 
 
 def assess_sampled_margins(spec: Spec, controller: Lti, sample_time: float, delay: int) -> Margins:
@@ -74,8 +87,51 @@ def assess_sampled_margins(spec: Spec, controller: Lti, sample_time: float, dela
     gains = [(float(-1.0 / v), float(w)) for v, w in zip(values, phase_crossovers, strict=True)
              if v < 0]  # fmt: skip
     closed = SampledLti(loop.A - loop.B @ loop.C, loop.B, loop.C, loop.D, sample_time=sample_time)
-    return collect_margins(gains, gain_crossovers, response(gain_crossovers), phase_crossovers,
-                           closed.is_stable(), METHOD)  # fmt: skip
+    margins = collect_margins(gains, gain_crossovers, response(gain_crossovers), phase_crossovers,
+                              closed.is_stable(), METHOD)  # fmt: skip
+    if not (margins.closed_loop_stable and gain_crossovers.size):
+        return margins  # an unstable loop's margins mean nothing (Margins)
+    lags = np.radians(np.remainder(np.angle(response(gain_crossovers), deg=True) - 180.0, 360.0))
+    solved = [solve_delay(spec, controller, sample_time, delay, w, lag / w)
+              for w, lag in zip(gain_crossovers, lags, strict=True)]  # fmt: skip
+    extra, frequency = min(solved)
+    return dataclasses.replace(margins, delay_margin=extra, delay_margin_frequency=frequency)
+
+
+def solve_delay(
+    spec: Spec, controller: Lti, sample_time: float, delay: int, frequency: float, guess: float
+) -> tuple[float, float]:
+    """Return ``(extra delay, s; frequency, rad/s)`` at which the loop with ``guess`` s more
+    delay (the phase estimate at the gain crossover ``frequency``) has a pole on the circle.
+
+    Raises
+    ------
+    DesignError
+        Newton's method did not converge from the estimate: the margin is not known.
+    """
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        extra = max(x[1], 0.0)
+        value = 1.0 + delayed_response(
+            spec, controller, sample_time, delay + extra, x[0] / sample_time
+        )
+        return np.array([value.real, value.imag])
+
+    x = np.array([frequency * sample_time, guess / sample_time])  # angle, samples
+    for _ in range(NEWTON_STEPS):
+        r = residual(x)
+        if np.max(np.abs(r)) <= NEWTON_TOLERANCE:
+            return float(max(x[1], 0.0) * sample_time), float(x[0] / sample_time)
+        steps = 1e-7 * np.maximum(1.0, np.abs(x))
+        jacobian = np.column_stack([(residual(x + h * e) - r) / h
+                                    for h, e in zip(steps, np.eye(2), strict=True)])  # fmt: skip
+        x = x - np.linalg.solve(jacobian, r)
+    raise DesignError(
+        f"the delay margin of the loop at {1.0 / sample_time:.6g} Hz (gain crossover "
+        f"{frequency:.4g} rad/s) could not be solved: {NEWTON_STEPS} Newton steps from the "
+        f"phase estimate {guess:.4g} s left a residual of {np.max(np.abs(r)):.2g}",
+        "report this spec; a design whose margins are unknown is not delivered",
+    )
 
 
 def sampled_loop_transfer(
@@ -102,3 +158,25 @@ def sampled_loop_transfer(
     A[n + d :, n + d :] = k.A
     C = -np.hstack([k.D @ sea.Cy, np.zeros((1, d)), k.C])
     return SampledLti(A, B, C, np.zeros((1, 1)), ("u",), ("u",), sample_time=sample_time)
+
+
+def delayed_response(
+    spec: Spec, controller: Lti, sample_time: float, delay: float, omega: float
+) -> complex:
+    """Return ``L(exp(j omega T))`` with ``delay`` samples of delay, a fraction included.
+
+    A delay of ``N + f`` samples applies ``u[k-N-1]`` for the first ``f T`` of each period
+    and ``u[k-N]`` after it, so the sampled SEA's input matrix is
+    ``z^-N Gamma((1-f)T) + z^-(N+1) Phi((1-f)T) Gamma(fT)``; the delay line is the powers of
+    ``z``, so a long delay costs no larger matrices.
+    """
+    whole, fraction = int(delay // 1), delay % 1
+    sea = sample_sea(spec, controller.inputs, sample_time, 0)
+    late = sample_sea(spec, controller.inputs, (1.0 - fraction) * sample_time, 0)
+    early = sample_sea(spec, controller.inputs, fraction * sample_time, 0)
+    z = np.exp(1j * omega * sample_time)
+    force = z**-whole * late.Gamma[:, 0] + z ** -(whole + 1) * (late.Phi @ early.Gamma[:, 0])
+    plant = sea.Cy @ np.linalg.solve(z * np.eye(sea.Phi.shape[0]) - sea.Phi, force)
+    k = controller
+    gain = k.D + (k.C @ np.linalg.solve(z * np.eye(k.order) - k.A, k.B) if k.order else 0.0)
+    return complex(-(gain @ plant)[0])
