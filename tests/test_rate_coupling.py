@@ -94,8 +94,8 @@ def test_the_sampled_designs_are_unsafe_against_a_stiff_light_wall(k_des):
     # the stiffest wall of the light undamped line: stable just below it, not just above
     mass, damping, wall = result.walls[0]
     assert (mass, damping) == (0.0, 0.0) and 0 < wall < 1e6
-    assert oracle_radius(d.spec, K, T, 0.0, 0.0, 0.99 * wall) < 1.0
-    assert oracle_radius(d.spec, K, T, 0.0, 0.0, 1.01 * wall) >= 1.0
+    assert oracle_radius(d.spec, K, T, 0.0, 0.0, wall) < 1.0  # the circle is crossed there
+    assert oracle_radius(d.spec, K, T, 0.0, 0.0, (1 + 1e-7) * wall) >= 1.0
 
 
 def test_the_verdict_agrees_with_a_grid_of_loops_closed_by_hand():
@@ -237,8 +237,9 @@ def random_class(rng: np.random.Generator) -> EnvironmentClass:
 
 def check_class_against_oracle(case: tuple, rng: np.random.Generator, count: int) -> bool:
     """The verdict, its worst environment and its walls against loops closed by hand, on
-    ``count`` random environments of the class (none on its grid) and on a stiffness grid
-    below each wall 2.5 times finer than the verdict's; True when stable."""
+    ``count`` random environments of the class (none on its grid), on a stiffness grid
+    below each wall 2.5 times finer than the verdict's and just above the wall, where the
+    circle is crossed; True when stable."""
     spec, K, T, delay = case
     environment = random_class(rng)
     result = assess_rate_coupling(spec, K, T, delay, environment)
@@ -264,8 +265,8 @@ def check_class_against_oracle(case: tuple, rng: np.random.Generator, count: int
             continue
         below = np.geomspace(1.0, min(wall, environment.stiffness[1]), 60)
         assert max(radius(mass, damping, k) for k in (0.0, *below)) < 1.0
-        if np.isfinite(wall):  # the next unstable stiffness is within 0.6 % above
-            assert max(radius(mass, damping, wall * f) for f in np.geomspace(1, 1.006, 13)) >= 1
+        if np.isfinite(wall):  # a pole crosses the unit circle there
+            assert radius(mass, damping, wall * (1 + 1e-7)) >= 1.0
     return result.stable
 
 

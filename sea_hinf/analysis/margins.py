@@ -72,7 +72,9 @@ class Margins:
         ``[-180, 180)``, and its gain crossover, rad/s (``inf`` and ``nan`` without one).
     delay_margin, delay_margin_frequency
         The smallest loop delay that puts a closed-loop pole on the imaginary axis,
-        ``min over crossovers of (PM mod 360) / w_c``, s, and the crossover it acts at.
+        ``min over crossovers of (PM mod 360) / w_c``, s, and the crossover it acts at (for
+        a sampled loop, a pole on the unit circle, solved for a delay with a fraction of a
+        sample: :mod:`sea_hinf.analysis.sampled_margins`; the frequency is then the pole's).
     gain_crossovers, phase_crossovers
         Every frequency with ``|L(jw)| = 1``, and every one with ``L(jw)`` real, rad/s.
     gain_factors

@@ -8,9 +8,12 @@ controller closes the loop with its computation delay
 spectral radius is below 1. The environment enters the sampled transition through a matrix
 exponential, not as a rank-one term, so the continuous route's exact crossings do not carry
 over: the class is sampled, every (mass, damping) line of the class's grid on a log grid of
-stiffnesses with 0 and the class's ends, and each line's first unstable stiffness is then
-refined, so that the report gives the stiffest wall found per line. A verdict "stable" is
-a sampled one, and the report says so.
+stiffnesses with 0 and the class's ends. Each line's stiffest wall is then where a pole
+crosses the unit circle in its first unstable grid interval, solved by Brent's method on the
+spectral radius to 1e-10 relative (the circle's counterpart of the continuous route's exact
+crossing of the axis). That the grid misses no unstable band below it is sampled, so a
+verdict "stable" is a sampled one, and the report says so (the tests hold it against loops
+closed by hand on a stiffness grid 2.5 times finer and on random environments).
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import linalg
+from scipy import linalg, optimize
 
 from sea_hinf.analysis.coupled import Environment, EnvironmentClass
 from sea_hinf.lti import Lti
@@ -33,14 +36,15 @@ from sea_hinf.spec_fields import STATE_NAMES
 STIFFNESS_POINTS = 24
 """Log-spaced stiffnesses per line (plus 0 and the class's ends): a factor 1.8 apart over
 six decades. Each point costs a matrix exponential (about 0.2 ms)."""
-REFINEMENTS, REFINE_POINTS = 2, 12
-"""Rounds and points of the refinement of each line's first unstable interval (a factor
-1.8 of the grid, refined to about 0.4 %)."""
+WALL_TOLERANCE = 1e-10
+"""Relative tolerance of a wall's crossing of the unit circle (Brent's method: 6 to 13
+spectral radii a line, 8 at the median); the wall reported is a stiffness this far below
+it, tested stable."""
 METHOD = (
     "the SEA and each environment ZOH-sampled together, the discrete controller with its "
     "computation delay, stable when the spectral radius is below 1; sampled on the class's "
-    "(mass, damping) grid and a log stiffness grid, each line's first unstable stiffness "
-    "refined"
+    "(mass, damping) grid and a log stiffness grid, each line's first crossing of the unit "
+    "circle solved (Brent's method on the spectral radius)"
 )
 
 
@@ -161,8 +165,9 @@ def _wall(
     grid: np.ndarray,
     radii: np.ndarray,
 ) -> float:
-    """The stiffest stable wall of a line: its first unstable interval refined in
-    :data:`REFINEMENTS` rounds of :data:`REFINE_POINTS` stiffnesses (one batch each)."""
+    """The stiffest stable wall of a line: in its first unstable grid interval, the
+    stiffness at which the spectral radius reaches 1 (:data:`WALL_TOLERANCE`), on its stable
+    side (the interval's stable end if that side is not stable when tested)."""
     bad = np.flatnonzero(radii >= 1.0)
     if not bad.size:
         return math.inf
@@ -170,13 +175,10 @@ def _wall(
     if first == 0:
         return 0.0
     good, poor = float(grid[first - 1]), float(grid[first])
-    for _ in range(REFINEMENTS):
-        inner = (np.geomspace(good, poor, REFINE_POINTS + 2) if good > 0
-                 else np.linspace(good, poor, REFINE_POINTS + 2))[1:-1]  # fmt: skip
-        unstable = np.flatnonzero(radius(mass, damping, inner) >= 1.0)
-        if unstable.size:
-            poor = float(inner[unstable[0]])
-            good = float(inner[unstable[0] - 1]) if unstable[0] else good
-        else:
-            good = float(inner[-1])
-    return good
+
+    def excess(stiffness: float) -> float:
+        return float(radius(mass, damping, np.array([stiffness]))[0]) - 1.0
+
+    crossing = optimize.brentq(excess, good, poor, xtol=1e-300, rtol=WALL_TOLERANCE)
+    below = crossing * (1.0 - 2.0 * WALL_TOLERANCE)
+    return below if below > good and excess(below) < 0.0 else good
