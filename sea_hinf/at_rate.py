@@ -71,7 +71,8 @@ def assess_running(
 
 def assess_member_couplings(spec: Spec, schedule: SampledSchedule) -> tuple[RateCoupling, ...]:
     """Each sampled member of a schedule, as ``schedule.h`` runs it there, against the class
-    (verdicts only: ``schedule.md`` shows no walls, whose refinement was a third of the time)."""
+    (verdicts only: ``schedule.md`` shows no walls, whose crossings are a quarter to a half of
+    the time)."""
     environment = environment_class(spec.environment)
     return tuple(
         assess_rate_coupling(

@@ -102,9 +102,10 @@ def assess_rate_coupling(
         A static controller (order 0, e.g. the passivity-based baseline's gains) is its own
         discrete form.
     walls
-        Refine each line's stiffest stable wall (a third of the time; ``walls`` is empty
-        without it). The verdict, the count and the worst environment come from the grid
-        either way: a caller that shows no walls (``schedule.md``) skips the refinement.
+        Solve each line's stiffest stable wall (a quarter to a half of the time on the
+        paper's sampled designs; ``walls`` is empty without it). The verdict, the count and
+        the worst environment come from the grid either way: a caller that shows no walls
+        (``schedule.md``) skips the crossings.
     """
     plant = build_physical_loop_plant(spec)
     columns = [plant.inputs.index(CONTROL), plant.inputs.index("F_ext")]

@@ -173,7 +173,8 @@ def write_passivity_at_rate_plot(design: Design, path: Path) -> Path:
 def write_coupled_plot(design: Design, path: Path) -> Path:
     """Write the stiffest wall each loop survives against environment mass (coupled.png):
     the continuous loops (exact boundaries) and, with a control rate, the loops that run
-    (sampled, dashed: :mod:`sea_hinf.analysis.rate_coupling`'s refined stiffness grid)."""
+    (sampled, dashed: :mod:`sea_hinf.analysis.rate_coupling`'s stiffness grid, each wall its
+    crossing of the unit circle)."""
     from sea_hinf.outputs.plots import Trace, plot_boundary
 
     analysis, units = design.analysis, design.spec.units
