@@ -8,8 +8,11 @@ import numpy as np
 import pytest
 
 from sea_hinf.analysis.sampled_margins import assess_sampled_margins, sampled_loop_transfer
+from sea_hinf.at_rate import build_baseline_controller
+from sea_hinf.baseline import BASELINE_SENSORS
 from sea_hinf.pipeline import design
 from sea_hinf.sampled_plant import SampledLti
+from sea_hinf.spec_fields import SIGNAL_ROWS
 from tests.conftest import spec_with
 from tests.test_rate_coupling import oracle_radius, random_sampled_designs
 
@@ -80,21 +83,22 @@ def test_a_margin_requirement_is_held_on_the_loop_that_runs():
     assert d.running.margins.delay_margin == pytest.approx(delay.measured)
 
 
-def check_margins_against_oracle(case: tuple) -> None:
+def check_margins_against_oracle(case: tuple) -> bool:
     """Each margin against the loop closed by hand at it, just inside and just outside: the
     gain factors, the phase as a complex gain of unit modulus, the delay as a longer
     computation delay, a fraction of a sample included (the hold switching inside the
     period, not a phase of exp(-j w tau), which was within 0.04 % of it on this family),
-    and stable at shorter delays."""
+    and stable at shorter delays. True when the loop is stable."""
     spec, K, T, delay = case
     margins = assess_sampled_margins(spec, K, T, delay)
+    rows = np.array([SIGNAL_ROWS[name.removeprefix("y_")] for name in K.inputs])
 
     def radius(gain: complex = 1.0, extra: float = 0.0) -> float:
-        return oracle_radius(spec, K, T, 0.0, 0.0, 0.0, delay=delay + extra, gain=gain)
+        return oracle_radius(spec, K, T, 0.0, 0.0, 0.0, rows, delay=delay + extra, gain=gain)
 
     assert margins.closed_loop_stable == (radius() < 1.0)
     if not margins.closed_loop_stable:
-        return
+        return False
     inside, outside = 1 - 1e-4, 1 + 1e-4
     if np.isfinite(margins.gain_margin):
         gm = margins.gain_margin
@@ -109,6 +113,15 @@ def check_margins_against_oracle(case: tuple) -> None:
         samples = margins.delay_margin / T
         assert radius(extra=samples * (1 - 1e-6)) < 1.0 <= radius(extra=samples * (1 + 1e-6))
         assert max(radius(extra=samples * f) for f in (0.2, 0.4, 0.6, 0.8)) < 1.0
+    return True
+
+
+def with_baselines(cases: tuple) -> list[tuple]:
+    """Each sampled design and the baseline's static gains at its rate and delay (on the
+    baseline's sensors): loops stable and unstable alone."""
+    baselines = [(spec.with_sensors(BASELINE_SENSORS), build_baseline_controller(spec), T, delay)
+                 for spec, _, T, delay in cases]  # fmt: skip
+    return [*cases, *baselines]
 
 
 @pytest.mark.parametrize("k_des", [300, 3000, 4500])
@@ -119,12 +132,16 @@ def test_margins_of_the_paper_designs_agree_with_loops_closed_by_hand(k_des):
 
 def test_margins_agree_with_loops_closed_by_hand_on_seeded_random_designs():
     """Issue 29: the margins at the rate of sampled designs at random targets, rates and
-    delays, each where the loop closed by hand turns unstable."""
-    for case in random_sampled_designs(0, 6):
-        check_margins_against_oracle(case)
+    delays, and of the baseline's gains there, each where the loop closed by hand turns
+    unstable."""
+    outcomes = [
+        check_margins_against_oracle(c) for c in with_baselines(random_sampled_designs(0, 6))
+    ]
+    assert any(outcomes) and not all(outcomes)  # loops stable and unstable alone
 
 
 @pytest.mark.oracle
 def test_margins_agree_with_loops_closed_by_hand_on_a_large_family():
-    for case in random_sampled_designs(100, 24):
-        check_margins_against_oracle(case)
+    outcomes = [check_margins_against_oracle(c)
+                for c in with_baselines(random_sampled_designs(100, 24))]  # fmt: skip
+    assert any(outcomes) and not all(outcomes)
