@@ -28,7 +28,7 @@ from sea_hinf.analysis.crossings import find_roots, scan_around
 from sea_hinf.analysis.margins import CHECK_TOLERANCE, Margins, collect_margins
 from sea_hinf.errors import DesignError
 from sea_hinf.lti import Lti
-from sea_hinf.sampled_plant import SampledLti, sample_sea
+from sea_hinf.sampled_plant import SampledLti, SampledSea, as_sampled, sample_sea
 from sea_hinf.spec import Spec
 
 METHOD = (
@@ -110,11 +110,12 @@ def solve_delay(
         Newton's method did not converge from the estimate: the margin is not known.
     """
 
+    sea = sample_sea(spec, controller.inputs, sample_time, 0)  # the period, once
+    discrete = as_sampled(controller, sample_time)
+
     def residual(x: np.ndarray) -> np.ndarray:
         extra = max(x[1], 0.0)
-        value = 1.0 + delayed_response(
-            spec, controller, sample_time, delay + extra, x[0] / sample_time
-        )
+        value = 1.0 + delayed_response(spec, discrete, sea, delay + extra, x[0] / sample_time)
         return np.array([value.real, value.imag])
 
     x = np.array([frequency * sample_time, guess / sample_time])  # angle, samples
@@ -161,22 +162,20 @@ def sampled_loop_transfer(
 
 
 def delayed_response(
-    spec: Spec, controller: Lti, sample_time: float, delay: float, omega: float
+    spec: Spec, controller: SampledLti, sea: SampledSea, delay: float, omega: float
 ) -> complex:
     """Return ``L(exp(j omega T))`` with ``delay`` samples of delay, a fraction included.
 
-    A delay of ``N + f`` samples applies ``u[k-N-1]`` for the first ``f T`` of each period
-    and ``u[k-N]`` after it, so the sampled SEA's input matrix is
-    ``z^-N Gamma((1-f)T) + z^-(N+1) Phi((1-f)T) Gamma(fT)``; the delay line is the powers of
-    ``z``, so a long delay costs no larger matrices.
+    ``sea``: the SEA sampled over the whole period. A delay of ``N + f`` samples applies
+    ``u[k-N-1]`` for the first ``f T`` of each period and ``u[k-N]`` after it, so the sampled
+    SEA's input matrix is ``z^-N Gamma((1-f)T) + z^-(N+1) Phi((1-f)T) Gamma(fT)``; the
+    delay line is the powers of ``z``, so a long delay costs no larger matrices.
     """
     whole, fraction = int(delay // 1), delay % 1
-    sea = sample_sea(spec, controller.inputs, sample_time, 0)
-    late = sample_sea(spec, controller.inputs, (1.0 - fraction) * sample_time, 0)
-    early = sample_sea(spec, controller.inputs, fraction * sample_time, 0)
-    z = np.exp(1j * omega * sample_time)
+    T = sea.sample_time
+    late = sample_sea(spec, controller.inputs, (1.0 - fraction) * T, 0)
+    early = sample_sea(spec, controller.inputs, fraction * T, 0)
+    z = np.exp(1j * omega * T)
     force = z**-whole * late.Gamma[:, 0] + z ** -(whole + 1) * (late.Phi @ early.Gamma[:, 0])
     plant = sea.Cy @ np.linalg.solve(z * np.eye(sea.Phi.shape[0]) - sea.Phi, force)
-    k = controller
-    gain = k.D + (k.C @ np.linalg.solve(z * np.eye(k.order) - k.A, k.B) if k.order else 0.0)
-    return complex(-(gain @ plant)[0])
+    return complex(-(controller.freqresp(np.array([omega]))[0] @ plant)[0])
