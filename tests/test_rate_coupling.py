@@ -17,6 +17,7 @@ from sea_hinf.baseline import BASELINE_SENSORS
 from sea_hinf.errors import DeploymentError
 from sea_hinf.loading import load_spec
 from sea_hinf.pipeline import design
+from sea_hinf.sampled_plant import SampledLti
 from sea_hinf.settings import EnvironmentRange
 from sea_hinf.spec_fields import SIGNAL_ROWS
 from tests.conftest import SPECS, spec_with
@@ -165,6 +166,27 @@ def test_a_safe_design_unstable_at_its_rate_fails_with_the_worst_wall(k300_passi
     narrowed = assess_rate_coupling(spec, K, 2e-5, 1, EnvironmentClass(damping=(0.1, 100.0)))
     assert narrowed.stable
     check_safe_at_rate(shipped, narrowed, K, again)  # no error
+
+
+def test_a_pole_on_the_circle_is_in_doubt_not_stable():
+    """Poles exactly on the unit circle: the SEA without any damping, not controlled (each
+    coupled pole is exp(+-j w T)), and the paper's SEA free of walls (its rigid-body pole is
+    z = 1). Computed, some fall 1e-15 below 1 and were counted stable (100 of 525 and 13 of
+    the 21 free environments); within their rounding bound, they are in doubt: unstable. A
+    trace of damping (1e-3 N s/m at the motor) is stable, 1.5e-11 inside the circle."""
+    none = np.zeros((1, 2))
+    K = SampledLti(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), none,
+                   ("y_motor_position", "y_link_position"), ("u",), sample_time=1e-3)  # fmt: skip
+    walls = EnvironmentClass(mass=(0.0, 20.0), damping=(0.0, 0.0), stiffness=(0.0, 1e6))
+    conservative = assess_rate_coupling(spec_with(3000, actuator={"motor_damping": 0.0}), K,
+                                        1e-3, 0, walls)  # fmt: skip
+    assert not conservative.stable and conservative.unstable == conservative.environments == 525
+    free = assess_rate_coupling(spec_with(3000), K, 1e-3, 1, walls)
+    assert free.unstable == 21 and {wall for _, _, wall in free.walls} == {0.0}
+    touching = EnvironmentClass(mass=(0.0, 20.0), damping=(0.0, 0.0), stiffness=(1.0, 1e6))
+    trace = spec_with(3000, actuator={"motor_damping": 1e-3})
+    damped = assess_rate_coupling(trace, K, 1e-3, 1, touching)
+    assert damped.stable and 1.0 - 1e-10 < damped.radius < 1.0
 
 
 def test_the_verdict_without_walls_is_the_same():

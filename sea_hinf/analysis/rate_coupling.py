@@ -14,6 +14,12 @@ spectral radius to 1e-10 relative (the circle's counterpart of the continuous ro
 crossing of the axis). That the grid misses no unstable band below it is sampled, so a
 verdict "stable" is a sampled one, and the report says so (the tests hold it against loops
 closed by hand on a stiffness grid 2.5 times finer and on random environments).
+
+Light undamped contacts put coupled poles within 1e-5 to 1e-7 of the circle, and a
+conservative loop (no damping anywhere) puts them on it: a radius computed just below 1 is
+then rounding, not stability. An environment counts as stable only when its radius plus
+the eigenvalue's rounding bound (LAPACK's ``p(n) eps ||A|| / rcond`` on the balanced matrix)
+is below 1; otherwise it is in doubt and counts as unstable, with radius 1.
 """
 
 from __future__ import annotations
@@ -38,11 +44,19 @@ STIFFNESS_POINTS = 24
 six decades. Each point costs a matrix exponential (about 0.2 ms)."""
 WALL_TOLERANCE = 1e-10
 """Relative tolerance of a wall's crossing of the unit circle (Brent's method: 6 to 13
-spectral radii a line, 8 at the median); the wall reported is a stiffness this far below
-it, tested stable."""
+spectral radii a line, 8 at the median); the wall reported is the first of 2, 20, ..., 2e4
+times this below it that is tested stable, out of the crossing's rounding doubt."""
+NEAR_CIRCLE = 1e-5
+"""Radii this close below 1 get their rounding bound (an eigen-decomposition with left
+vectors). Farther ones are taken as certain: a bound reaching 1e-5 needs ``n ||A|| / rcond``
+above 4.5e10, and the largest measured is 3.7e9 (the shipped ``k300-passive`` spec at
+50 kHz, a 57-state loop), 2.4e6 on the paper's sampled loops at 1 and 5 kHz and on six
+random sampled designs (eigenvalues within 1e-2 of the circle). At 1e-4 the shipped spec's
+class test took 6.0 s of CPU instead of 1.3 s."""
 METHOD = (
     "the SEA and each environment ZOH-sampled together, the discrete controller with its "
-    "computation delay, stable when the spectral radius is below 1; sampled on the class's "
+    "computation delay, stable when the spectral radius plus its rounding bound is below 1 "
+    "(within it: in doubt, counted unstable); sampled on the class's "
     "(mass, damping) grid and a log stiffness grid, each line's first crossing of the unit "
     "circle solved (Brent's method on the spectral radius)"
 )
@@ -129,7 +143,8 @@ def assess_rate_coupling(
         flow = linalg.expm(block)
         sea = SampledSea(flow[:, :n, :n], flow[:, :n, n:], Cy, sample_time, delay)
         loops = sampled_loop_matrices(sea, controller)[0]
-        return np.max(np.abs(np.linalg.eigvals(loops)), axis=1)
+        radii = np.max(np.abs(np.linalg.eigvals(loops)), axis=1)
+        return np.where(_in_doubt(loops, radii), 1.0, radii)
 
     k_low, k_high = environment.stiffness
     low = max(k_high * 1e-6, 1.0) if k_low == 0 else k_low
@@ -159,6 +174,30 @@ def assess_rate_coupling(
     )
 
 
+def _in_doubt(loops: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """True where a radius computed below 1 is within its eigenvalue's rounding bound of 1.
+
+    The bound is LAPACK's first-order one for the balanced matrix numpy's eigenvalue call
+    works on, ``p(n) eps ||A_bal||_1 / rcond`` with ``rcond = |y^H x|`` of the unit left and
+    right eigenvectors (LAPACK Users' Guide, "Error Bounds for the Nonsymmetric
+    Eigenproblem"), and ``p(n) = n``: with ``p = 1`` the free SEA's rigid-body pole, exactly 1,
+    computed 1 - 1.6e-15, was not in doubt. A defective eigenvalue (a Jordan block on the
+    circle) has ``rcond`` near 0: in doubt. Only the eigenvalues near the circle are
+    bounded: the delay line's ``z = 0``, defective, moves by ``(eps ||A||)^(1/d)``, far less
+    than its first-order bound says.
+    """
+    doubt = np.zeros(len(radii), dtype=bool)
+    for i in np.flatnonzero((radii < 1.0) & (radii > 1.0 - NEAR_CIRCLE)):
+        balanced = linalg.matrix_balance(loops[i], permute=True, separate=False)[0]
+        values, left, right = linalg.eig(balanced, left=True, right=True)
+        rcond = np.abs(np.sum(left.conj() * right, axis=0))
+        scale = len(values) * np.finfo(float).eps * np.linalg.norm(balanced, 1)
+        bound = scale / np.maximum(rcond, 1e-300)
+        near = np.abs(values) > 1.0 - NEAR_CIRCLE  # not the delay line's Jordan block at 0
+        doubt[i] = bool(np.any(np.abs(values[near]) + bound[near] >= 1.0))
+    return doubt
+
+
 def _wall(
     radius: Callable[[float, float, np.ndarray], np.ndarray],
     mass: float,
@@ -168,7 +207,8 @@ def _wall(
 ) -> float:
     """The stiffest stable wall of a line: in its first unstable grid interval, the
     stiffness at which the spectral radius reaches 1 (:data:`WALL_TOLERANCE`), on its stable
-    side (the interval's stable end if that side is not stable when tested)."""
+    side: the first stiffness 2e-10, 2e-9, ... 2e-6 below it that is stable and not in
+    rounding doubt (the interval's stable end if none is)."""
     bad = np.flatnonzero(radii >= 1.0)
     if not bad.size:
         return math.inf
@@ -181,5 +221,10 @@ def _wall(
         return float(radius(mass, damping, np.array([stiffness]))[0]) - 1.0
 
     crossing = optimize.brentq(excess, good, poor, xtol=1e-300, rtol=WALL_TOLERANCE)
-    below = crossing * (1.0 - 2.0 * WALL_TOLERANCE)
-    return below if below > good and excess(below) < 0.0 else good
+    for step in 2.0 * WALL_TOLERANCE * 10.0 ** np.arange(5):  # out of the crossing's doubt
+        below = crossing * (1.0 - step)
+        if below <= good:
+            break
+        if excess(below) < 0.0:
+            return below
+    return good
