@@ -190,8 +190,9 @@ def test_a_pole_on_the_circle_is_in_doubt_not_stable():
 
 
 def test_the_verdict_without_walls_is_the_same():
-    """``walls=False`` (schedule members: their walls are not shown) skips the refinement of
-    the walls only: the verdict, the count and the worst environment are the grid's."""
+    """``walls=False`` (schedule members: their walls are not shown) skips the search for
+    each line's crossing only: the verdict, the count and the worst environment are the
+    grid's."""
     from sea_hinf.analysis.safety import environment_class
 
     d = design(spec_with(3000, implementation=SAMPLED))
@@ -279,8 +280,8 @@ def check_class_against_oracle(case: tuple, rng: np.random.Generator, count: int
     radii = [radius(*env) for env in zip(masses, dampings, stiffnesses, strict=True)]
     if result.stable:
         assert max(radii) < 1.0 and result.radius < 1.0
-    else:
-        assert result.radius >= 1.0 and result.unstable > 0
+    else:  # the worst environment, closed by hand, is unstable
+        assert radius(worst.mass, worst.damping, worst.stiffness) >= 1.0
     for mass, damping, wall in result.walls[::5]:
         if wall == 0.0:
             assert radius(mass, damping, 0.0) >= 1.0

@@ -7,9 +7,14 @@ from functools import cache
 import numpy as np
 import pytest
 
-from sea_hinf.analysis.sampled_margins import assess_sampled_margins, sampled_loop_transfer
+from sea_hinf.analysis.sampled_margins import (
+    assess_sampled_margins,
+    sampled_loop_transfer,
+    solve_delay,
+)
 from sea_hinf.at_rate import build_baseline_controller
 from sea_hinf.baseline import BASELINE_SENSORS
+from sea_hinf.errors import DesignError
 from sea_hinf.pipeline import design
 from sea_hinf.sampled_plant import SampledLti
 from sea_hinf.spec_fields import SIGNAL_ROWS
@@ -87,8 +92,9 @@ def check_margins_against_oracle(case: tuple) -> bool:
     """Each margin against the loop closed by hand at it, just inside and just outside: the
     gain factors, the phase as a complex gain of unit modulus, the delay as a longer
     computation delay, a fraction of a sample included (the hold switching inside the
-    period, not a phase of exp(-j w tau), which was within 0.04 % of it on this family),
-    and stable at shorter delays. True when the loop is stable."""
+    period, not a phase of exp(-j w tau): within 0.05 % of it on the sampled designs of
+    this family, 37 % low on one baseline loop), and stable at shorter delays. True when
+    the loop is stable."""
     spec, K, T, delay = case
     margins = assess_sampled_margins(spec, K, T, delay)
     rows = np.array([SIGNAL_ROWS[name.removeprefix("y_")] for name in K.inputs])
@@ -145,3 +151,12 @@ def test_margins_agree_with_loops_closed_by_hand_on_a_large_family():
     outcomes = [check_margins_against_oracle(c)
                 for c in with_baselines(random_sampled_designs(100, 24))]  # fmt: skip
     assert any(outcomes) and not all(outcomes)
+
+
+def test_a_delay_that_cannot_be_solved_fails_the_design():
+    """Newton's method from a start it cannot leave (a negative delay: the residual is flat
+    in it, the Jacobian singular) fails with the reason, not with numpy's LinAlgError."""
+    spec = spec_with(300)
+    K = build_baseline_controller(spec)
+    with pytest.raises(DesignError, match="could not be solved"):
+        solve_delay(spec.with_sensors(BASELINE_SENSORS), K, 1e-3, 1, 476.6, -2e-4)

@@ -132,6 +132,15 @@ def assess_margins(plant: Lti, controller: Lti) -> Margins:
                            closed.is_stable(), METHOD)  # fmt: skip
 
 
+def estimate_delays(response: np.ndarray, gain_crossovers: np.ndarray) -> np.ndarray:
+    """The extra delay, s, that turns ``L`` at each gain crossover to -1: its phase margin
+    (taken in [0, 360) degrees) over the crossover frequency. Exact for a continuous loop;
+    for a sampled one, the first estimate that :mod:`sea_hinf.analysis.sampled_margins`
+    solves from."""
+    margins = np.remainder(np.angle(response, deg=True), 360.0) - 180.0
+    return np.radians(np.remainder(margins, 360.0)) / gain_crossovers
+
+
 def collect_margins(
     gains: list[tuple[float, float]],
     gain_crossovers: np.ndarray,
@@ -153,7 +162,7 @@ def collect_margins(
     if margins.size:
         best = int(np.argmin(np.abs(margins)))
         pm, w_pm = float(margins[best]), float(gain_crossovers[best])
-        delays = np.radians(np.remainder(margins, 360.0)) / gain_crossovers
+        delays = estimate_delays(response, gain_crossovers)
         first = int(np.argmin(delays))
         dm, w_dm = float(delays[first]), float(gain_crossovers[first])
     else:

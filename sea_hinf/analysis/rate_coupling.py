@@ -19,7 +19,8 @@ Light undamped contacts put coupled poles within 1e-5 to 1e-7 of the circle, and
 conservative loop (no damping anywhere) puts them on it: a radius computed just below 1 is
 then rounding, not stability. An environment counts as stable only when its radius plus
 the eigenvalue's rounding bound (LAPACK's ``p(n) eps ||A|| / rcond`` on the balanced matrix)
-is below 1; otherwise it is in doubt and counts as unstable, with radius 1.
+is below 1; otherwise it is in doubt and counts as unstable, with that upper bound (at
+least 1) as its radius.
 """
 
 from __future__ import annotations
@@ -57,8 +58,8 @@ METHOD = (
     "the SEA and each environment ZOH-sampled together, the discrete controller with its "
     "computation delay, stable when the spectral radius plus its rounding bound is below 1 "
     "(within it: in doubt, counted unstable); sampled on the class's "
-    "(mass, damping) grid and a log stiffness grid, each line's first crossing of the unit "
-    "circle solved (Brent's method on the spectral radius)"
+    "(mass, damping) grid and a log stiffness grid, the crossing of the unit circle in each "
+    "line's first unstable grid interval solved (Brent's method on the spectral radius)"
 )
 
 
@@ -69,13 +70,15 @@ class RateCoupling:
     Attributes
     ----------
     stable
-        True when every sampled environment gives a spectral radius below 1.
+        True when every sampled environment gives a spectral radius below 1 by more than
+        its rounding bound.
     rate_hz, delay
         The loop rate and the computation delay in samples.
     environments, unstable
         How many environments were sampled, and how many of them were unstable.
     worst, radius
-        The environment of the largest spectral radius found, and that radius.
+        The environment of the largest spectral radius found, and that radius (for an
+        environment in rounding doubt, the radius plus its bound: at least 1).
     walls
         Per (mass, damping) line: ``(mass, damping, stiffest stable wall)`` (``inf`` when no
         stiffness of the class destabilizes it, ``0`` when the line is unstable at 0); empty
@@ -143,8 +146,7 @@ def assess_rate_coupling(
         flow = linalg.expm(block)
         sea = SampledSea(flow[:, :n, :n], flow[:, :n, n:], Cy, sample_time, delay)
         loops = sampled_loop_matrices(sea, controller)[0]
-        radii = np.max(np.abs(np.linalg.eigvals(loops)), axis=1)
-        return np.where(_in_doubt(loops, radii), 1.0, radii)
+        return _bound_rounding(loops, np.max(np.abs(np.linalg.eigvals(loops)), axis=1))
 
     k_low, k_high = environment.stiffness
     low = max(k_high * 1e-6, 1.0) if k_low == 0 else k_low
@@ -174,8 +176,10 @@ def assess_rate_coupling(
     )
 
 
-def _in_doubt(loops: np.ndarray, radii: np.ndarray) -> np.ndarray:
-    """True where a radius computed below 1 is within its eigenvalue's rounding bound of 1.
+def _bound_rounding(loops: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """The radii, each one computed below 1 but within its rounding bound of 1 replaced by
+    the radius plus that bound (at least 1: in doubt, unstable, and a sign change for the
+    wall's root finding, not a root).
 
     The bound is LAPACK's first-order one for the balanced matrix numpy's eigenvalue call
     works on, ``p(n) eps ||A_bal||_1 / rcond`` with ``rcond = |y^H x|`` of the unit left and
@@ -186,7 +190,7 @@ def _in_doubt(loops: np.ndarray, radii: np.ndarray) -> np.ndarray:
     bounded: the delay line's ``z = 0``, defective, moves by ``(eps ||A||)^(1/d)``, far less
     than its first-order bound says.
     """
-    doubt = np.zeros(len(radii), dtype=bool)
+    bounded = radii.copy()
     for i in np.flatnonzero((radii < 1.0) & (radii > 1.0 - NEAR_CIRCLE)):
         balanced = linalg.matrix_balance(loops[i], permute=True, separate=False)[0]
         values, left, right = linalg.eig(balanced, left=True, right=True)
@@ -194,8 +198,9 @@ def _in_doubt(loops: np.ndarray, radii: np.ndarray) -> np.ndarray:
         scale = len(values) * np.finfo(float).eps * np.linalg.norm(balanced, 1)
         bound = scale / np.maximum(rcond, 1e-300)
         near = np.abs(values) > 1.0 - NEAR_CIRCLE  # not the delay line's Jordan block at 0
-        doubt[i] = bool(np.any(np.abs(values[near]) + bound[near] >= 1.0))
-    return doubt
+        upper = float(np.max(np.abs(values[near]) + bound[near], initial=0.0))
+        bounded[i] = upper if upper >= 1.0 else radii[i]
+    return bounded
 
 
 def _wall(
@@ -205,9 +210,10 @@ def _wall(
     grid: np.ndarray,
     radii: np.ndarray,
 ) -> float:
-    """The stiffest stable wall of a line: in its first unstable grid interval, the
-    stiffness at which the spectral radius reaches 1 (:data:`WALL_TOLERANCE`), on its stable
-    side: the first stiffness 2e-10, 2e-9, ... 2e-6 below it that is stable and not in
+    """The stiffest stable wall of a line: in its first unstable grid interval, a
+    stiffness at which the spectral radius reaches 1 (:data:`WALL_TOLERANCE`; a narrower
+    unstable band inside the interval is what stays sampled), on its stable side: the
+    first stiffness 2e-10, 2e-9, ... 2e-6 below it that is stable and not in
     rounding doubt (the interval's stable end if none is)."""
     bad = np.flatnonzero(radii >= 1.0)
     if not bad.size:

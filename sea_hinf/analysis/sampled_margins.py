@@ -12,7 +12,8 @@ real, is a phase crossover of its own. The delay margin is the smallest extra de
 seconds and in samples, at which a closed-loop pole reaches the unit circle, a fraction of a
 sample included: the hold then switches inside the period, which is not a phase of
 ``exp(-j w tau)`` on ``L`` (that is only its first estimate, the phase margin over the
-crossover frequency, within 0.04 % of the exact figure on the seeded family of the tests).
+crossover frequency: within 0.05 % of the exact figure on the sampled designs of the tests,
+but 37 % low on one of the baseline's loops there, 0.055 ms against 0.088 ms at 5 kHz).
 From each gain crossover's estimate, Newton's method solves ``1 + L_tau(exp(j theta)) = 0``
 for the angle and the delay, ``L_tau`` the loop with that longer delay. Stability: the
 spectral radius of the closed loop.
@@ -25,10 +26,11 @@ import dataclasses
 import numpy as np
 
 from sea_hinf.analysis.crossings import find_roots, scan_around
-from sea_hinf.analysis.margins import CHECK_TOLERANCE, Margins, collect_margins
+from sea_hinf.analysis.margins import CHECK_TOLERANCE, Margins, collect_margins, estimate_delays
 from sea_hinf.errors import DesignError
 from sea_hinf.lti import Lti
-from sea_hinf.sampled_plant import SampledLti, SampledSea, as_sampled, sample_sea
+from sea_hinf.plant import CONTROL, build_physical_loop_plant
+from sea_hinf.sampled_plant import SampledLti, SampledSea, as_sampled, sample_sea, zoh_matrices
 from sea_hinf.spec import Spec
 
 METHOD = (
@@ -42,9 +44,10 @@ METHOD = (
 SAMPLE_POINTS = 2000
 """Log-spaced points from 1e-4 times the Nyquist frequency to it (plus the pole scans)."""
 NEWTON_STEPS, NEWTON_TOLERANCE = 20, 1e-8
-"""Newton steps on ``1 + L_tau = 0`` from each crossover's estimate (1 to 3 are taken), and
-the residual at which a delay is solved; a branch that does not converge fails the analysis
-rather than keep its estimate."""
+"""Newton steps on ``1 + L_tau = 0`` from each crossover's estimate (1 to 4 are taken on the
+tests' families), and the residual at which a delay is solved; a branch that does not
+converge (or whose Jacobian is singular) fails the analysis rather than keep its
+estimate."""
 
 
 def assess_sampled_margins(spec: Spec, controller: Lti, sample_time: float, delay: int) -> Margins:
@@ -91,9 +94,9 @@ def assess_sampled_margins(spec: Spec, controller: Lti, sample_time: float, dela
                               closed.is_stable(), METHOD)  # fmt: skip
     if not (margins.closed_loop_stable and gain_crossovers.size):
         return margins  # an unstable loop's margins mean nothing (Margins)
-    lags = np.radians(np.remainder(np.angle(response(gain_crossovers), deg=True) - 180.0, 360.0))
-    solved = [solve_delay(spec, controller, sample_time, delay, w, lag / w)
-              for w, lag in zip(gain_crossovers, lags, strict=True)]  # fmt: skip
+    guesses = estimate_delays(response(gain_crossovers), gain_crossovers)
+    solved = [solve_delay(spec, controller, sample_time, delay, w, guess)
+              for w, guess in zip(gain_crossovers, guesses, strict=True)]  # fmt: skip
     extra, frequency = min(solved)
     return dataclasses.replace(margins, delay_margin=extra, delay_margin_frequency=frequency)
 
@@ -111,11 +114,14 @@ def solve_delay(
     """
 
     sea = sample_sea(spec, controller.inputs, sample_time, 0)  # the period, once
+    plant = build_physical_loop_plant(spec)
+    force = plant.B[:, [plant.inputs.index(CONTROL)]]
     discrete = as_sampled(controller, sample_time)
 
     def residual(x: np.ndarray) -> np.ndarray:
         extra = max(x[1], 0.0)
-        value = 1.0 + delayed_response(spec, discrete, sea, delay + extra, x[0] / sample_time)
+        value = 1.0 + delayed_response(plant.A, force, discrete, sea, delay + extra,
+                                       x[0] / sample_time)  # fmt: skip
         return np.array([value.real, value.imag])
 
     x = np.array([frequency * sample_time, guess / sample_time])  # angle, samples
@@ -126,11 +132,14 @@ def solve_delay(
         steps = 1e-7 * np.maximum(1.0, np.abs(x))
         jacobian = np.column_stack([(residual(x + h * e) - r) / h
                                     for h, e in zip(steps, np.eye(2), strict=True)])  # fmt: skip
-        x = x - np.linalg.solve(jacobian, r)
+        try:
+            x = x - np.linalg.solve(jacobian, r)
+        except np.linalg.LinAlgError:  # flat in the delay (a step below 0): no branch here
+            break
     raise DesignError(
         f"the delay margin of the loop at {1.0 / sample_time:.6g} Hz (gain crossover "
-        f"{frequency:.4g} rad/s) could not be solved: {NEWTON_STEPS} Newton steps from the "
-        f"phase estimate {guess:.4g} s left a residual of {np.max(np.abs(r)):.2g}",
+        f"{frequency:.4g} rad/s) could not be solved: Newton's method from the phase "
+        f"estimate {guess:.4g} s stopped at a residual of {np.max(np.abs(r)):.2g}",
         "report this spec; a design whose margins are unknown is not delivered",
     )
 
@@ -162,20 +171,27 @@ def sampled_loop_transfer(
 
 
 def delayed_response(
-    spec: Spec, controller: SampledLti, sea: SampledSea, delay: float, omega: float
+    A: np.ndarray,
+    force: np.ndarray,
+    controller: SampledLti,
+    sea: SampledSea,
+    delay: float,
+    omega: float,
 ) -> complex:
     """Return ``L(exp(j omega T))`` with ``delay`` samples of delay, a fraction included.
 
-    ``sea``: the SEA sampled over the whole period. A delay of ``N + f`` samples applies
-    ``u[k-N-1]`` for the first ``f T`` of each period and ``u[k-N]`` after it, so the sampled
-    SEA's input matrix is ``z^-N Gamma((1-f)T) + z^-(N+1) Phi((1-f)T) Gamma(fT)``; the
-    delay line is the powers of ``z``, so a long delay costs no larger matrices.
+    ``A``, ``force``: the continuous SEA and its motor-force column, sampled here over the
+    two parts of the period; ``sea``: the SEA sampled over the whole period. A delay of
+    ``N + f`` samples applies ``u[k-N-1]`` for the first ``f T`` of each period and ``u[k-N]``
+    after it, so the sampled SEA's input matrix is
+    ``z^-N Gamma((1-f)T) + z^-(N+1) Phi((1-f)T) Gamma(fT)``; the delay line is the powers of
+    ``z``, so a long delay costs no larger matrices.
     """
     whole, fraction = int(delay // 1), delay % 1
     T = sea.sample_time
-    late = sample_sea(spec, controller.inputs, (1.0 - fraction) * T, 0)
-    early = sample_sea(spec, controller.inputs, fraction * T, 0)
+    late_Phi, late_Gamma = zoh_matrices(A, force, (1.0 - fraction) * T)
+    early_Gamma = zoh_matrices(A, force, fraction * T)[1]
     z = np.exp(1j * omega * T)
-    force = z**-whole * late.Gamma[:, 0] + z ** -(whole + 1) * (late.Phi @ early.Gamma[:, 0])
-    plant = sea.Cy @ np.linalg.solve(z * np.eye(sea.Phi.shape[0]) - sea.Phi, force)
+    held = z**-whole * late_Gamma[:, 0] + z ** -(whole + 1) * (late_Phi @ early_Gamma[:, 0])
+    plant = sea.Cy @ np.linalg.solve(z * np.eye(sea.Phi.shape[0]) - sea.Phi, held)
     return complex(-(controller.freqresp(np.array([omega]))[0] @ plant)[0])
