@@ -189,6 +189,35 @@ def test_a_pole_on_the_circle_is_in_doubt_not_stable():
     assert damped.stable and 1.0 - 1e-10 < damped.radius < 1.0
 
 
+def test_the_rounding_bound_is_far_below_where_it_is_skipped(monkeypatch):
+    """Radii farther than ``NEAR_CIRCLE`` from 1 are taken as certain: that holds while
+    ``n ||A|| / rcond`` stays far below ``NEAR_CIRCLE / eps`` (4.5e10). On every loop of the
+    class test of the paper's sampled k_des 3000 N/m design at 1 kHz with a radius within
+    1e-2 of 1 (light undamped walls included), it is below 1 % of that for each eigenvalue
+    that close to the circle (measured: 3.4e4)."""
+    from sea_hinf.analysis import rate_coupling
+    from sea_hinf.analysis.safety import environment_class
+
+    largest = []
+    bound = rate_coupling._bound_rounding
+
+    def spy(loops, radii):
+        for loop in loops[radii > 1.0 - 1e-2]:
+            balanced = linalg.matrix_balance(loop, permute=True, separate=False)[0]
+            values, left, right = linalg.eig(balanced, left=True, right=True)
+            near = np.abs(values) > 1.0 - 1e-2
+            rcond = np.abs(np.sum(left.conj() * right, axis=0))[near]
+            largest.append(len(values) * np.linalg.norm(balanced, 1) / np.min(rcond))
+        return bound(loops, radii)
+
+    d = sampled_design(3000)
+    monkeypatch.setattr(rate_coupling, "_bound_rounding", spy)
+    environment = environment_class(d.spec.environment)
+    assess_rate_coupling(d.spec, d.synthesis.controller, 1e-3, 1, environment, walls=False)
+    threshold = rate_coupling.NEAR_CIRCLE / np.finfo(float).eps
+    assert len(largest) > 900 and max(largest) < 1e-2 * threshold  # 975 loops near the circle
+
+
 def test_the_verdict_without_walls_is_the_same():
     """``walls=False`` (schedule members: their walls are not shown) skips the search for
     each line's crossing only: the verdict, the count and the worst environment are the
