@@ -53,12 +53,13 @@ class SampledLti(Lti):
     sample_time: float = 1.0
 
     def is_stable(self) -> bool:
-        """True when the spectral radius is below 1."""
-        return bool(self.order == 0 or self.spectral_radius() < 1.0)
+        """True when the spectral radius is below 1 by more than its rounding bound."""
+        return bool(self.spectral_radius() < 1.0)
 
     def spectral_radius(self) -> float:
-        """Largest eigenvalue magnitude of A (0 without states)."""
-        return float(np.max(np.abs(np.linalg.eigvals(self.A)))) if self.order else 0.0
+        """Largest eigenvalue magnitude of A (0 without states); where rounding could put
+        it on or beyond the unit circle, its upper bound (:func:`bound_spectral_radii`)."""
+        return float(bound_spectral_radii(self.A))
 
     def dc_gain(self) -> np.ndarray:
         """Return ``D + C (I - A)^-1 B``, the gain at z = 1."""
@@ -91,6 +92,59 @@ class SampledLti(Lti):
             self.A, self.B, self.C, self.D, self.sample_time,
             inputs=list(self.inputs), outputs=list(self.outputs), states=list(self.states),
         )  # fmt: skip
+
+
+NEAR_CIRCLE = 1e-5
+"""Radii this close below 1 get their rounding bound (an eigen-decomposition with left
+vectors). Farther ones are taken as certain: a bound reaching 1e-5 needs ``n ||A|| / rcond``
+above 4.5e10, and the largest measured is 3.7e9 (the shipped ``k300-passive`` spec's class
+test at 50 kHz, a 57-state loop), 2.4e6 on the paper's sampled loops at 1 and 5 kHz and on
+six random sampled designs (eigenvalues within 1e-2 of the circle). Raising it costs time:
+at 1e-4 the shipped spec's class test took 6.0 s of CPU instead of 1.3 s."""
+
+
+def bound_spectral_radii(matrices: np.ndarray) -> np.ndarray:
+    """Return each matrix's spectral radius, or, where rounding could put it on or beyond
+    the unit circle, the radius plus its rounding bound (at least 1: in doubt, unstable).
+
+    A conservative loop (no damping) has its poles on the circle and a free SEA its
+    rigid-body pole at z = 1; computed, they can fall 1e-15 below 1, and a verdict "stable"
+    would rest on rounding alone. Every discrete stability verdict therefore reads this
+    radius, never the computed one. The bound is LAPACK's first-order one for the balanced
+    matrix numpy's eigenvalue call works on, ``p(n) eps ||A_bal||_1 / rcond`` with
+    ``rcond = |y^H x|`` of the unit left and right eigenvectors (LAPACK Users' Guide,
+    "Error Bounds for the Nonsymmetric Eigenproblem"), and ``p(n) = n``: with ``p = 1`` the
+    free SEA's rigid-body pole, computed 1 - 1.6e-15, was not in doubt. A defective
+    eigenvalue on the circle (a Jordan block) has ``rcond`` near 0: in doubt. Only radii
+    within :data:`NEAR_CIRCLE` of 1 are bounded, and in them only the eigenvalues that
+    close to the circle: a delay line's ``z = 0``, defective, moves by
+    ``(eps ||A||)^(1/d)``, far less than its first-order bound says.
+
+    Parameters
+    ----------
+    matrices
+        One square matrix ``(n, n)`` or a stack ``(..., n, n)``; ``n = 0`` has radius 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        The radii, shape ``matrices.shape[:-2]`` (a 0-d array for one matrix).
+    """
+    stack = np.asarray(matrices, dtype=float)
+    n = stack.shape[-1]
+    if n == 0:
+        return np.zeros(stack.shape[:-2])
+    radii = np.max(np.abs(np.linalg.eigvals(stack)), axis=-1)
+    flat, bounded = stack.reshape(-1, n, n), radii.reshape(-1).copy()
+    for i in np.flatnonzero((bounded < 1.0) & (bounded > 1.0 - NEAR_CIRCLE)):
+        balanced = linalg.matrix_balance(flat[i], permute=True, separate=False)[0]
+        values, left, right = linalg.eig(balanced, left=True, right=True)
+        rcond = np.abs(np.sum(left.conj() * right, axis=0))
+        bound = n * np.finfo(float).eps * np.linalg.norm(balanced, 1) / np.maximum(rcond, 1e-300)
+        near = np.abs(values) > 1.0 - NEAR_CIRCLE
+        upper = float(np.max(np.abs(values[near]) + bound[near], initial=0.0))
+        bounded[i] = upper if upper >= 1.0 else bounded[i]
+    return bounded.reshape(radii.shape)
 
 
 def as_sampled(system: Lti, sample_time: float) -> SampledLti:

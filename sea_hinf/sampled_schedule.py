@@ -42,7 +42,12 @@ from sea_hinf.analysis.sweep import swept_spec
 from sea_hinf.errors import DesignError
 from sea_hinf.lti import Lti
 from sea_hinf.plant import build_sea
-from sea_hinf.sampled_plant import as_sampled, build_sampled_plant, zoh_matrices
+from sea_hinf.sampled_plant import (
+    as_sampled,
+    bound_spectral_radii,
+    build_sampled_plant,
+    zoh_matrices,
+)
 from sea_hinf.schedule import (
     REGULATOR_SPEEDUP,
     SCHEDULE_POLES,
@@ -205,7 +210,7 @@ def verify_sampled(spec: Spec, controller: Lti, sample_time: float, delay: int) 
         The member does not stabilize the sampled loop.
     """
     loop = build_sampled_plant(spec, 1.0 / sample_time, delay).close(controller)
-    if np.max(np.abs(np.linalg.eigvals(loop.A))) >= 1.0:
+    if bound_spectral_radii(loop.A) >= 1.0:
         raise DesignError("a sampled schedule member does not stabilize its loop",
                           "widen the basis or raise implementation.control_rate_hz")  # fmt: skip
     return sampled_norm(loop)

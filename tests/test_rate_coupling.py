@@ -17,7 +17,7 @@ from sea_hinf.baseline import BASELINE_SENSORS
 from sea_hinf.errors import DeploymentError
 from sea_hinf.loading import load_spec
 from sea_hinf.pipeline import design
-from sea_hinf.sampled_plant import SampledLti
+from sea_hinf.sampled_plant import NEAR_CIRCLE, SampledLti
 from sea_hinf.settings import EnvironmentRange
 from sea_hinf.spec_fields import SIGNAL_ROWS
 from tests.conftest import SPECS, spec_with
@@ -199,22 +199,23 @@ def test_the_rounding_bound_is_far_below_where_it_is_skipped(monkeypatch):
     from sea_hinf.analysis.safety import environment_class
 
     largest = []
-    bound = rate_coupling._bound_rounding
+    bound = rate_coupling.bound_spectral_radii
 
-    def spy(loops, radii):
+    def spy(loops):
+        radii = np.max(np.abs(np.linalg.eigvals(loops)), axis=1)
         for loop in loops[radii > 1.0 - 1e-2]:
             balanced = linalg.matrix_balance(loop, permute=True, separate=False)[0]
             values, left, right = linalg.eig(balanced, left=True, right=True)
             near = np.abs(values) > 1.0 - 1e-2
             rcond = np.abs(np.sum(left.conj() * right, axis=0))[near]
             largest.append(len(values) * np.linalg.norm(balanced, 1) / np.min(rcond))
-        return bound(loops, radii)
+        return bound(loops)
 
     d = sampled_design(3000)
-    monkeypatch.setattr(rate_coupling, "_bound_rounding", spy)
+    monkeypatch.setattr(rate_coupling, "bound_spectral_radii", spy)
     environment = environment_class(d.spec.environment)
     assess_rate_coupling(d.spec, d.synthesis.controller, 1e-3, 1, environment, walls=False)
-    threshold = rate_coupling.NEAR_CIRCLE / np.finfo(float).eps
+    threshold = NEAR_CIRCLE / np.finfo(float).eps
     assert len(largest) > 900 and max(largest) < 1e-2 * threshold  # 975 loops near the circle
 
 

@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 from scipy import linalg
 
+from sea_hinf.lti import Lti
 from sea_hinf.plant import build_generalized_plant
-from sea_hinf.sampled_plant import build_sampled_plant
+from sea_hinf.sampled_plant import as_sampled, bound_spectral_radii, build_sampled_plant
+from sea_hinf.synthesis.norms import is_schur_stable
 from tests.conftest import paper_spec
 
 RATE = 1000.0
@@ -70,3 +72,61 @@ def test_one_sample_delay_shifts_the_applied_force_by_one_sample():
     assert np.all(y1[0, others] == 0.0)
     assert np.array_equal(y1[:, zu], y0[:, zu])
     assert np.abs(y0[:, others]).max() > 0
+
+
+def exact_spectrum(rng: np.random.Generator, scale: float) -> tuple[np.ndarray, float]:
+    """A matrix whose eigenvalues are known exactly in floating point, and its radius.
+
+    A cyclic permutation times ``scale`` (roots of unity: on the circle for ``scale = 1``)
+    and a diagonal of dyadic values inside it, coupled by small integers, in coordinates of
+    a random unimodular integer matrix. Every product is exact (dyadic ``scale``, integers
+    below 2^20), so the floating-point matrix has exactly this spectrum: an oracle that
+    owes nothing to an eigenvalue solver.
+    """
+    n = int(rng.integers(4, 10))
+    p = int(rng.integers(2, n - 1))
+    A = np.zeros((n, n))
+    A[:p, :p] = scale * np.roll(np.eye(p), 1, axis=0)
+    A[p:, p:] = np.diag(rng.choice([0.0, 0.5, -0.25, 0.75], n - p))
+    A[:p, p:] = rng.integers(-3, 4, (p, n - p))
+    U, U_inv = np.eye(n), np.eye(n)
+    for _ in range(12):
+        i, j = rng.choice(n, 2, replace=False)
+        step = np.eye(n)
+        step[i, j] = int(rng.integers(-2, 3))
+        U, U_inv = U @ step, (2 * np.eye(n) - step) @ U_inv
+    assert np.array_equal(U @ U_inv, np.eye(n)) and np.max(np.abs(U)) < 2**20
+    return U @ A @ U_inv, max(scale, 0.75)
+
+
+def test_a_radius_exactly_one_is_never_stable_on_seeded_exact_spectra():
+    """Every discrete verdict reads :func:`bound_spectral_radii`. On 200 matrices whose
+    spectral radius is exactly 1 (the oracle: :func:`exact_spectrum`), none is stable; the
+    radius computed plainly fell below 1 on 35 of them, each a verdict
+    resting on rounding. The same matrices with the circle scaled by 1 - 2^-10 are stable,
+    their radius within 1e-9 of the exact one."""
+    fooled = 0
+    for seed in range(200):
+        on_circle, _ = exact_spectrum(np.random.default_rng(seed), 1.0)
+        fooled += int(np.max(np.abs(np.linalg.eigvals(on_circle))) < 1.0)
+        system = as_sampled(Lti(on_circle, np.zeros((len(on_circle), 0)),
+                                np.zeros((0, len(on_circle))), np.zeros((0, 0))), 1e-3)  # fmt: skip
+        assert bound_spectral_radii(on_circle) >= 1.0
+        assert not system.is_stable() and not is_schur_stable(system)
+        inside, radius = exact_spectrum(np.random.default_rng(seed), 1.0 - 2.0**-10)
+        assert abs(float(bound_spectral_radii(inside)) - radius) < 1e-9
+    assert fooled > 20  # the family does reach the case the bound is for
+
+
+def test_a_jordan_block_on_the_circle_is_in_doubt_and_stacks_keep_their_shape():
+    """A defective eigenvalue at z = 1 (a double integrator) is unstable however its
+    coordinates round it. A stack of matrices gives one radius each, those far from the
+    circle as computed; a system without states has radius 0."""
+    rng = np.random.default_rng(3)
+    T = rng.standard_normal((2, 2))
+    jordan = T @ np.array([[1.0, 1.0], [0.0, 1.0]]) @ np.linalg.inv(T)
+    stack = np.stack([jordan, 0.5 * np.eye(2), np.diag([0.999, -0.2])])
+    radii = bound_spectral_radii(stack)
+    assert radii.shape == (3,) and radii[0] >= 1.0
+    np.testing.assert_allclose(radii[1:], [0.5, 0.999], rtol=1e-14)
+    assert bound_spectral_radii(np.zeros((0, 0))) == 0.0

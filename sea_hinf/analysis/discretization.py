@@ -29,7 +29,13 @@ from scipy import linalg
 from sea_hinf.analysis.timing import SAMPLES_PER_MODE, required_loop_rate
 from sea_hinf.lti import Lti, connect, lower_lft
 from sea_hinf.plant import CONTROL, build_desired, build_physical_loop_plant
-from sea_hinf.sampled_plant import APPLIED, build_delay, sample_system, zoh_matrices
+from sea_hinf.sampled_plant import (
+    APPLIED,
+    bound_spectral_radii,
+    build_delay,
+    sample_system,
+    zoh_matrices,
+)
 from sea_hinf.simulate import BLOCK, StepMetrics, StepResponse, iterate_states, measure_step
 from sea_hinf.spec import Spec
 from sea_hinf.spec_fields import MIN_RATE_HZ
@@ -373,9 +379,11 @@ def _sampling_problem(controller: Lti, rate_hz: float, method: Method) -> str | 
 
 
 def _spectral_radius(loop: Lti) -> float:
-    """Return the largest eigenvalue magnitude (inf when it cannot be computed finitely)."""
+    """Return the largest eigenvalue magnitude, bounded for rounding
+    (:func:`sea_hinf.sampled_plant.bound_spectral_radii`; inf when it cannot be computed
+    finitely)."""
     with np.errstate(all="ignore"):
-        radius = float(np.max(np.abs(np.linalg.eigvals(loop.A)))) if loop.order else 0.0
+        radius = float(bound_spectral_radii(loop.A))
     return radius if np.isfinite(radius) else np.inf
 
 

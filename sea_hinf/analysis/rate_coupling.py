@@ -18,9 +18,10 @@ closed by hand on a stiffness grid 2.5 times finer and on random environments).
 Light undamped contacts put coupled poles within 1e-5 to 1e-7 of the circle, and a
 conservative loop (no damping anywhere) puts them on it: a radius computed just below 1 is
 then rounding, not stability. An environment counts as stable only when its radius plus
-the eigenvalue's rounding bound (LAPACK's ``p(n) eps ||A|| / rcond`` on the balanced matrix)
-is below 1; otherwise it is in doubt and counts as unstable, with that upper bound (at
-least 1) as its radius.
+the eigenvalue's rounding bound (LAPACK's ``p(n) eps ||A|| / rcond`` on the balanced matrix,
+:func:`sea_hinf.sampled_plant.bound_spectral_radii`, as for every discrete verdict) is below
+1; otherwise it is in doubt and counts as unstable, with that upper bound (at least 1) as
+its radius.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from scipy import linalg, optimize
 from sea_hinf.analysis.coupled import Environment, EnvironmentClass
 from sea_hinf.lti import Lti
 from sea_hinf.plant import CONTROL, build_physical_loop_plant
-from sea_hinf.sampled_plant import SampledSea, sampled_loop_matrices
+from sea_hinf.sampled_plant import SampledSea, bound_spectral_radii, sampled_loop_matrices
 from sea_hinf.spec import Spec
 from sea_hinf.spec_fields import STATE_NAMES
 
@@ -47,13 +48,6 @@ WALL_TOLERANCE = 1e-10
 """Relative tolerance of a wall's crossing of the unit circle (Brent's method: 6 to 13
 spectral radii a line, 8 at the median); the wall reported is the first of 2, 20, ..., 2e4
 times this below it that is tested stable, out of the crossing's rounding doubt."""
-NEAR_CIRCLE = 1e-5
-"""Radii this close below 1 get their rounding bound (an eigen-decomposition with left
-vectors). Farther ones are taken as certain: a bound reaching 1e-5 needs ``n ||A|| / rcond``
-above 4.5e10, and the largest measured is 3.7e9 (the shipped ``k300-passive`` spec at
-50 kHz, a 57-state loop), 2.4e6 on the paper's sampled loops at 1 and 5 kHz and on six
-random sampled designs (eigenvalues within 1e-2 of the circle). At 1e-4 the shipped spec's
-class test took 6.0 s of CPU instead of 1.3 s."""
 METHOD = (
     "the SEA and each environment ZOH-sampled together, the discrete controller with its "
     "computation delay, stable when the spectral radius plus its rounding bound is below 1 "
@@ -146,7 +140,7 @@ def assess_rate_coupling(
         flow = linalg.expm(block)
         sea = SampledSea(flow[:, :n, :n], flow[:, :n, n:], Cy, sample_time, delay)
         loops = sampled_loop_matrices(sea, controller)[0]
-        return _bound_rounding(loops, np.max(np.abs(np.linalg.eigvals(loops)), axis=1))
+        return bound_spectral_radii(loops)
 
     k_low, k_high = environment.stiffness
     low = max(k_high * 1e-6, 1.0) if k_low == 0 else k_low
@@ -174,33 +168,6 @@ def assess_rate_coupling(
         radius=largest,
         walls=tuple(lines),
     )
-
-
-def _bound_rounding(loops: np.ndarray, radii: np.ndarray) -> np.ndarray:
-    """The radii, each one computed below 1 but within its rounding bound of 1 replaced by
-    the radius plus that bound (at least 1: in doubt, unstable, and a sign change for the
-    wall's root finding, not a root).
-
-    The bound is LAPACK's first-order one for the balanced matrix numpy's eigenvalue call
-    works on, ``p(n) eps ||A_bal||_1 / rcond`` with ``rcond = |y^H x|`` of the unit left and
-    right eigenvectors (LAPACK Users' Guide, "Error Bounds for the Nonsymmetric
-    Eigenproblem"), and ``p(n) = n``: with ``p = 1`` the free SEA's rigid-body pole, exactly 1,
-    computed 1 - 1.6e-15, was not in doubt. A defective eigenvalue (a Jordan block on the
-    circle) has ``rcond`` near 0: in doubt. Only the eigenvalues near the circle are
-    bounded: the delay line's ``z = 0``, defective, moves by ``(eps ||A||)^(1/d)``, far less
-    than its first-order bound says.
-    """
-    bounded = radii.copy()
-    for i in np.flatnonzero((radii < 1.0) & (radii > 1.0 - NEAR_CIRCLE)):
-        balanced = linalg.matrix_balance(loops[i], permute=True, separate=False)[0]
-        values, left, right = linalg.eig(balanced, left=True, right=True)
-        rcond = np.abs(np.sum(left.conj() * right, axis=0))
-        scale = len(values) * np.finfo(float).eps * np.linalg.norm(balanced, 1)
-        bound = scale / np.maximum(rcond, 1e-300)
-        near = np.abs(values) > 1.0 - NEAR_CIRCLE  # not the delay line's Jordan block at 0
-        upper = float(np.max(np.abs(values[near]) + bound[near], initial=0.0))
-        bounded[i] = upper if upper >= 1.0 else radii[i]
-    return bounded
 
 
 def _wall(

@@ -15,6 +15,7 @@ import numpy as np
 import slycot
 
 from sea_hinf.lti import Lti
+from sea_hinf.sampled_plant import bound_spectral_radii
 
 NORM_TOLERANCE = 1e-10
 """AB13DD's relative accuracy (its default); raise it only to trade accuracy for speed."""
@@ -66,8 +67,9 @@ def peak_gain(system: Lti, sample_time: float | None = None) -> tuple[float, flo
 
 
 def is_schur_stable(system: Lti) -> bool:
-    """True when a discrete system's spectral radius is below 1 (every pole inside |z| = 1)."""
-    return bool(system.order == 0 or np.max(np.abs(np.linalg.eigvals(system.A))) < 1.0)
+    """True when a discrete system's spectral radius is below 1 (every pole inside |z| = 1)
+    by more than its rounding bound (:func:`sea_hinf.sampled_plant.bound_spectral_radii`)."""
+    return bool(bound_spectral_radii(system.A) < 1.0)
 
 
 def balance_states(system: Lti, sweeps: int = 50) -> np.ndarray:
