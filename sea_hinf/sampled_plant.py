@@ -143,7 +143,8 @@ def bound_spectral_radii(matrices: np.ndarray) -> np.ndarray:
         bound = n * np.finfo(float).eps * np.linalg.norm(balanced, 1) / np.maximum(rcond, 1e-300)
         near = np.abs(values) > 1.0 - NEAR_CIRCLE
         upper = float(np.max(np.abs(values[near]) + bound[near], initial=0.0))
-        bounded[i] = upper if upper >= 1.0 else bounded[i]
+        if upper >= 1.0:
+            bounded[i] = upper
     return bounded.reshape(radii.shape)
 
 

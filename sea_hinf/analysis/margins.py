@@ -137,8 +137,12 @@ def estimate_delays(response: np.ndarray, gain_crossovers: np.ndarray) -> np.nda
     (taken in [0, 360) degrees) over the crossover frequency. Exact for a continuous loop;
     for a sampled one, the first estimate that :mod:`sea_hinf.analysis.sampled_margins`
     solves from."""
-    margins = np.remainder(np.angle(response, deg=True), 360.0) - 180.0
-    return np.radians(np.remainder(margins, 360.0)) / gain_crossovers
+    return np.radians(np.remainder(_phase_margins(response), 360.0)) / gain_crossovers
+
+
+def _phase_margins(response: np.ndarray) -> np.ndarray:
+    """The phase margin, degrees, of ``L`` at each gain crossover (its angle from -180)."""
+    return np.remainder(np.angle(response, deg=True), 360.0) - 180.0
 
 
 def collect_margins(
@@ -158,7 +162,7 @@ def collect_margins(
     lower = [(k, w) for k, w in gains if k < 1.0]
     gm, w_gm = min(upper) if upper else (np.inf, np.nan)
     lgm, w_lgm = max(lower) if lower else (0.0, np.nan)
-    margins = np.remainder(np.angle(response, deg=True), 360.0) - 180.0
+    margins = _phase_margins(response)
     if margins.size:
         best = int(np.argmin(np.abs(margins)))
         pm, w_pm = float(margins[best]), float(gain_crossovers[best])
