@@ -8,6 +8,7 @@ whose import alone took over half a second of every ``seahinf synth`` (benchmark
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cache, cached_property
 
@@ -60,8 +61,16 @@ class Lti:
         return poles
 
     def is_stable(self) -> bool:
-        """True when every pole has a negative real part."""
-        return bool(self.order == 0 or np.max(self.poles().real) < 0)
+        """True when every pole's real part is negative by more than its rounding resolution."""
+        return bool(self.order == 0 or self.growth_rate() < 0)
+
+    def growth_rate(self) -> float:
+        """Largest real part of the poles, 1/s; where rounding could put it on or beyond the
+        imaginary axis, its upper bound (:func:`bound_growth_rates`, from the kept poles)."""
+        if not self.order:
+            return -math.inf
+        return float(_bound_near_axis(self.A[None], np.max(self.poles().real)[None],
+                                      np.max(np.abs(self.poles()))[None])[0])  # fmt: skip
 
     def dc_gain(self) -> np.ndarray:
         """Return ``D - C A^-1 B``, the steady-state gain (requires a nonsingular A)."""
@@ -175,6 +184,75 @@ class Lti:
             outputs=list(self.outputs),
             states=list(self.states),
         )
+
+
+NEAR_AXIS = 1e-5
+"""Largest real parts within this fraction of the spectral radius of 0 get their rounding
+resolution (a balancing of the matrix). Farther ones are taken as certain: the resolution
+reaches 1e-5 of the radius only where ``n ||A_bal||_1`` exceeds 4.5e7 times the radius
+(``AXIS_RESOLUTION`` 1e3); the largest measured on the 1,543 loops whose stability the
+shipped specs' synth and compare runs ask about is 3.1e3 (the 56-state passive design), and
+the nearest of them to the axis sits 5.7e5 resolutions from it (tests/test_lti.py)."""
+
+AXIS_RESOLUTION = 1e3
+"""The eigenvalue condition number up to which a pole on the imaginary axis is in doubt.
+
+A pole of condition ``kappa`` is computed within ``kappa n eps ||A_bal||_1`` of its value
+(first order; LAPACK's backward error on the balanced matrix). So a resolution of
+``AXIS_RESOLUTION n eps ||A_bal||_1`` catches, in doubt, every pole on the axis of condition
+up to 1e3 and every cluster on it (a Jordan block: a free mass's double pole at 0) whose
+spectral projector's norm is up to 1e3: the computed real parts of a cluster sum to the
+exact sum plus ``trace(P E)``, so they cannot all lie below ``-resolution``. Lowering it
+risks a conservative loop called stable; raising it toward the nearest designs (the
+shipped specs' loops sit at 5.7e5 resolutions or farther) would put sound designs in doubt.
+"""
+
+
+def bound_growth_rates(matrices: np.ndarray) -> np.ndarray:
+    """Return each matrix's largest eigenvalue real part, or, where rounding could put it on
+    or beyond the imaginary axis, that real part plus its resolution (at least 0: in doubt,
+    unstable).
+
+    A conservative loop (no damping) has its poles on the axis; computed, their real parts
+    fall 1e-13 on either side of 0, and a verdict "stable" would rest on rounding alone
+    (11 of 40 undamped SEAs closed by a motor-position spring were). Every continuous
+    stability verdict therefore reads this value, never the computed one. The discrete
+    counterpart is :func:`sea_hinf.sampled_plant.bound_spectral_radii`; its per-eigenvalue
+    first-order bound does not carry over: a 56-state passive design's nearly cancelling pole
+    pairs have condition numbers whose bound exceeds their distance from the axis. Here the
+    resolution is :data:`AXIS_RESOLUTION` ``n eps ||A_bal||_1`` (``A_bal`` balanced as the
+    eigenvalue routine balances it), applied within :data:`NEAR_AXIS` of the axis.
+
+    Parameters
+    ----------
+    matrices
+        One square matrix ``(n, n)`` or a stack ``(..., n, n)``; ``n = 0`` gives ``-inf``.
+
+    Returns
+    -------
+    numpy.ndarray
+        The growth rates, 1/s, shape ``matrices.shape[:-2]`` (a 0-d array for one matrix).
+    """
+    stack = np.asarray(matrices, dtype=float)
+    n = stack.shape[-1]
+    if n == 0:
+        return np.full(stack.shape[:-2], -math.inf)
+    values = np.linalg.eigvals(stack)
+    rates, radii = np.max(values.real, axis=-1), np.max(np.abs(values), axis=-1)
+    flat = stack.reshape(-1, n, n)
+    return _bound_near_axis(flat, rates.reshape(-1), radii.reshape(-1)).reshape(rates.shape)
+
+
+def _bound_near_axis(flat: np.ndarray, rates: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """``rates`` (of the matrices ``flat``) with those within the resolution of 0 bounded."""
+    bounded = rates.copy()
+    n = flat.shape[-1]
+    for i in np.flatnonzero((rates < 0.0) & (rates > -NEAR_AXIS * radii)):
+        balanced = linalg.matrix_balance(flat[i], permute=True, separate=False)[0]
+        resolution = AXIS_RESOLUTION * n * np.finfo(float).eps * np.linalg.norm(balanced, 1)
+        if rates[i] + resolution >= 0.0:
+            bounded[i] = rates[i] + resolution
+    return bounded
 
 
 def tf_to_lti(num: np.ndarray, den: np.ndarray, name: str = "") -> Lti:

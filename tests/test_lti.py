@@ -2,8 +2,11 @@
 
 import numpy as np
 import pytest
+from scipy import linalg
 
-from sea_hinf.lti import Lti, connect, lower_lft, static_gain, tf_to_lti
+from sea_hinf.lti import Lti, bound_growth_rates, connect, lower_lft, static_gain, tf_to_lti
+from sea_hinf.pipeline import design
+from tests.conftest import PAPER_STIFFNESS, SPECS, paper_spec, spec_with
 
 TRANSFER_FUNCTIONS = [
     ([1.0], [0.2, 49.0, 3000.0]),  # the paper's P_des at k_des 3000
@@ -188,8 +191,6 @@ def test_poles_are_kept_read_only():
 
 def test_block_diagonal_is_scipys():
     """Blocks with no rows or no columns (static gains' A, B, C) included."""
-    from scipy import linalg
-
     from sea_hinf.lti import _block_diagonal
 
     rng = np.random.default_rng(2)
@@ -212,3 +213,144 @@ def test_rescaled_is_the_diagonal_similarity():
     omega = np.array([0.3, 3.0, 30.0])
     any_scales = system.rescaled(10 ** rng.uniform(-3, 3, 5))
     np.testing.assert_allclose(any_scales.freqresp(omega), system.freqresp(omega), rtol=1e-9)
+
+
+def exact_axis_spectrum(rng: np.random.Generator, shift: float) -> tuple[np.ndarray, float]:
+    """Return a random real matrix whose eigenvalues are known exactly, and its largest real
+    part.
+
+    Rotations ``[[s, w], [-w, s]]`` (``s +- j w``, integer ``w``; on the imaginary axis for
+    ``s = 0``), sometimes a Jordan block at ``s`` (a free mass's double pole for ``s = 0``)
+    and dyadic stable values, coupled by small integers above the diagonal blocks, in
+    coordinates of a random unimodular integer matrix. ``shift`` ``s`` is dyadic and every
+    product exact, so the floating-point matrix has exactly this spectrum: an oracle that
+    owes nothing to an eigenvalue solver.
+    """
+    blocks = [shift * np.eye(2) + w * np.array([[0.0, 1.0], [-1.0, 0.0]])
+              for w in rng.integers(1, 9, int(rng.integers(1, 3)))]  # fmt: skip
+    if rng.random() < 0.3:
+        blocks.append(np.array([[shift, 1.0], [0.0, shift]]))
+    stable = rng.choice([-0.25, -0.5, -1.0, -3.0], int(rng.integers(1, 4)))
+    sizes = [2] * len(blocks) + [1] * len(stable)
+    owner = np.repeat(np.arange(len(sizes)), sizes)  # the diagonal block of each row
+    A = linalg.block_diag(*blocks, np.diag(stable))
+    n = len(A)
+    above = owner[:, None] < owner[None, :]  # block upper triangular: the spectrum stays
+    A[above] = rng.integers(-2, 3, int(np.sum(above)))
+    U, U_inv = np.eye(n), np.eye(n)
+    for _ in range(8):
+        i, j = rng.choice(n, 2, replace=False)
+        step = np.eye(n)
+        step[i, j] = int(rng.integers(-1, 2))
+        U, U_inv = U @ step, (2 * np.eye(n) - step) @ U_inv
+    assert np.array_equal(U @ U_inv, np.eye(n)) and np.max(np.abs(U)) < 2**20
+    return U @ A @ U_inv, max(shift, float(np.max(stable)))
+
+
+def test_a_pole_on_the_axis_is_never_stable_on_seeded_exact_spectra():
+    """Every continuous verdict reads :func:`bound_growth_rates`. On 200 matrices with poles
+    exactly on the imaginary axis (the oracle: :func:`exact_axis_spectrum`), none is stable;
+    the largest real part computed plainly was negative on 39 of them, each a verdict
+    resting on rounding. The same matrices with the axis poles moved to -2^-6 are stable,
+    their growth rate within 1e-6 of the exact one (a Jordan block moves by sqrt(eps))."""
+    fooled = 0
+    for seed in range(200):
+        on_axis, _ = exact_axis_spectrum(np.random.default_rng(seed), 0.0)
+        fooled += int(np.max(np.linalg.eigvals(on_axis).real) < 0.0)
+        n = len(on_axis)
+        system = Lti(on_axis, np.zeros((n, 0)), np.zeros((0, n)), np.zeros((0, 0)))
+        assert bound_growth_rates(on_axis) >= 0.0 and not system.is_stable()
+        inside, rate = exact_axis_spectrum(np.random.default_rng(seed), -(2.0**-6))
+        assert abs(float(bound_growth_rates(inside)) - rate) < 1e-6
+    assert fooled > 20  # the family does reach the case the resolution is for
+
+
+def test_growth_rates_of_a_stack_are_each_matrix_s():
+    """A stack gives one growth rate per matrix, the same as one at a time (the coupled
+    class test's batches), and a system without states has ``-inf``."""
+    rng = np.random.default_rng(4)
+    stack = np.array([exact_axis_spectrum(rng, shift)[0][:3, :3] for shift in (0.0, -0.5)])
+    stack = np.concatenate([stack, -np.eye(3)[None], rng.normal(size=(2, 3, 3))])
+    rates = bound_growth_rates(stack.reshape(5, 1, 3, 3))
+    assert rates.shape == (5, 1)
+    np.testing.assert_array_equal(rates[:, 0], [bound_growth_rates(m) for m in stack])
+    assert bound_growth_rates(np.zeros((0, 0))) == -np.inf
+    assert Lti(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.ones((1, 1))).is_stable()
+
+
+def test_an_undamped_sea_closed_by_a_spring_is_not_stable():
+    """The paper's SEA with no damping, its motor position fed back by a spring: a
+    conservative loop, its poles on the axis. A largest real part below 0 had called 11 of
+    40 such loops (spring 10 to 1e5 N/m) stable; none is."""
+    from sea_hinf.loop import close_physical_loop
+
+    spec = spec_with(3000, actuator={"motor_damping": 0.0})
+    for spring in np.geomspace(10.0, 1e5, 40):
+        K = Lti(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), np.array([[-spring, 0.0]]),
+                ("y_motor_position", "y_link_position"), ("u",))  # fmt: skip
+        loop = close_physical_loop(spec, K)
+        assert np.max(np.abs(loop.poles().real)) < 1e-10 * np.max(np.abs(loop.poles()))
+        assert not loop.is_stable() and loop.growth_rate() >= 0.0
+
+
+def _axis_distances(monkeypatch, designs) -> tuple[float, float]:
+    """Run ``designs`` and return, over every loop asked whether it is stable and found so,
+    the largest ``n ||A_bal||_1 / radius`` and the least distance from the axis in
+    resolutions (``-rate / (AXIS_RESOLUTION n eps ||A_bal||_1)``)."""
+    from sea_hinf import lti
+
+    asked = []
+    is_stable = lti.Lti.is_stable
+
+    def spy(system):
+        stable = is_stable(system)
+        if stable and system.order:
+            asked.append(system.A)
+        return stable
+
+    monkeypatch.setattr(lti.Lti, "is_stable", spy)
+    designs()
+    ratios, distances = [], []
+    for A in asked:
+        balanced = linalg.matrix_balance(A, permute=True, separate=False)[0]
+        values, n = np.linalg.eigvals(A), len(A)
+        ratios.append(n * np.linalg.norm(balanced, 1) / np.max(np.abs(values)))
+        resolution = lti.AXIS_RESOLUTION * n * np.finfo(float).eps * np.linalg.norm(balanced, 1)
+        distances.append(-np.max(values.real) / resolution)
+    assert len(asked) > 100
+    return max(ratios), min(distances)
+
+
+def test_the_resolution_is_far_from_every_paper_design_and_from_where_it_is_skipped(monkeypatch):
+    """Real parts farther than ``NEAR_AXIS`` of the radius from 0 are taken as certain: that
+    holds while ``n ||A_bal||_1 / radius`` stays far below ``NEAR_AXIS / (AXIS_RESOLUTION
+    eps)`` (4.5e7). On every loop the synthesis of the paper's three cases finds stable it is
+    below 1 % of that (measured: 90), and none of them is within 100 resolutions of the axis
+    (the nearest: 6.0e5): the resolution moves no verdict of theirs (every shipped spec:
+    ``make oracle``)."""
+    from sea_hinf.lti import AXIS_RESOLUTION, NEAR_AXIS
+
+    ratio, distance = _axis_distances(
+        monkeypatch, lambda: [design(paper_spec(k)) for k in PAPER_STIFFNESS])
+    assert ratio < 1e-2 * NEAR_AXIS / (AXIS_RESOLUTION * np.finfo(float).eps)
+    assert distance > 100.0
+
+
+@pytest.mark.oracle
+def test_the_resolution_is_far_from_every_shipped_design(monkeypatch):
+    """As above, over every shipped spec's design (the passive and environment-safe ones
+    among them: 56 states; measured: ratio 3.1e3, nearest 5.7e5 resolutions)."""
+    from sea_hinf.errors import DesignError
+    from sea_hinf.lti import AXIS_RESOLUTION, NEAR_AXIS
+    from sea_hinf.loading import load_spec
+
+    def every_spec():
+        for path in sorted(SPECS.glob("*.yaml")):
+            try:
+                design(load_spec(path))
+            except DesignError:  # a spec that fails its design (exit 1) asked what it asked
+                continue
+
+    ratio, distance = _axis_distances(monkeypatch, every_spec)
+    assert ratio < 1e-2 * NEAR_AXIS / (AXIS_RESOLUTION * np.finfo(float).eps)
+    assert distance > 100.0
