@@ -331,7 +331,8 @@ def test_the_resolution_is_far_from_every_paper_design_and_from_where_it_is_skip
     from sea_hinf.lti import AXIS_RESOLUTION, NEAR_AXIS
 
     ratio, distance = _axis_distances(
-        monkeypatch, lambda: [design(paper_spec(k)) for k in PAPER_STIFFNESS])
+        monkeypatch, lambda: [design(paper_spec(k)) for k in PAPER_STIFFNESS]
+    )
     assert ratio < 1e-2 * NEAR_AXIS / (AXIS_RESOLUTION * np.finfo(float).eps)
     assert distance > 100.0
 
@@ -341,8 +342,8 @@ def test_the_resolution_is_far_from_every_shipped_design(monkeypatch):
     """As above, over every shipped spec's design (the passive and environment-safe ones
     among them: 56 states; measured: ratio 3.1e3, nearest 5.7e5 resolutions)."""
     from sea_hinf.errors import DesignError
-    from sea_hinf.lti import AXIS_RESOLUTION, NEAR_AXIS
     from sea_hinf.loading import load_spec
+    from sea_hinf.lti import AXIS_RESOLUTION, NEAR_AXIS
 
     def every_spec():
         for path in sorted(SPECS.glob("*.yaml")):
