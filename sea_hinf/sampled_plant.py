@@ -21,6 +21,7 @@ in discrete time. A controller designed on this plant is discrete,
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
 
@@ -55,6 +56,12 @@ class SampledLti(Lti):
     def is_stable(self) -> bool:
         """True when the spectral radius is below 1 by more than its rounding bound."""
         return bool(self.spectral_radius() < 1.0)
+
+    def growth_rate(self) -> float:
+        """``log(spectral radius) / T``, 1/s: the continuous growth rate of the slowest-
+        decaying mode, from the rounding-bounded radius (``-inf`` for radius 0)."""
+        radius = self.spectral_radius()
+        return math.log(radius) / self.sample_time if radius > 0.0 else -math.inf
 
     def spectral_radius(self) -> float:
         """Largest eigenvalue magnitude of A (0 without states); where rounding could put

@@ -130,3 +130,19 @@ def test_a_jordan_block_on_the_circle_is_in_doubt_and_stacks_keep_their_shape():
     assert radii.shape == (3,) and radii[0] >= 1.0
     np.testing.assert_allclose(radii[1:], [0.5, 0.999], rtol=1e-14)
     assert bound_spectral_radii(np.zeros((0, 0))) == 0.0
+
+
+def test_the_growth_rate_knows_its_time_domain():
+    """A loop's growth rate is its slowest mode's, 1/s, in either time domain: the largest
+    real part of a continuous loop's poles, ``log(radius) / T`` of a sampled one (the
+    reduction table reads both alike); a delay line (radius 0) never grows."""
+
+    def states_only(A: np.ndarray) -> Lti:
+        return Lti(A, np.zeros((len(A), 0)), np.zeros((0, len(A))), np.zeros((0, 0)))
+
+    continuous = states_only(np.diag([-3.0, -0.5]))
+    sampled = as_sampled(states_only(np.diag([0.5, -0.25])), 1e-3)
+    assert continuous.growth_rate() == -0.5
+    assert sampled.growth_rate() == pytest.approx(np.log(0.5) / 1e-3, rel=1e-14)
+    delay_line = as_sampled(states_only(np.eye(2, k=1)), 1e-3)
+    assert delay_line.growth_rate() == -np.inf and delay_line.is_stable()

@@ -268,7 +268,7 @@ def _assess_order(
     reduced = reduce_controller(controller, order)
     generalized, (physical, step) = _generalized(plant, reduced), _physical(spec, reduced, delay)
     loops = (generalized, physical)
-    growth = max(_growth_rate(loop) for loop in loops)
+    growth = max(loop.growth_rate() for loop in loops)
     stable = all(loop.is_stable() for loop in loops)
     norm, noise_free = _closed_loop_norms(generalized) if stable else (None, None)
     return ReducedOrder(
@@ -299,13 +299,6 @@ def _physical(spec: Spec, controller: Lti, delay: int) -> tuple[Lti, Callable[[]
         return evaluation.loop, lambda: evaluation.metrics
     return close_physical_loop(spec, controller), lambda: evaluate_controller(
         spec, controller).metrics  # fmt: skip
-
-
-def _growth_rate(loop: Lti) -> float:
-    """Largest real part of the loop's poles, 1/s (discrete: log spectral radius / T)."""
-    if isinstance(loop, SampledLti):
-        return float(np.log(max(loop.spectral_radius(), 1e-300)) / loop.sample_time)
-    return float(np.max(loop.poles().real))
 
 
 def _continuous_poles(controller: Lti) -> np.ndarray:
