@@ -25,6 +25,8 @@ from pydantic import (
 )
 from pydantic_core import PydanticKnownError
 
+from sea_hinf.lti import tf_to_lti
+
 STATE_NAMES = ("motor_position", "motor_velocity", "link_position", "link_velocity")
 """The SEA states in the paper's order; index i is column i of W_out and W_sense."""
 
@@ -170,13 +172,10 @@ class TransferFunction(StrictModel):
                 f"transfer function is improper (numerator degree {len(num) - 1} > "
                 f"denominator degree {len(den) - 1}); it cannot be realized"
             )
-        poles = np.roots(den) if len(den) > 1 else np.array([])
-        if poles.size and np.max(poles.real) >= 0:
-            worst = poles[np.argmax(poles.real)]
-            raise ValueError(
-                f"transfer function is not stable (pole at {_fmt_complex(worst)}); "
-                "all poles must have negative real part"
-            )
+        block = tf_to_lti(np.array(num), np.array(den))  # as the plant will hold it
+        if not block.is_stable():  # the verdict every loop gets: on the axis is not stable
+            raise ValueError(f"transfer function is not stable ({_unstable_poles(block.poles())}); "
+                             "all poles must have negative real part")  # fmt: skip
         return self
 
     def coefficients(self) -> tuple[np.ndarray, np.ndarray]:
@@ -259,6 +258,24 @@ def row_name(row: list[float], index: int) -> str:
         if tuple(row) == signal:
             return name
     return f"sensor_{index}"
+
+
+def _unstable_poles(poles: np.ndarray) -> str:
+    """Name the poles that make a transfer function unstable: those on the imaginary axis
+    (to rounding, whichever side it put them) by their frequency, else the rightmost one."""
+    axis = poles[np.abs(poles.real) <= ON_AXIS * np.maximum(1.0, np.abs(poles))]
+    if not axis.size:
+        rightmost = poles[poles.real == poles.real.max()]
+        return f"pole at {_fmt_complex(rightmost[np.argmax(rightmost.imag)])}"
+    frequencies = sorted({float(f"{abs(p.imag):.6g}") for p in axis})
+    named = ", ".join(f"+-{f:g}j" if f else "0" for f in frequencies)
+    return f"pole{'s' if len(axis) > 1 else ''} on the imaginary axis at {named}"
+
+
+ON_AXIS = 1e-6
+"""Poles this close to the axis (relative to their magnitude) are named as on it: rounding
+puts exact imaginary poles 1e-16 on either side (a double one 1e-8), and a message should
+not depend on which."""
 
 
 def _fmt_complex(z: complex) -> str:
