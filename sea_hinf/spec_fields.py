@@ -272,10 +272,10 @@ def _unstable_poles(poles: np.ndarray) -> str:
     return f"pole{'s' if len(axis) > 1 else ''} on the imaginary axis at {named}"
 
 
-ON_AXIS = 1e-6
+ON_AXIS = 1e-4
 """Poles this close to the axis (relative to their magnitude) are named as on it: rounding
-puts exact imaginary poles 1e-16 on either side (a double one 1e-8), and a message should
-not depend on which."""
+puts exact imaginary poles 1e-16 on either side (a double pair 1e-8, a triple one 2e-6),
+and a message should not depend on which. Only the message reads it, never the verdict."""
 
 
 def _fmt_complex(z: complex) -> str:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import re
 
+import numpy as np
 import pytest
 
 from sea_hinf.errors import SpecError
@@ -122,3 +123,33 @@ def test_plain_data_numbers_out_of_range(value, message):
     data["target"] = {"mass": 1, "damping": 1, "stiffness": value}
     with pytest.raises(SpecError, match=re.escape(message)):
         spec_from_data(data)
+
+
+def test_a_transfer_function_with_poles_on_the_axis_is_never_valid():
+    """The loader's stability check of a transfer function is the loops' verdict
+    (:func:`sea_hinf.lti.bound_growth_rates`). Oracle: denominators built from exact factors,
+    ``s^2 + w^2`` (integer ``w``, repeated at times) and ``s + a``; on 400 seeded ones with a
+    pair on the axis none is valid (a largest computed real part below 0 had let 62 through),
+    and the same with every pair damped, ``s^2 + s + w^2``, all are."""
+    from pydantic import ValidationError
+
+    from sea_hinf.spec_fields import TransferFunction
+
+    fooled = 0
+    for seed in range(400):
+        rng = np.random.default_rng(seed)
+        pairs = rng.integers(1, 16, int(rng.integers(1, 4)))  # coefficients below 1e9
+        real = [[1.0, float(a)] for a in rng.integers(1, 5, int(rng.integers(0, 2)))]
+        scale = float(rng.choice([0.25, 0.5, 1.0, 2.0]))
+        for damping in (0.0, 1.0):
+            den = scale * np.array([1.0])
+            for factor in [[1.0, damping, float(w * w)] for w in pairs] + real:
+                den = np.polymul(den, factor)
+            data = {"numerator": [1.0], "denominator": den.tolist()}
+            if damping:
+                TransferFunction.model_validate(data)
+                continue
+            fooled += int(np.max(np.roots(den).real) < 0)
+            with pytest.raises(ValidationError, match="on the imaginary axis at"):
+                TransferFunction.model_validate(data)
+    assert fooled > 20
