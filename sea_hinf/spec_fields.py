@@ -25,8 +25,6 @@ from pydantic import (
 )
 from pydantic_core import PydanticKnownError
 
-from sea_hinf.lti import tf_to_lti
-
 STATE_NAMES = ("motor_position", "motor_velocity", "link_position", "link_velocity")
 """The SEA states in the paper's order; index i is column i of W_out and W_sense."""
 
@@ -172,6 +170,8 @@ class TransferFunction(StrictModel):
                 f"transfer function is improper (numerator degree {len(num) - 1} > "
                 f"denominator degree {len(den) - 1}); it cannot be realized"
             )
+        from sea_hinf.lti import tf_to_lti  # here: scipy's import, which `schema` need not pay
+
         block = tf_to_lti(np.array(num), np.array(den))  # as the plant will hold it
         if not block.is_stable():  # the verdict every loop gets: on the axis is not stable
             raise ValueError(f"transfer function is not stable ({_unstable_poles(block.poles())}); "
