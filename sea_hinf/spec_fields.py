@@ -261,10 +261,12 @@ def row_name(row: list[float], index: int) -> str:
 
 
 def _unstable_poles(poles: np.ndarray) -> str:
-    """Name the poles that make a transfer function unstable: those on the imaginary axis
-    (to rounding, whichever side it put them) by their frequency, else the rightmost one."""
-    axis = poles[np.abs(poles.real) <= ON_AXIS * np.maximum(1.0, np.abs(poles))]
-    if not axis.size:
+    """Name the poles that make a transfer function unstable: the rightmost one if it is
+    clearly right of the axis, else those on it (to rounding, whichever side it put them)
+    by their frequency."""
+    near = ON_AXIS * np.maximum(1.0, np.abs(poles))
+    axis = poles[np.abs(poles.real) <= near]
+    if np.any(poles.real > near) or not axis.size:
         rightmost = poles[poles.real == poles.real.max()]
         return f"pole at {_fmt_complex(rightmost[np.argmax(rightmost.imag)])}"
     frequencies = sorted({float(f"{abs(p.imag):.6g}") for p in axis})

@@ -153,3 +153,22 @@ def test_a_transfer_function_with_poles_on_the_axis_is_never_valid():
             with pytest.raises(ValidationError, match="on the imaginary axis at"):
                 TransferFunction.model_validate(data)
     assert fooled > 20
+
+
+@pytest.mark.parametrize(
+    ("denominator", "named"),
+    [
+        ([1.0, -2.0, 4.0], "pole at 1+1.73205j"),  # the upper one of a pair
+        ([1.0, -10.0, 1.0, -10.0], "pole at 10"),  # clearly right of the axis beats on it
+        ([1.0, 2.0, 0.0], "pole on the imaginary axis at 0"),
+        ([1.0, 0.0, 2.0, 0.0, 1.0], "poles on the imaginary axis at +-1j"),  # a double pair
+        ([1.0, 0.0, 26.0, 0.0, 25.0], "poles on the imaginary axis at +-1j, +-5j"),
+    ],
+)
+def test_an_unstable_transfer_function_names_its_poles(denominator, named):
+    from pydantic import ValidationError
+
+    from sea_hinf.spec_fields import TransferFunction
+
+    with pytest.raises(ValidationError, match=re.escape(f"not stable ({named});")):
+        TransferFunction.model_validate({"numerator": [1.0], "denominator": denominator})
