@@ -78,9 +78,11 @@ def test_paper_plant_has_order_seven():
 
 
 def test_general_target_and_sensor_names():
+    """A third-order target (0.01 (s + 50)(s^2 + 2000), poles on the axis, had passed the
+    loader by rounding; this one is stable) and named sensors."""
     spec = spec_with(
         target={"mass": None, "damping": None, "stiffness": None,
-                "numerator": [1.0], "denominator": [0.01, 0.5, 20.0, 1000.0]},
+                "numerator": [1.0], "denominator": [0.01, 0.5, 20.0, 500.0]},
         weights={"sense": ["motor_position", "spring_deflection"]},
     )  # fmt: skip
     plant = build_generalized_plant(spec)
