@@ -192,7 +192,8 @@ resolution (a balancing of the matrix). Farther ones are taken as certain: the r
 reaches 1e-5 of the radius only where ``n ||A_bal||_1`` exceeds 4.5e7 times the radius
 (``AXIS_RESOLUTION`` 1e3); the largest measured on the 1,543 loops whose stability the
 shipped specs' synth and compare runs ask about is 3.1e3 (the 56-state passive design), and
-the nearest of them to the axis sits 5.7e5 resolutions from it (tests/test_lti.py)."""
+the nearest of them to the axis, a passive design's 12-state loop with a pole at -1.0e-3 1/s,
+sits 568 resolutions from it (tests/test_lti.py)."""
 
 AXIS_RESOLUTION = 1e3
 """The eigenvalue condition number up to which a pole on the imaginary axis is in doubt.
@@ -204,7 +205,8 @@ up to 1e3 and every cluster on it (a Jordan block: a free mass's double pole at 
 spectral projector's norm is up to 1e3: the computed real parts of a cluster sum to the
 exact sum plus ``trace(P E)``, so they cannot all lie below ``-resolution``. Lowering it
 risks a conservative loop called stable; raising it toward the nearest designs (the
-shipped specs' loops sit at 5.7e5 resolutions or farther) would put sound designs in doubt.
+shipped specs' loops sit 568 resolutions or farther from the axis) would put sound designs
+in doubt.
 """
 
 

@@ -268,11 +268,11 @@ def test_a_pole_on_the_axis_is_never_stable_on_seeded_exact_spectra():
 def test_growth_rates_of_a_stack_are_each_matrix_s():
     """A stack gives one growth rate per matrix, the same as one at a time (the coupled
     class test's batches), and a system without states has ``-inf``."""
-    rng = np.random.default_rng(4)
-    stack = np.array([exact_axis_spectrum(rng, shift)[0][:3, :3] for shift in (0.0, -0.5)])
-    stack = np.concatenate([stack, -np.eye(3)[None], rng.normal(size=(2, 3, 3))])
+    rotation = linalg.block_diag([[0.0, 1.0], [-1.0, 0.0]], -1.0)  # +-j on the axis
+    stack = np.concatenate([np.random.default_rng(4).normal(size=(3, 3, 3)),
+                            [rotation, -np.eye(3)]])  # fmt: skip
     rates = bound_growth_rates(stack.reshape(5, 1, 3, 3))
-    assert rates.shape == (5, 1)
+    assert rates.shape == (5, 1) and rates[3, 0] >= 0.0 and rates[4, 0] == -1.0
     np.testing.assert_array_equal(rates[:, 0], [bound_growth_rates(m) for m in stack])
     assert bound_growth_rates(np.zeros((0, 0))) == -np.inf
     assert Lti(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.ones((1, 1))).is_stable()
@@ -293,10 +293,11 @@ def test_an_undamped_sea_closed_by_a_spring_is_not_stable():
         assert not loop.is_stable() and loop.growth_rate() >= 0.0
 
 
-def _axis_distances(monkeypatch, designs) -> tuple[float, float]:
-    """Run ``designs`` and return, over every loop asked whether it is stable and found so,
-    the largest ``n ||A_bal||_1 / radius`` and the least distance from the axis in
-    resolutions (``-rate / (AXIS_RESOLUTION n eps ||A_bal||_1)``)."""
+def assert_far_from_the_axis(monkeypatch, designs) -> None:
+    """Run ``designs``; over every loop asked whether it is stable and found so, assert that
+    ``n ||A_bal||_1 / radius`` stays below 1 % of ``NEAR_AXIS / (AXIS_RESOLUTION eps)``
+    (4.5e7: where the resolution could reach the band it is applied in) and that the
+    largest real part is at least 100 resolutions from the axis."""
     from sea_hinf import lti
 
     asked = []
@@ -310,40 +311,32 @@ def _axis_distances(monkeypatch, designs) -> tuple[float, float]:
 
     monkeypatch.setattr(lti.Lti, "is_stable", spy)
     designs()
-    ratios, distances = [], []
-    for A in asked:
-        balanced = linalg.matrix_balance(A, permute=True, separate=False)[0]
-        values, n = np.linalg.eigvals(A), len(A)
-        ratios.append(n * np.linalg.norm(balanced, 1) / np.max(np.abs(values)))
-        resolution = lti.AXIS_RESOLUTION * n * np.finfo(float).eps * np.linalg.norm(balanced, 1)
-        distances.append(-np.max(values.real) / resolution)
+    eps = np.finfo(float).eps
     assert len(asked) > 100
-    return max(ratios), min(distances)
+    for A in asked:
+        norm = np.linalg.norm(linalg.matrix_balance(A, permute=True, separate=False)[0], 1)
+        values, n = np.linalg.eigvals(A), len(A)
+        assert n * norm / np.max(np.abs(values)) < 1e-2 * lti.NEAR_AXIS / (
+            lti.AXIS_RESOLUTION * eps
+        )
+        assert -np.max(values.real) > 100.0 * lti.AXIS_RESOLUTION * n * eps * norm
 
 
 def test_the_resolution_is_far_from_every_paper_design_and_from_where_it_is_skipped(monkeypatch):
-    """Real parts farther than ``NEAR_AXIS`` of the radius from 0 are taken as certain: that
-    holds while ``n ||A_bal||_1 / radius`` stays far below ``NEAR_AXIS / (AXIS_RESOLUTION
-    eps)`` (4.5e7). On every loop the synthesis of the paper's three cases finds stable it is
-    below 1 % of that (measured: 90), and none of them is within 100 resolutions of the axis
-    (the nearest: 6.0e5): the resolution moves no verdict of theirs (every shipped spec:
-    ``make oracle``)."""
-    from sea_hinf.lti import AXIS_RESOLUTION, NEAR_AXIS
-
-    ratio, distance = _axis_distances(
-        monkeypatch, lambda: [design(paper_spec(k)) for k in PAPER_STIFFNESS]
-    )
-    assert ratio < 1e-2 * NEAR_AXIS / (AXIS_RESOLUTION * np.finfo(float).eps)
-    assert distance > 100.0
+    """Real parts farther than ``NEAR_AXIS`` of the radius from 0 are taken as certain, and
+    the resolution must not put a sound design in doubt. On every loop the synthesis of the
+    paper's three cases finds stable, ``n ||A_bal||_1 / radius`` is at most 90 and the
+    nearest is 6.0e5 resolutions from the axis (every shipped spec: ``make oracle``)."""
+    assert_far_from_the_axis(monkeypatch, lambda: [design(paper_spec(k)) for k in PAPER_STIFFNESS])
 
 
 @pytest.mark.oracle
 def test_the_resolution_is_far_from_every_shipped_design(monkeypatch):
-    """As above, over every shipped spec's design (the passive and environment-safe ones
-    among them: 56 states; measured: ratio 3.1e3, nearest 5.7e5 resolutions)."""
+    """As above, over every shipped spec's design (measured: ratio 3.1e3, on a passive
+    design's 56-state loop; nearest 568 resolutions, its 12-state loop with a pole at
+    -1.0e-3 1/s)."""
     from sea_hinf.errors import DesignError
     from sea_hinf.loading import load_spec
-    from sea_hinf.lti import AXIS_RESOLUTION, NEAR_AXIS
 
     def every_spec():
         for path in sorted(SPECS.glob("*.yaml")):
@@ -352,6 +345,4 @@ def test_the_resolution_is_far_from_every_shipped_design(monkeypatch):
             except DesignError:  # a spec that fails its design (exit 1) asked what it asked
                 continue
 
-    ratio, distance = _axis_distances(monkeypatch, every_spec)
-    assert ratio < 1e-2 * NEAR_AXIS / (AXIS_RESOLUTION * np.finfo(float).eps)
-    assert distance > 100.0
+    assert_far_from_the_axis(monkeypatch, every_spec)
