@@ -196,7 +196,8 @@ the nearest of them to the axis, a passive design's 12-state loop with a pole at
 sits 568 resolutions from it (tests/test_lti.py)."""
 
 AXIS_RESOLUTION = 1e3
-"""The eigenvalue condition number up to which a pole on the imaginary axis is in doubt.
+"""The eigenvalue condition number up to which a pole on the imaginary axis is within the
+resolution (and then in doubt when its first-order bound reaches the axis).
 
 A pole of condition ``kappa`` is computed within ``kappa n eps ||A_bal||_1`` of its value
 (first order; LAPACK's backward error on the balanced matrix). So a resolution of
@@ -220,10 +221,13 @@ def bound_growth_rates(matrices: np.ndarray) -> np.ndarray:
     (11 of 40 undamped SEAs closed by a motor-position spring were). Every continuous
     stability verdict therefore reads this value, never the computed one. The discrete
     counterpart is :func:`sea_hinf.sampled_plant.bound_spectral_radii`; its per-eigenvalue
-    first-order bound does not carry over: a 56-state passive design's nearly cancelling pole
-    pairs have condition numbers whose bound exceeds their distance from the axis. Here the
-    resolution is :data:`AXIS_RESOLUTION` ``n eps ||A_bal||_1`` (``A_bal`` balanced as the
-    eigenvalue routine balances it), applied within :data:`NEAR_AXIS` of the axis.
+    first-order bound alone does not carry over: a 56-state passive design's nearly
+    cancelling pole pairs have condition numbers whose bound exceeds their distance from the
+    axis. Here a largest real part is in doubt when it is within the resolution
+    :data:`AXIS_RESOLUTION` ``n eps ||A_bal||_1`` (``A_bal`` balanced as the eigenvalue
+    routine balances it) and an eigenvalue that close has a first-order bound reaching the
+    axis (a pole on it always has: its computed real part is its error); the test is applied
+    within :data:`NEAR_AXIS` of the axis.
 
     Parameters
     ----------
@@ -246,13 +250,24 @@ def bound_growth_rates(matrices: np.ndarray) -> np.ndarray:
 
 
 def _bound_near_axis(flat: np.ndarray, rates: np.ndarray, radii: np.ndarray) -> np.ndarray:
-    """``rates`` (of the matrices ``flat``) with those within the resolution of 0 bounded."""
+    """``rates`` (of the matrices ``flat``) with those in doubt bounded: within the
+    resolution of 0, and an eigenvalue that close whose first-order error bound
+    (``n eps ||A_bal||_1 / rcond``) reaches the axis. A slow but well-conditioned mode of a
+    stiff loop (a coupled pole at -3e-6 1/s of an 84-state passive design against a soft
+    wall, resolution 1e-4) is computed far more accurately than the resolution: certain."""
     bounded = rates.copy()
     n = flat.shape[-1]
+    eps = np.finfo(float).eps
     for i in np.flatnonzero((rates < 0.0) & (rates > -NEAR_AXIS * radii)):
         balanced = linalg.matrix_balance(flat[i], permute=True, separate=False)[0]
-        resolution = AXIS_RESOLUTION * n * np.finfo(float).eps * np.linalg.norm(balanced, 1)
-        if rates[i] + resolution >= 0.0:
+        norm = np.linalg.norm(balanced, 1)
+        resolution = AXIS_RESOLUTION * n * eps * norm
+        if rates[i] + resolution < 0.0:
+            continue
+        values, left, right = linalg.eig(balanced, left=True, right=True)
+        rcond = np.abs(np.sum(left.conj() * right, axis=0))
+        near = values.real > -resolution
+        if np.any(values.real[near] + n * eps * norm / np.maximum(rcond[near], 1e-300) >= 0.0):
             bounded[i] = rates[i] + resolution
     return bounded
 

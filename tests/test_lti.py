@@ -265,6 +265,18 @@ def test_a_pole_on_the_axis_is_never_stable_on_seeded_exact_spectra():
     assert fooled > 20  # the family does reach the case the resolution is for
 
 
+def test_a_slow_well_conditioned_mode_of_a_stiff_loop_is_certain():
+    """A pole at -3e-6 1/s beside one at -1e7 1/s (in random orthogonal coordinates) lies
+    within the resolution (8.9e-6), but its first-order bound is 9e-9: stable, as the slow coupled
+    modes of a passive design against a soft wall are. The resolution alone had called them
+    in doubt, and the passive designs with the baseline's sensors then failed."""
+    Q = np.linalg.qr(np.random.default_rng(5).normal(size=(3, 3)))[0]
+    A = Q @ np.diag([-3e-6, -1e7, -2e6]) @ Q.T
+    assert bound_growth_rates(A) == pytest.approx(-3e-6, rel=1e-2)
+    resolution = 1e3 * 3 * np.finfo(float).eps * np.linalg.norm(A, 1)
+    assert resolution > 3e-6  # the case the first-order bound is for
+
+
 def test_growth_rates_of_a_stack_are_each_matrix_s():
     """A stack gives one growth rate per matrix, the same as one at a time (the coupled
     class test's batches), and a system without states has ``-inf``."""
