@@ -132,6 +132,24 @@ Haswell against Prescott on the paper's cases, gamma moved by 3.2e-4, tracking e
 the same (tests/test_reproducible.py)."""
 
 
+def in_unimodular_coordinates(rng, A, steps: int, multiplier: int):
+    """``U A U^-1`` for a random unimodular integer ``U``: ``steps`` elementary row
+    additions, each by an integer of at most ``multiplier``. Every product is exact (entries
+    below 2^20), so the result has exactly ``A``'s spectrum (the stability oracles' matrices).
+    """
+    import numpy as np
+
+    n = len(A)
+    U, U_inv = np.eye(n), np.eye(n)
+    for _ in range(steps):
+        i, j = rng.choice(n, 2, replace=False)
+        step = np.eye(n)
+        step[i, j] = int(rng.integers(-multiplier, multiplier + 1))
+        U, U_inv = U @ step, (2 * np.eye(n) - step) @ U_inv
+    assert np.array_equal(U @ U_inv, np.eye(n)) and np.max(np.abs(U)) < 2**20
+    return U @ A @ U_inv
+
+
 NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
 
 

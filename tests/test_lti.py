@@ -6,7 +6,7 @@ from scipy import linalg
 
 from sea_hinf.lti import Lti, bound_growth_rates, connect, lower_lft, static_gain, tf_to_lti
 from sea_hinf.pipeline import design
-from tests.conftest import PAPER_STIFFNESS, SPECS, paper_spec, spec_with
+from tests.conftest import PAPER_STIFFNESS, SPECS, in_unimodular_coordinates, paper_spec, spec_with
 
 TRANSFER_FUNCTIONS = [
     ([1.0], [0.2, 49.0, 3000.0]),  # the paper's P_des at k_des 3000
@@ -234,17 +234,9 @@ def exact_axis_spectrum(rng: np.random.Generator, shift: float) -> tuple[np.ndar
     sizes = [2] * len(blocks) + [1] * len(stable)
     owner = np.repeat(np.arange(len(sizes)), sizes)  # the diagonal block of each row
     A = linalg.block_diag(*blocks, np.diag(stable))
-    n = len(A)
     above = owner[:, None] < owner[None, :]  # block upper triangular: the spectrum stays
     A[above] = rng.integers(-2, 3, int(np.sum(above)))
-    U, U_inv = np.eye(n), np.eye(n)
-    for _ in range(8):
-        i, j = rng.choice(n, 2, replace=False)
-        step = np.eye(n)
-        step[i, j] = int(rng.integers(-1, 2))
-        U, U_inv = U @ step, (2 * np.eye(n) - step) @ U_inv
-    assert np.array_equal(U @ U_inv, np.eye(n)) and np.max(np.abs(U)) < 2**20
-    return U @ A @ U_inv, max(shift, float(np.max(stable)))
+    return in_unimodular_coordinates(rng, A, 8, 1), max(shift, float(np.max(stable)))
 
 
 def test_a_pole_on_the_axis_is_never_stable_on_seeded_exact_spectra():

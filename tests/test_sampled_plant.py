@@ -10,7 +10,7 @@ from sea_hinf.lti import Lti
 from sea_hinf.plant import build_generalized_plant
 from sea_hinf.sampled_plant import as_sampled, bound_spectral_radii, build_sampled_plant
 from sea_hinf.synthesis.norms import is_schur_stable
-from tests.conftest import paper_spec
+from tests.conftest import in_unimodular_coordinates, paper_spec
 
 RATE = 1000.0
 
@@ -89,14 +89,7 @@ def exact_spectrum(rng: np.random.Generator, scale: float) -> tuple[np.ndarray, 
     A[:p, :p] = scale * np.roll(np.eye(p), 1, axis=0)
     A[p:, p:] = np.diag(rng.choice([0.0, 0.5, -0.25, 0.75], n - p))
     A[:p, p:] = rng.integers(-3, 4, (p, n - p))
-    U, U_inv = np.eye(n), np.eye(n)
-    for _ in range(12):
-        i, j = rng.choice(n, 2, replace=False)
-        step = np.eye(n)
-        step[i, j] = int(rng.integers(-2, 3))
-        U, U_inv = U @ step, (2 * np.eye(n) - step) @ U_inv
-    assert np.array_equal(U @ U_inv, np.eye(n)) and np.max(np.abs(U)) < 2**20
-    return U @ A @ U_inv, max(scale, 0.75)
+    return in_unimodular_coordinates(rng, A, 12, 2), max(scale, 0.75)
 
 
 def test_a_radius_exactly_one_is_never_stable_on_seeded_exact_spectra():
