@@ -226,7 +226,7 @@ def bound_growth_rates(matrices: np.ndarray) -> np.ndarray:
     axis. Here a largest real part is in doubt when it is within the resolution
     :data:`AXIS_RESOLUTION` ``n eps ||A_bal||_1`` (``A_bal`` balanced as the eigenvalue
     routine balances it) and an eigenvalue that close has a first-order bound reaching the
-    axis (a pole on it always has: its computed real part is its error); the test is applied
+    axis (a pole on it has, unless its error exceeds that bound); the test is applied
     within :data:`NEAR_AXIS` of the axis.
 
     Parameters
