@@ -218,10 +218,12 @@ def bound_growth_rates(matrices: np.ndarray) -> np.ndarray:
 
     A conservative loop (no damping) has its poles on the axis; computed, their real parts
     fall 1e-13 on either side of 0, and a verdict "stable" would rest on rounding alone
-    (11 of 40 undamped SEAs closed by a motor-position spring were). Every continuous
-    stability verdict therefore reads this value, never the computed one. The discrete
-    counterpart is :func:`sea_hinf.sampled_plant.bound_spectral_radii`; its per-eigenvalue
-    first-order bound alone does not carry over: a 56-state passive design's nearly
+    (11 of 40 undamped SEAs closed by a motor-position spring were). Every loop's stability
+    verdict (:meth:`Lti.is_stable`) therefore reads this value, never the computed one; the
+    coupled class test, whose verdict needs its lines, sweep and grid to agree, reads the
+    computed rates (this rule had put its slow coupled modes against soft walls in doubt).
+    The discrete counterpart is :func:`sea_hinf.sampled_plant.bound_spectral_radii`; its
+    per-eigenvalue first-order bound alone does not carry over: a 56-state passive design's nearly
     cancelling pole pairs have condition numbers whose bound exceeds their distance from the
     axis. Here a largest real part is in doubt when it is within the resolution
     :data:`AXIS_RESOLUTION` ``n eps ||A_bal||_1`` (``A_bal`` balanced as the eigenvalue

@@ -18,7 +18,7 @@ from functools import cached_property
 import numpy as np
 
 from sea_hinf.analysis.margins import real_axis_crossings
-from sea_hinf.lti import Lti, bound_growth_rates
+from sea_hinf.lti import Lti
 
 
 @dataclass(frozen=True)
@@ -150,7 +150,7 @@ class Coupling:
         bases, directions = self._stacked([(mass, damping) for mass, damping, _ in lines], 0, 2)
         stiffness = np.concatenate([stiffness for *_, stiffness in lines])
         matrices = bases[line] - stiffness[:, None, None] * directions[line]
-        return _segments(bound_growth_rates(matrices), sizes)
+        return _segments(np.max(np.linalg.eigvals(matrices).real, axis=1), sizes)
 
     def stiffness_lines(
         self, pairs: Sequence[tuple[float, float]], cap: float
