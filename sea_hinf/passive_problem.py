@@ -203,7 +203,9 @@ class Problem:
                                   mode="r")  # fmt: skip
             cones = [*cones, *shaped]
         # a stalled iterate is kept: the exact tests, not the solver, decide (near the spring
-        # Clarabel stalled on the step's linear rows at k_des 4500 N/m)
+        # Clarabel stalled on the step's linear rows at k_des 4500 N/m; on the rotary joint's
+        # weighted design it stopped on numerical errors, its objective within 1e-4 of the
+        # rounds around it, on some OpenBLAS kernels only)
         coefficients, seconds = solve_cones(blocks, cones, cost, stalled=True, factor=factor)
         return coefficients * self.scale, seconds
 
@@ -241,8 +243,9 @@ def solve_cones(
     ``blocks``: ``(A, b)`` with ``A x <= b``; ``cones``: ``(A, b, count, dimension)``, ``count``
     cones of ``dimension`` rows each with ``b - A x`` in the cone. The first variables are
     the coefficients, the last ``len(cost)`` the epigraph variables. Returns the coefficients
-    and the solver's seconds. ``stalled``: also accept the iterate Clarabel stopped at for
-    lack of progress (not proven optimal), for callers that verify the result exactly anyway.
+    and the solver's seconds. ``stalled``: also accept the finite iterate Clarabel stopped at
+    for lack of progress or on a numerical failure (not proven optimal), for callers that
+    verify the result exactly anyway.
     ``factor``: the triangular QR factor of the cones' coefficient columns, from a caller that
     solves the same cones again with other linear rows (it saves the QR of the tall part).
     """
@@ -277,7 +280,8 @@ def solve_cones(
     solution = solver.solve()
     accepted = [clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved]
     if stalled and np.all(np.isfinite(solution.x)):
-        accepted.append(clarabel.SolverStatus.InsufficientProgress)
+        accepted += [clarabel.SolverStatus.InsufficientProgress,
+                     clarabel.SolverStatus.NumericalError]  # fmt: skip
     if solution.status not in accepted:
         raise InfeasibleError(
             f"the convex design problem was not solved ({solution.status})",
