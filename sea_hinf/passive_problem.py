@@ -205,7 +205,7 @@ class Problem:
         # a stalled iterate is kept: the exact tests, not the solver, decide (near the spring
         # Clarabel stalled on the step's linear rows at k_des 4500 N/m; on the rotary joint's
         # weighted design it stopped on numerical errors, its objective within 1e-4 of the
-        # rounds around it, on some OpenBLAS kernels only)
+        # rounds around it, and on some OpenBLAS kernels every candidate failed so)
         coefficients, seconds = solve_cones(blocks, cones, cost, stalled=True, factor=factor)
         return coefficients * self.scale, seconds
 
