@@ -22,7 +22,7 @@ def test_a_solved_problem_gives_its_optimum():
     assert seconds >= 0.0
 
 
-def _stopped_with(monkeypatch, status, finite=True):
+def _stopped_with(monkeypatch: pytest.MonkeyPatch, status: object, finite: bool = True) -> None:
     """Let Clarabel solve, then report ``status`` (with a NaN iterate unless ``finite``)."""
     solver_class = clarabel.DefaultSolver
 
@@ -44,7 +44,7 @@ def _stopped_with(monkeypatch, status, finite=True):
         (clarabel.SolverStatus.AlmostSolved, True, False, True),
         (clarabel.SolverStatus.InsufficientProgress, True, False, False),
         (clarabel.SolverStatus.InsufficientProgress, True, True, True),
-        # the rotary joint's weighted passive design stopped so on some OpenBLAS kernels
+        # the rotary joint's weighted passive design stopped so (failed by it on some kernels)
         (clarabel.SolverStatus.NumericalError, True, False, False),
         (clarabel.SolverStatus.NumericalError, True, True, True),
         (clarabel.SolverStatus.NumericalError, False, True, False),
