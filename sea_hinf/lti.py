@@ -259,19 +259,29 @@ def _bound_near_axis(flat: np.ndarray, rates: np.ndarray, radii: np.ndarray) -> 
     wall, resolution 1e-4) is computed far more accurately than the resolution: certain."""
     bounded = rates.copy()
     n = flat.shape[-1]
-    eps = np.finfo(float).eps
     for i in np.flatnonzero((rates < 0.0) & (rates > -NEAR_AXIS * radii)):
         balanced = linalg.matrix_balance(flat[i], permute=True, separate=False)[0]
         norm = np.linalg.norm(balanced, 1)
-        resolution = AXIS_RESOLUTION * n * eps * norm
+        resolution = AXIS_RESOLUTION * n * np.finfo(float).eps * norm
         if rates[i] + resolution < 0.0:
             continue
-        values, left, right = linalg.eig(balanced, left=True, right=True)
-        rcond = np.abs(np.sum(left.conj() * right, axis=0))
+        values, bound = bound_eigenvalues(balanced, norm)
         near = values.real > -resolution
-        if np.any(values.real[near] + n * eps * norm / np.maximum(rcond[near], 1e-300) >= 0.0):
+        if np.any(values.real[near] + bound[near] >= 0.0):
             bounded[i] = rates[i] + resolution
     return bounded
+
+
+def bound_eigenvalues(balanced: np.ndarray, norm: float) -> tuple[np.ndarray, np.ndarray]:
+    """Return the eigenvalues of a balanced matrix and LAPACK's first-order bound on each
+    one's error, ``n eps ||A_bal||_1 / rcond`` with ``rcond = |y^H x|`` of the unit left and
+    right eigenvectors (LAPACK Users' Guide, "Error Bounds for the Nonsymmetric
+    Eigenproblem"); ``norm`` is ``||A_bal||_1``, which the callers have already computed.
+    A defective eigenvalue (a Jordan block) has ``rcond`` near 0: an unbounded error."""
+    values, left, right = linalg.eig(balanced, left=True, right=True)
+    rcond = np.abs(np.sum(left.conj() * right, axis=0))
+    n = balanced.shape[-1]
+    return values, n * np.finfo(float).eps * norm / np.maximum(rcond, 1e-300)
 
 
 def tf_to_lti(num: np.ndarray, den: np.ndarray, name: str = "") -> Lti:

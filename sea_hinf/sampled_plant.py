@@ -28,7 +28,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 from scipy import linalg
 
-from sea_hinf.lti import Lti, connect, static_gain
+from sea_hinf.lti import Lti, bound_eigenvalues, connect, static_gain
 from sea_hinf.plant import (
     CONTROL,
     PERFORMANCE,
@@ -145,9 +145,7 @@ def bound_spectral_radii(matrices: np.ndarray) -> np.ndarray:
     flat, bounded = stack.reshape(-1, n, n), radii.reshape(-1).copy()
     for i in np.flatnonzero((bounded < 1.0) & (bounded > 1.0 - NEAR_CIRCLE)):
         balanced = linalg.matrix_balance(flat[i], permute=True, separate=False)[0]
-        values, left, right = linalg.eig(balanced, left=True, right=True)
-        rcond = np.abs(np.sum(left.conj() * right, axis=0))
-        bound = n * np.finfo(float).eps * np.linalg.norm(balanced, 1) / np.maximum(rcond, 1e-300)
+        values, bound = bound_eigenvalues(balanced, np.linalg.norm(balanced, 1))
         near = np.abs(values) > 1.0 - NEAR_CIRCLE
         upper = float(np.max(np.abs(values[near]) + bound[near], initial=0.0))
         if upper >= 1.0:
