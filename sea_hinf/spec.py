@@ -180,7 +180,8 @@ class Spec(StrictModel):
             refused.append("synthesis.passive: true")
         if impl.anti_windup:
             refused.append("implementation.anti_windup")
-        accepted = ("; synthesis.passive: environment is accepted with design: sampled"
+        accepted = ("; synthesis.passive: environment is accepted with design: sampled, and "
+                    "requirements.passive: true holds its loop to passivity at the rate"
                     if self.synthesis.passive is True else "")  # fmt: skip
         if refused:
             raise FieldError(

@@ -1,4 +1,4 @@
-# expect: {file}:15: implementation.design: sampled cannot yet be combined with synthesis.passive: true (each assumes a continuous controller; use design: discretize for them; synthesis.passive: environment is accepted with design: sampled)
+# expect: {file}:15: implementation.design: sampled cannot yet be combined with synthesis.passive: true (each assumes a continuous controller; use design: discretize for them; synthesis.passive: environment is accepted with design: sampled, and requirements.passive: true holds its loop to passivity at the rate)
 # schema: not structural (only the loader's checks catch it)
 actuator:
   spring_stiffness: 5500
