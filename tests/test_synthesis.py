@@ -14,11 +14,18 @@ from typer.testing import CliRunner
 
 from sea_hinf.cli import app
 from sea_hinf.errors import AssumptionError, InfeasibleError
-from sea_hinf.loading import spec_from_data
+from sea_hinf.loading import load_spec, spec_from_data
 from sea_hinf.lti import Lti, lower_lft
 from sea_hinf.pipeline import design
 from sea_hinf.plant import build_generalized_plant
-from sea_hinf.synthesis import balance_states, check_assumptions, peak_gain, search, synthesize
+from sea_hinf.synthesis import (
+    Verdict,
+    balance_states,
+    check_assumptions,
+    peak_gain,
+    search,
+    synthesize,
+)
 from sea_hinf.synthesis.certificate import _error_bound, _lyapunov, check_gamma
 from tests.conftest import SPECS, paper_spec, spec_with
 
@@ -352,19 +359,59 @@ SENSOR_CASES = [
 ]
 
 
-ILL_CONDITIONED = 3e-2
-"""How far above the bound the all-sensor case at 1e-8 may land on another machine: its
-gamma search takes another path on OpenBLAS's Prescott kernels and ends at 0.4428 (2.2 %
-above the Haswell kernels' 0.4334); every end of its bracket is still verified."""
-
-
 @pytest.mark.parametrize(("sense", "noise", "bound"), SENSOR_CASES)
 def test_bracket_of_velocity_sensor_cases(sense, noise, bound):
     syn = design(_spec(sense, noise), analyze=False).synthesis
     assert syn.closed_loop.is_stable()
-    slack = ILL_CONDITIONED if len(sense) == 4 else 1e-3
-    assert syn.gamma_lower <= syn.gamma_upper <= syn.norm <= bound * (1 + slack)
+    # Within 1e-3 of the bound on every OpenBLAS kernel measured: the four-sensor case had
+    # ended 2.2 % above it on Prescott and 16 % on Sandybridge before the search's retry.
+    assert syn.gamma_lower <= syn.gamma_upper <= syn.norm <= bound * (1 + 1e-3)
     assert syn.lower_evidence and syn.upper_evidence
+
+
+class _UnstableBelow(search._Search):
+    """SB10FD whose first formulation returns a controller that does not stabilize (its
+    output zeroed, so the loop is the bare SEA with its rigid-body pole) at every gamma below
+    ``limit``: what the four-sensor case at 1e-8 m did far above its optimum on the
+    Sandybridge kernels (0.5023 against a certified 0.4191)."""
+
+    limit = 0.0
+
+    def solve(self, gamma, scaled):
+        Ak, Bk, Ck, Dk, rconds = super().solve(gamma, scaled)
+        if scaled is self.formulations[0][1] and gamma < self.limit:
+            return Ak, Bk, 0.0 * Ck, 0.0 * Dk, rconds
+        return Ak, Bk, Ck, Dk, rconds
+
+
+@pytest.mark.parametrize("factor", [1.1, 1.5])
+def test_retry_finds_the_optimum_past_unstable_loops(factor):
+    """A bisection stopped on unstable loops far above the certified lower end bisects
+    again with every formulation, and ends within the retry's gap of the optimum (before,
+    at the limit below which the first formulation failed)."""
+    spec = paper_spec(3000)
+    plant = build_generalized_plant(spec)
+    optimum = synthesize(plant, spec.synthesis)
+    sabotaged = _UnstableBelow(plant, spec.synthesis)
+    sabotaged.limit = factor * optimum.gamma_upper
+    result = search.run_search(sabotaged)
+    assert any(a.verdict is Verdict.UNSTABLE for a in result.attempts)
+    assert result.closed_loop.is_stable()
+    assert result.gamma_lower <= min(result.gamma_upper, optimum.gamma_upper)
+    assert result.gamma_upper <= optimum.gamma_upper * (1 + search.RETRY_GAP)
+    assert result.gamma_lower >= optimum.gamma_lower * (1 - search.RETRY_GAP)
+    bound = _grid_norm(result.closed_loop, peak_gain(result.closed_loop)[1])
+    assert bound * (1 - 1e-6) <= result.norm <= bound * (1 + 1e-5)
+
+
+def test_retry_keeps_the_certified_lower_end():
+    """The transparent damper stops 10.7 % above its certified lower end and retries; the
+    retry's failed gammas, undecided by the Riccati conditions, do not erase that end (it
+    fell to 0 before the retry kept it)."""
+    spec = load_spec(SPECS / "transparent-damper.yaml")
+    syn = synthesize(build_generalized_plant(spec), spec.synthesis)
+    assert syn.lower_evidence.startswith("Riccati conditions at gamma=")
+    assert 0.85 * syn.gamma_upper <= syn.gamma_lower <= syn.gamma_upper <= syn.norm
 
 
 @pytest.mark.parametrize("seed", [3, 14])

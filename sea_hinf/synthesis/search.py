@@ -32,6 +32,13 @@ STEP = 4.0
 CROSS_CHECK_NOISE = 10.0
 """Noise factor of the problem whose controller tests the lower bound (:class:`CrossCheck`)."""
 
+RETRY_GAP = 0.01
+"""How far (relative) the bisection may stop above the certified lower end before
+:meth:`_Search.retry` bisects again with every formulation. The shipped specs stop within
+0.5 % of it (paper k_des 300 N/m: 0.48 %, where retrying found nothing lower at 57 % more
+SB10FD calls); an ill-conditioned problem (four sensors at 1e-8 m) stopped 3.6 % to 20 %
+above it on three of five OpenBLAS kernels."""
+
 _SB10FD_INFO = {
     1: "[A - jwI, B2; C1, D12] loses column rank on the imaginary axis (A3)",
     2: "[A - jwI, B1; C2, D21] loses row rank on the imaginary axis (A4)",
@@ -96,7 +103,7 @@ def synthesize(plant: GeneralizedPlant, settings: Synthesis) -> SynthesisResult:
 
 
 def run_search(search: _Search) -> SynthesisResult:
-    """Bracket, bisect, cross-check and back off: the verified search, whatever its solver."""
+    """Bracket, bisect, cross-check, retry and back off: the verified search, any solver."""
     settings = search.settings
     search.bracket()
     if search.best is None:
@@ -106,6 +113,7 @@ def run_search(search: _Search) -> SynthesisResult:
         search.bracket()
     search.bisect()
     check = search.cross_check()
+    search.retry()
     final = search.attempt(search.upper * (1.0 + settings.backoff))
     delivered = final if final is not None and final.achieved else search.best
     closed_loop = delivered.closed_loop  # the bracket is read after the last attempt:
@@ -161,6 +169,8 @@ class _Search:
         self.probes: list[float] = []  # gammas SB10FD did not achieve
         self.refusals: list[Attempt] = []
         self.tried: list[str] = []  # certificates tried before calling it infeasible
+        self._floor, self._since, self._every = 0.0, 0, False  # set by :meth:`retry`
+        self._certified: tuple[float, str] = (0.0, "")  # the lower end before the retry
 
     @property
     def best(self) -> Candidate | None:
@@ -179,8 +189,10 @@ class _Search:
 
     @property
     def probe(self) -> float:
-        """The bisection's working lower end: the largest failed gamma below ``upper``."""
-        return max((g for g in self.probes if g < self.upper), default=0.0)
+        """The bisection's working lower end: the largest failed gamma below ``upper``
+        (since :meth:`retry`, of its attempts, and at least the certified lower end)."""
+        recent = self.probes[self._since :]
+        return max((g for g in recent if g < self.upper), default=self._floor)
 
     def bracket(self) -> None:
         """Find a stabilizing controller (``upper``), then a refusal below it (``lower``)."""
@@ -224,6 +236,29 @@ class _Search:
             return CrossCheck(CROSS_CHECK_NOISE, None, False)
         self.bisect()
         return CrossCheck(CROSS_CHECK_NOISE, certificate.norm, certificate.norm >= found)
+
+    def retry(self) -> None:
+        """Bisect again, every formulation tried at each gamma, when the bisection stopped
+        more than :data:`RETRY_GAP` above the certified lower end.
+
+        The bisection moves past a gamma where the first formulation gave an unstable loop
+        (:meth:`attempt`). On an ill-conditioned problem it does so far above the optimum,
+        on some OpenBLAS kernels and not others: the paper's k_des 3000 N/m case with all
+        four sensors at 1e-8 m stopped at 0.5023 on the Sandybridge kernels, 19 % above the
+        Riccati conditions' lower end (0.4191), and at 0.4259 on SkylakeX. Bisecting the
+        certified bracket again, retrying after unstable loops, the five kernels measured
+        (SkylakeX, Haswell, Sandybridge, Nehalem, Prescott) end at 0.4245 to 0.4259. Where
+        nothing is certified (the largest failed gammas all feasible by the Riccati
+        conditions: numerical failures), the retry starts at the largest refusal; with no
+        refusal either, or a bracket within the gap already, there is no retry.
+        """
+        certified = self.certified_lower()
+        lower = certified[0] or self.lower
+        if not lower or self.upper <= lower * (1.0 + RETRY_GAP):
+            return
+        self._floor, self._since, self._every = lower, len(self.probes), True
+        self._certified = certified
+        self.bisect()
 
     def certify(self) -> None:
         """Verify here the controllers of nearby problems that did solve.
@@ -288,9 +323,9 @@ class _Search:
     def attempt(self, gamma: float) -> Candidate | None:
         """Design at ``gamma`` in each formulation until one is achieved; record each call.
 
-        The next formulation is tried after a refusal or a norm above gamma, not after an
-        unstable loop (on the paper's cases, both formulations then gave unstable loops:
-        retrying only doubled the calls near the optimum).
+        The next formulation is tried after a refusal or a norm above gamma, and after an
+        unstable loop only in :meth:`retry` (on the paper's cases, both formulations then
+        gave unstable loops: retrying every time only doubled the calls near the optimum).
 
         Returns the best stabilizing controller SB10FD gave at this gamma (None if
         none); every one found is kept as a certificate. A refusal in any formulation
@@ -312,8 +347,10 @@ class _Search:
             controller = Lti(Ak, Bk * scale, Ck, Dk * scale, inputs, ("u",), states)
             source = f"{self.routine} at gamma={gamma:.6g} ({label})"
             candidate = self._close(Candidate(controller, sys, np.inf, rconds, gamma, source))
-            if candidate is None:  # no retry: near the optimum both gave unstable loops
+            if candidate is None:
                 self.attempts.append(Attempt(gamma, Verdict.UNSTABLE, label))
+                if self._every:
+                    continue
                 break
             found.append(candidate)
             if candidate.achieved:
@@ -347,9 +384,13 @@ class _Search:
 
     def certified_lower(self) -> tuple[float, str]:
         """The bracket's lower end and what it rests on: the largest failed gamma below
-        ``upper`` that the Riccati conditions certify (:func:`certify_lower`)."""
+        ``upper`` that the Riccati conditions certify (:func:`certify_lower`), or the one they
+        certified before :meth:`retry`, if larger (the retry's failed gammas fill the
+        :data:`~sea_hinf.synthesis.certificate.CERTIFIED_TRIES` with undecided ones: the
+        transparent damper's end had fallen from 0.1326 to 0)."""
         failed = [g for g in self.probes if g < self.upper]
-        return certify_lower(self.plant, failed, self.routine)
+        found = certify_lower(self.plant, failed, self.routine)
+        return found if found[0] >= self._certified[0] else self._certified
 
     def lower_evidence(self) -> str:
         """Say what ``lower`` rests on, and which refusals were discarded."""
