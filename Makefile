@@ -8,11 +8,11 @@ STAMP := $(VENV)/.installed
 
 PIP := $(BIN)/pip install --quiet --disable-pip-version-check --no-input
 
-$(STAMP): pyproject.toml
-	@echo "setting up $(VENV): seahinf and its test tools (pip install -e '.[dev]'), once"
+$(STAMP): pyproject.toml constraints.txt
+	@echo "setting up $(VENV): seahinf and its test tools (pip install -e '.[dev]' at the versions of constraints.txt), once"
 	@$(PYTHON) -m venv $(VENV)
-	@$(PIP) --upgrade pip
-	@$(PIP) -e '.[dev]'
+	@$(PIP) -c constraints.txt --upgrade pip
+	@$(PIP) -c constraints.txt -e '.[dev]'
 	@touch $(STAMP)
 
 run: $(STAMP)  ## design and compare the paper's three cases into out/compare/
