@@ -171,6 +171,8 @@ class _Search:
         self.tried: list[str] = []  # certificates tried before calling it infeasible
         self._floor, self._since, self._every = 0.0, 0, False  # set by :meth:`retry`
         self._certified: tuple[float, str] = (0.0, "")  # the lower end before the retry
+        self._lower: tuple[float, str] = (0.0, "")
+        self._lower_key: tuple[int, float] | None = None
 
     @property
     def best(self) -> Candidate | None:
@@ -388,9 +390,13 @@ class _Search:
         certified before :meth:`retry`, if larger (the retry's failed gammas fill the
         :data:`~sea_hinf.synthesis.certificate.CERTIFIED_TRIES` with undecided ones: the
         transparent damper's end had fallen from 0.1326 to 0)."""
-        failed = [g for g in self.probes if g < self.upper]
-        found = certify_lower(self.plant, failed, self.routine)
-        return found if found[0] >= self._certified[0] else self._certified
+        key = (len(self.probes), self.upper)  # what it reads (read twice, by the retry first)
+        if self._lower_key != key:
+            failed = [g for g in self.probes if g < self.upper]
+            found = certify_lower(self.plant, failed, self.routine)
+            self._lower = found if found[0] >= self._certified[0] else self._certified
+            self._lower_key = key
+        return self._lower
 
     def lower_evidence(self) -> str:
         """Say what ``lower`` rests on, and which refusals were discarded."""
