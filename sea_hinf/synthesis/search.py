@@ -246,7 +246,7 @@ class _Search:
         The bisection moves past a gamma where the first formulation gave an unstable loop
         (:meth:`attempt`). On an ill-conditioned problem it does so far above the optimum,
         on some OpenBLAS kernels and not others: the paper's k_des 3000 N/m case with all
-        four sensors at 1e-8 m stopped at 0.5023 on the Sandybridge kernels, 19 % above the
+        four sensors at 1e-8 m stopped at 0.5023 on the Sandybridge kernels, 20 % above the
         Riccati conditions' lower end (0.4191), and at 0.4259 on SkylakeX. Bisecting the
         certified bracket again, retrying after unstable loops, the five kernels measured
         (SkylakeX, Haswell, Sandybridge, Nehalem, Prescott) end at 0.4245 to 0.4259. Where
