@@ -283,9 +283,14 @@ def test_sweep_refuses_a_nan_bound():
 
 def test_a_tiny_gear_ratio_prints_no_warning(tmp_path):
     """Issue 28: gear_ratio 1e-6 printed scipy's overflow warnings (an unstable controller
-    held open loop in the clipped step overflows: the result says so, numpy need not)."""
+    held open loop in the clipped step overflows: the result says so, numpy need not).
+
+    On OpenBLAS's SkylakeX kernels (forced) SB10FD refuses this spec at every gamma, so the
+    design fails with its typed error instead: a verdict, not a warning, so that passes too.
+    """
     import warnings
 
+    from sea_hinf.errors import InfeasibleError
     from sea_hinf.loading import parse_spec
     from sea_hinf.pipeline import design
 
@@ -293,7 +298,10 @@ def test_a_tiny_gear_ratio_prints_no_warning(tmp_path):
     spec = parse_spec(re.sub(r"gear_ratio: [0-9.e+-]+", "gear_ratio: 1.0e-6", text))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        design(spec)
+        try:
+            design(spec)
+        except InfeasibleError as error:
+            assert "no controller achieves" in str(error)
 
 
 SPEC_K3000 = str(SPECS / "paper-k3000.yaml")

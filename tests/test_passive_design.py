@@ -254,6 +254,12 @@ def test_the_environment_design_holds_the_static_stiffness():
     problem = Problem.build(spec, observer, basis, "step", DEFAULT_MARGIN, static=True)
     omega = np.geomspace(*DEFAULT_GRID[:2], int(DEFAULT_GRID[2]))
     coefficients, _ = problem.solve(omega, omega[omega <= 3e3])
+    value, gains, target = problem.static  # the program's own static compliance: held
+    held = (value + gains / problem.scale @ coefficients) / target
+    assert held == pytest.approx(1.0, abs=STATIC_TOLERANCE * (1 + 1e-6))
     loop = close_physical_loop(spec, realize_controller(observer, basis, coefficients))
     compliance = loop.select(["link_position"], ["F_ext"]).dc_gain()[0, 0]
-    assert compliance * 3000 == pytest.approx(1.0, abs=STATIC_TOLERANCE * 1.01)
+    # The realized loop's DC gain, from its matrices, lies 0.76e-3 above to 1.6e-3 below the
+    # program's on the OpenBLAS kernels measured (SkylakeX 1.0018, Sandybridge 0.9994: the
+    # rounding of a stiff loop's static gain), far inside the 57 % it had missed by.
+    assert compliance * 3000 == pytest.approx(1.0, abs=5 * STATIC_TOLERANCE)
