@@ -7,7 +7,8 @@ import pytest
 import slycot
 
 from sea_hinf.plant import build_generalized_plant
-from sea_hinf.synthesis import sb10fd, search
+from sea_hinf.synthesis import sb10fd
+from sea_hinf.synthesis.formulations import build_formulations
 from tests.conftest import paper_spec
 
 
@@ -16,7 +17,7 @@ def test_sb10fd_entry_gives_slycots_bits_and_refusal_codes(gamma):
     """sb10fd.call_sb10fd (slycot's compiled entry) against slycot.sb10fd: the same arrays
     bit for bit, or the same INFO code when SB10FD refuses the gamma."""
     plant = build_generalized_plant(paper_spec(3000))
-    for _, scaled, _ in search._formulations(plant):
+    for _, scaled, _ in build_formulations(plant):
         args = (scaled.order, scaled.B.shape[1], scaled.C.shape[0], plant.n_control,
                 plant.n_measurements, gamma, scaled.A, scaled.B, scaled.C, scaled.D)  # fmt: skip
         try:

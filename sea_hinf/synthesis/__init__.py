@@ -30,7 +30,8 @@ library in systems and control theory", Applied and Computational Control, Signa
 Circuits, vol. 1, Birkhauser, 1999 (SLICOT library, Niconet e.V.), called through slycot.
 
 This package is the only caller of slycot's synthesis routines: ``search`` (the gamma
-search), ``discrete`` (the same search in discrete time on SB10DD, for
+search), ``formulations`` (the realizations it hands the solver, the sensor subsets of its
+certificates), ``discrete`` (the same search in discrete time on SB10DD, for
 ``implementation.design: sampled``), ``records`` (its results), ``assumptions`` (checked
 first), ``norms`` (AB13DD, the verification, continuous or discrete).
 """

@@ -16,10 +16,15 @@ from sea_hinf.errors import InfeasibleError
 from sea_hinf.lti import Lti
 from sea_hinf.plant import GeneralizedPlant
 from sea_hinf.settings import Synthesis
-from sea_hinf.spec_fields import STATE_NAMES
 from sea_hinf.synthesis.assumptions import check_assumptions
 from sea_hinf.synthesis.certificate import certify_lower
-from sea_hinf.synthesis.norms import balance_states, hinf_norm
+from sea_hinf.synthesis.formulations import (
+    build_formulations,
+    find_position_sensors,
+    pad_controller,
+    select_sensors,
+)
+from sea_hinf.synthesis.norms import hinf_norm
 from sea_hinf.synthesis.records import Attempt, Candidate, CrossCheck, SynthesisResult, Verdict
 from sea_hinf.synthesis.sb10fd import call_sb10fd
 
@@ -162,7 +167,7 @@ class _Search:
     def __init__(self, plant: GeneralizedPlant, settings: Synthesis) -> None:
         self.plant = plant
         self.settings = settings
-        self.formulations = _formulations(plant)
+        self.formulations = build_formulations(plant)
         self.attempts: list[Attempt] = []
         self.certificates: list[Candidate] = []
         self._best: Candidate | None = None  # the first of least norm in ``certificates``
@@ -270,11 +275,11 @@ class _Search:
         noisier problem of :meth:`cross_check`. Either, if it stabilizes this plant, is a
         certificate that the optimum is at most its norm.
         """
-        keep = _position_sensors(self.plant)
+        keep = find_position_sensors(self.plant)
         others: list[tuple[str, _Search, list[int] | None]] = []
         if 0 < len(keep) < self.plant.n_measurements:
             names = ", ".join(self.plant.sensors[i] for i in keep)
-            sub = self.derived(_sensor_subset(self.plant, keep))
+            sub = self.derived(select_sensors(self.plant, keep))
             sub.bracket()
             if sub.best is not None:
                 sub.bisect()
@@ -287,7 +292,7 @@ class _Search:
                 continue
             best = other.best
             if subset is not None:
-                best = replace(best, controller=_pad(best.controller, subset, self.plant))
+                best = replace(best, controller=pad_controller(best.controller, subset, self.plant))
             found = self.verify(best, label)
             outcome = "did not stabilize this plant" if found is None else f"norm {found.norm:.6g}"
             self.tried.append(f"{label}: {outcome}")
@@ -435,62 +440,3 @@ class _Search:
             f"formulation; certificates tried: {evidence})",
             self.hints.get(code, _NUMERICAL_HINT) if numerical else _INFEASIBLE_HINT,
         )
-
-
-def _formulations(plant: GeneralizedPlant) -> list[tuple[str, Lti, np.ndarray]]:
-    """Return the realizations handed to SB10FD, with the measurement scaling of each.
-
-    First the state-balanced plant; then, if any sensor's noise is not 1, the plant
-    with each measurement divided by its noise level (rounded to a power of two, so
-    D21's noise block is about the identity) and balanced again. The controller of a
-    scaled plant is ``K_s S``: its input matrices are multiplied back by the scaling.
-    """
-    ones = np.ones(plant.n_measurements)
-    unit = 2.0 ** np.round(-np.log2(np.asarray(plant.noise, dtype=float)))
-    scalings = [("balanced plant", ones)]
-    if not np.array_equal(unit, ones):
-        scalings.append(("measurements scaled to unit noise", unit))
-    forms = []
-    for label, scale in scalings:
-        rows = np.concatenate([np.ones(plant.n_performance), scale])[:, None]
-        sys = plant.system
-        scaled = replace(sys, C=sys.C * rows, D=sys.D * rows)
-        forms.append((label, scaled.rescaled(balance_states(scaled)), scale))
-    return forms
-
-
-def _position_sensors(plant: GeneralizedPlant) -> list[int]:
-    """Return the measurements that read no velocity (their C2 rows have no velocity)."""
-    sys = plant.system
-    velocities = [sys.states.index(name) for name in (STATE_NAMES[1], STATE_NAMES[3])]
-    C2 = sys.C[plant.n_performance :]
-    return [i for i in range(plant.n_measurements) if not np.any(C2[i, velocities])]
-
-
-def _sensor_subset(plant: GeneralizedPlant, keep: list[int]) -> GeneralizedPlant:
-    """Return the plant with only the measurements ``keep`` (and their noise inputs).
-
-    The one place that slices the plant's partitions by index: inputs are
-    ``[other exogenous, noise per sensor, control]``, outputs ``[performance, sensors]``.
-    """
-    sys, n_z, n_w, p = plant.system, plant.n_performance, plant.n_exogenous, plant.n_measurements
-    n_other = n_w - p
-    rows = [*range(n_z), *(n_z + i for i in keep)]
-    cols = [*range(n_other), *(n_other + i for i in keep), *range(n_w, n_w + plant.n_control)]
-    system = Lti(
-        sys.A, sys.B[:, cols], sys.C[rows], sys.D[np.ix_(rows, cols)],
-        tuple(sys.inputs[j] for j in cols), tuple(sys.outputs[i] for i in rows), sys.states,
-    )  # fmt: skip
-    return replace(
-        plant, system=system, n_exogenous=n_other + len(keep), n_measurements=len(keep),
-        noise=np.asarray(plant.noise)[keep], sensors=tuple(plant.sensors[i] for i in keep),
-    )  # fmt: skip
-
-
-def _pad(controller: Lti, keep: list[int], plant: GeneralizedPlant) -> Lti:
-    """Return ``controller`` (on the measurements ``keep``) with zero gains on the others."""
-    B = np.zeros((controller.order, plant.n_measurements))
-    D = np.zeros((controller.D.shape[0], plant.n_measurements))
-    B[:, keep], D[:, keep] = controller.B, controller.D
-    inputs = plant.system.outputs[plant.n_performance :]
-    return replace(controller, B=B, D=D, inputs=inputs)
