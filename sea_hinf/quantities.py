@@ -123,6 +123,7 @@ TABLE = {
 ROTARY_WORDS = (
     ("Motor force", "Motor torque"), ("motor force", "motor torque"),
     ("peak force", "peak torque"), ("max_force", "max_torque"),
+    ("force history", "torque history"), ("worst force", "worst torque"),
     ("environment mass", "environment inertia"),
     ("Environment class: mass", "Environment class: inertia"),
 )  # fmt: skip

@@ -21,6 +21,7 @@ from sea_hinf.analysis.rate_sweep import RoutePoint
 from sea_hinf.analysis.safety import environment_class
 from sea_hinf.analysis.sampled_loop import EncoderNoise
 from sea_hinf.analysis.sampled_passivity import SampledPassivity
+from sea_hinf.analysis.sweep import PARAMETERS
 from sea_hinf.errors import SpecIssue
 from sea_hinf.loop import Evaluation
 from sea_hinf.lti import Lti
@@ -260,19 +261,20 @@ def _passive_check(
 ) -> Check:
     """``passive``: the continuous loop's admittance (unless only the sampled loop exists)
     and, with a control rate, the admittance of the loop that runs; both must be passive."""
-    passed, details = True, []
+    passed, details, admittance = True, [], spec.units.admittance.unit
     if analysis is not None or at_rate is None:  # design() has tested it unless skipped
         result = analysis.safety.passivity if analysis is not None else assess_passivity(
             evaluation.loop)  # fmt: skip
         passed = result.passive
         details.append(
-            f"min Re Y(jw) = {result.min_real:.3g} (m/s)/N at {result.at_frequency:.4g} rad/s"
+            f"min Re Y(jw) = {result.min_real:.3g} {admittance} at {result.at_frequency:.4g} rad/s"
             if result.stable
             else "the admittance F_ext -> link velocity is unstable"
         )
     if at_rate is not None:
         passed = passed and at_rate.passive
-        where = (f"min eig He G = {at_rate.min_real:.3g} (m/s)/N, worst force at "
+        where = (f"min eig He G = {at_rate.min_real:.3g} {admittance}, worst "
+                 f"{spec.units.force_word} at "
                  f"{at_rate.at_frequency:.4g} rad/s" if at_rate.stable
                  else "the loop is unstable")  # fmt: skip
         details.append(f"the loop that runs, at {loop_rate(at_rate.rate_hz)} with "
@@ -320,6 +322,7 @@ def check_schedule(
     """Return the schedule's checks: each requirement held by its worst member or midpoint."""
     req = spec.requirements
     unit = spec.units.force.unit
+    parameter_unit = getattr(spec.units, PARAMETERS[parameter][1]).unit
     fields = (
         ("max_gamma", "norm", "1"),
         ("max_tracking_error", "max_tracking_error", "1"),
@@ -334,6 +337,6 @@ def check_schedule(
         worst = max(measured, key=lambda p: getattr(p, attribute))
         value = getattr(worst, attribute)
         detail = (f"worst of {len(measured)} sampled loops at {parameter} {worst.value:g} "
-                  f"({worst.where})")  # fmt: skip
+                  f"{parameter_unit} ({worst.where})")  # fmt: skip
         checks.append(Check(name, value, limit, field_unit, value <= limit, True, detail))
     return tuple(checks)

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from typer.testing import CliRunner
 
 from sea_hinf.cli import app
@@ -100,3 +102,50 @@ def test_rotary_sweeps_in_rotary_units(tmp_path):
     document = json.loads((tmp_path / "s" / "sweep.json").read_text())
     assert document["units"]["stiffness"] == "N m/rad"
     assert "N m/rad" in result.output and not LINEAR_UNITS.search(result.output)
+
+
+@pytest.fixture(scope="module")
+def sampled_rotary(tmp_path_factory) -> Path:
+    """The rotary spec at 2 kHz, one sample late, asked to be passive (it is not: exit 1)."""
+    spec = yaml.safe_load(ROTARY.read_text())
+    spec["implementation"] = {"control_rate_hz": 2000, "design": "sampled",
+                              "computation_delay": 1}  # fmt: skip
+    spec["requirements"] = {"passive": True}
+    path = tmp_path_factory.mktemp("rotary") / "rotary-sampled.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    return path
+
+
+def test_rotary_at_the_rate_speaks_rotary_units(sampled_rotary, tmp_path):
+    # the analyses of the loop as it runs (passivity lifted, coupled walls) said (m/s)/N
+    result = runner.invoke(app, ["synth", str(sampled_rotary), "--out", str(tmp_path)])
+    assert result.exit_code == 1, result.output  # not passive at the rate
+    assert "(rad/s)/(N m)" in result.output and not LINEAR_UNITS.search(result.output)
+    folder = tmp_path / "rotary-harmonic-drive"
+    report = json.loads((folder / "report.json").read_text())
+    assert report["passivity_at_rate"]["hinf"]["units"]["min_real"] == "(rad/s)/(N m)"
+    markdown = (folder / "report.md").read_text().split("## Spec (resolved")[0]
+    assert "Passivity at the loop rate" in markdown and "(rad/s)/(N m)" in markdown
+    assert not LINEAR_UNITS.search(markdown), LINEAR_UNITS.search(markdown)
+    assert "worst force" not in markdown and "force history" not in markdown
+
+
+def test_rotary_compares_at_the_rate_in_rotary_units(tmp_path):
+    result = runner.invoke(
+        app, ["compare", str(ROTARY), "--rate", "2000", "--out", str(tmp_path / "c")]
+    )
+    assert result.exit_code == 0, result.output
+    table = (tmp_path / "c" / "comparison.md").read_text()
+    assert "At 2 kHz" in table and "(rad/s)/(N m)" in table
+    assert not LINEAR_UNITS.search(table), LINEAR_UNITS.search(table)
+
+
+def test_rotary_schedule_speaks_rotary_units(tmp_path):
+    result = runner.invoke(
+        app, ["schedule", str(ROTARY), "--stiffness", "100:300:2", "--out", str(tmp_path)]
+    )
+    assert result.exit_code == 1, result.output  # its members' peak torque misses max_torque
+    assert "at stiffness 300 N m/rad (member)" in result.output, result.output
+    assert not LINEAR_UNITS.search(result.output), LINEAR_UNITS.search(result.output)
+    table = (tmp_path / "schedule.md").read_text()
+    assert not LINEAR_UNITS.search(table), LINEAR_UNITS.search(table)

@@ -270,7 +270,7 @@ def _finite(amount: float) -> float | None:
     return None if math.isinf(amount) or math.isnan(amount) else float(amount)
 
 
-def sampled_passivity_document(result: SampledPassivity) -> dict:
+def sampled_passivity_document(result: SampledPassivity, units: Units) -> dict:
     """Return the sampled admittance's passivity verdict as plain data."""
     return {
         "passive": result.passive,
@@ -283,7 +283,7 @@ def sampled_passivity_document(result: SampledPassivity) -> dict:
         "negative_bands": [list(band) for band in result.negative_bands],
         "sub_samples": result.sub_samples,
         "method": result.method,
-        "units": {"min_real": "(m/s)/N", "frequency": "rad/s", "rate": "Hz"},
+        "units": {"min_real": units.admittance.unit, "frequency": "rad/s", "rate": "Hz"},
     }
 
 
@@ -309,6 +309,7 @@ def _passivity_verdict(doc: dict) -> str:
         return f"**passive** (no force history {resolution} draws energy)"
     return (
         f"**not passive**: a force history {resolution} draws energy, min eig He G = "
-        f"{number(doc['min_real'], 3)} (m/s)/N (the sampled min Re Y), strongest at "
+        f"{number(doc['min_real'], 3)} {doc['units']['min_real']} (the sampled min Re Y), "
+        "strongest at "
         f"{frequency(doc['worst_force_frequency'])}"
     )

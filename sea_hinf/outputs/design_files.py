@@ -15,6 +15,7 @@ from sea_hinf.outputs.documents import frequency, number, rate
 from sea_hinf.outputs.html import write_html_report
 from sea_hinf.outputs.passive_report import delivered_name, delivered_role
 from sea_hinf.outputs.report import build_report, write_report
+from sea_hinf.quantities import Units
 from sea_hinf.results import Design
 
 
@@ -145,6 +146,7 @@ def write_passivity_at_rate_plot(design: Design, path: Path) -> Path:
     from sea_hinf.outputs.plots import Trace, plot_signed_frequency
 
     spec, word = design.spec, delivered_name(design)
+    admittance, effort = spec.units.admittance.unit, spec.units.force_word
     result = design.running.passivity
     base = design.baseline_running.passivity if design.baseline_running else None
     loops = [(result, word, delivered_role(design)), (base, "passivity-based baseline", "baseline")]
@@ -154,14 +156,14 @@ def write_passivity_at_rate_plot(design: Design, path: Path) -> Path:
     markers = []
     if not result.passive:
         markers.append((result.lifted_frequency, result.min_real,
-                        f"{word} min = {number(result.min_real, 3)} (m/s)/N, worst force at "
-                        f"{frequency(result.at_frequency)}"))  # fmt: skip
+                        f"{word} min = {number(result.min_real, 3)} {admittance}, worst "
+                        f"{effort} at {frequency(result.at_frequency)}"))  # fmt: skip
     peak = max(float(np.max(np.abs(t.y))) for t in traces) or 1.0
     dip = abs(min(result.min_real, 0.0))
     verdict = "passive" if result.passive else f"{word} NOT passive"
     return plot_signed_frequency(
         traces,
-        "min eig (G + G^H)/2, (m/s)/N",
+        f"min eig (G + G^H)/2, {admittance}",
         f"{spec.name}: admittance as it runs\n{at}: {verdict}",
         path,
         markers=markers,
@@ -192,15 +194,17 @@ def write_coupled_plot(design: Design, path: Path) -> Path:
             base = analysis.baseline_safety.coupled
             traces.append(Trace(base.masses, base.limits()[:, 0], "baseline, undamped",
                                 "baseline"))  # fmt: skip
-    rate = design.running.coupling if design.running is not None else None
-    if rate is not None:
-        late = f"at {rate.rate_hz / 1e3:g} kHz, {rate.delay} sample(s) late"
-        traces += _rate_traces(rate, f"{word} {late}", "rate")
+    running = design.running.coupling if design.running is not None else None
+    if running is not None:
+        late = f"at {rate(running.rate_hz)}, {running.delay} sample(s) late"
+        traces += _rate_traces(running, f"{word} {late}", "rate", units)
         if design.baseline_running is not None:
             traces += _rate_traces(design.baseline_running.coupling, f"baseline {late}",
-                                   "rate_baseline")  # fmt: skip
+                                   "rate_baseline", units)  # fmt: skip
     env = design.spec.environment
-    stable = (analysis is None or analysis.safety.coupled.stable) and (rate is None or rate.stable)
+    stable = (analysis is None or analysis.safety.coupled.stable) and (
+        running is None or running.stable
+    )
     verdict = "stable in the class" if stable else "unstable in the class"
     return plot_boundary(
         traces,
@@ -214,7 +218,7 @@ def write_coupled_plot(design: Design, path: Path) -> Path:
     )
 
 
-def _rate_traces(coupling, label: str, role: str) -> list:
+def _rate_traces(coupling, label: str, role: str, units: Units) -> list:
     """The undamped lines of a loop at its rate, stiffest wall against mass (none when the
     loop is unstable even against no environment: nothing to draw)."""
     from sea_hinf.outputs.plots import Trace
@@ -228,7 +232,7 @@ def _rate_traces(coupling, label: str, role: str) -> list:
         Trace(
             masses,
             np.where(walls > 0, walls, np.nan),
-            f"{label}, {undamped:g} N s/m" if undamped else f"{label}, undamped",
+            f"{label}, {undamped:g} {units.damping.unit}" if undamped else f"{label}, undamped",
             role,
         )
     ]

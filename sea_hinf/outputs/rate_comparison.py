@@ -23,6 +23,7 @@ def rate_comparison_document(result: RateComparison, units: Units) -> dict:
             "damping": units.damping.unit,
             "stiffness": units.stiffness.unit,
             "force": units.force.unit,
+            "admittance": units.admittance.unit,
         },
     }
 
@@ -70,7 +71,8 @@ def render_rate_lines(cases: list[dict]) -> list[str]:
         "they are) and applied one computation delay late. Alone: the loop's spectral "
         "radius (stable below 1). Coupled: against the spec's environment class sampled at "
         'the rate (see report.md, "Coupled stability at the loop rate"). Passive: the '
-        "admittance as it runs, lifted (min eig of He G, (m/s)/N; see report.md, "
+        f"admittance as it runs, lifted (min eig of He G, {first['units']['admittance']}; "
+        "see report.md, "
         '"Passivity at the loop rate").',
         "",
         "| case | controller | alone (spectral radius) | max tracking error | coupled-stable at "

@@ -33,8 +33,8 @@ def rate_documents(design: Design) -> dict:
     runs, base = design.running, design.baseline_running
     return {
         "passivity_at_rate": {
-            "hinf": sampled_passivity_document(runs.passivity),
-            "baseline": sampled_passivity_document(base.passivity) if base else None,
+            "hinf": sampled_passivity_document(runs.passivity, units),
+            "baseline": sampled_passivity_document(base.passivity, units) if base else None,
         }
         if runs is not None
         else None,
