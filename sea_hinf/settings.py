@@ -14,6 +14,7 @@ from pydantic import (
 
 from sea_hinf.spec_fields import (
     MAX_MAGNITUDE,
+    MAX_PHASE_MARGIN,
     MAX_RATE_HZ,
     MIN_RATE_HZ,
     YAML_BOOLEANS,
@@ -203,7 +204,7 @@ class Requirements(StrictModel):
         "(6 is a common floor): how much motor-force gain error the loop tolerates. A "
         "synthesis.passive design is designed to meet it (a bound on the sensitivity).",
     )
-    min_phase_margin: NonNegative | None = Field(
+    min_phase_margin: Annotated[float, Field(ge=0, le=MAX_PHASE_MARGIN)] | None = Field(
         None,
         description="Smallest accepted phase margin at the motor force, degrees (45 is a "
         "common floor), over every gain crossover. A synthesis.passive design is designed "

@@ -17,7 +17,7 @@ from pydantic import BaseModel, ValidationError
 from sea_hinf.actuators import COUNTERPARTS
 from sea_hinf.errors import SpecIssue
 from sea_hinf.spec import Spec
-from sea_hinf.spec_fields import MIN_MAGNITUDE, MIN_RATE_HZ, FieldError
+from sea_hinf.spec_fields import MAX_PHASE_MARGIN, MIN_MAGNITUDE, MIN_RATE_HZ, FieldError
 
 LineMap = dict[tuple, int]
 """YAML line of each field path (and of each key, under the path plus ``"<key>"``)."""
@@ -31,6 +31,8 @@ _LOWER_BOUND_REASONS = {
     MIN_RATE_HZ: "Hz: no slower loop controls an actuator; a unit slip?",
 }
 """Why a ``>=`` bound is what it is, by bound (see the constants in :mod:`sea_hinf.spec`)."""
+_UPPER_BOUND_REASONS = {MAX_PHASE_MARGIN: "degrees: no loop has a larger phase margin"}
+"""Why a ``<=`` bound is what it is, by bound."""
 
 
 def issues_from(exc: ValidationError, lines: LineMap) -> list[SpecIssue]:
@@ -96,7 +98,8 @@ def _message(error: dict, loc: tuple) -> str:
         op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
               "less_than_equal": "<="}[kind]  # fmt: skip
         bound = next(iter(error["ctx"].values()))
-        reason = _LOWER_BOUND_REASONS.get(bound) if op == ">=" else None
+        reasons = {">=": _LOWER_BOUND_REASONS, "<=": _UPPER_BOUND_REASONS}.get(op, {})
+        reason = reasons.get(bound)
         if reason and bound == MIN_MAGNITUDE and _as_number(error["input"]) <= 0:
             op, bound, reason = ">", 0, None  # not a slip of units: the sign is wrong
         why = f" ({reason})" if reason else ""

@@ -68,6 +68,9 @@ MIN_RATE_HZ = 10.0
 (Hz for kHz). At 1e-300 Hz the discretization's matrix exponentials overflowed."""
 MAX_RATE_HZ = 1e7
 """Fastest accepted control rate, Hz (also the ceiling of the searches for a rate)."""
+MAX_PHASE_MARGIN = 180.0
+"""Largest phase margin a loop can have, degrees (the phase at a crossover is 0): a larger
+requirement could never be met, so it is a slip (400 for 40), refused before designing."""
 
 
 SignalName = Literal[
