@@ -149,3 +149,15 @@ def test_rotary_schedule_speaks_rotary_units(tmp_path):
     assert not LINEAR_UNITS.search(result.output), LINEAR_UNITS.search(result.output)
     table = (tmp_path / "schedule.md").read_text()
     assert not LINEAR_UNITS.search(table), LINEAR_UNITS.search(table)
+
+
+def test_rotary_rate_sweep_speaks_rotary_units(tmp_path):
+    result = runner.invoke(
+        app, ["sweep", str(ROTARY), "--rate", "1000:4000:2", "--out", str(tmp_path)]
+    )
+    assert result.exit_code == 0, result.output
+    table = (tmp_path / "rate_sweep.md").read_text()
+    assert "max_torque 40 N m" in table and "peak torque" in table
+    for word in ("max_force", "peak force"):
+        assert word not in table, word
+    assert not LINEAR_UNITS.search(table), LINEAR_UNITS.search(table)

@@ -10,7 +10,7 @@ import numpy as np
 
 from sea_hinf.analysis.rate_sweep import RateSweep
 from sea_hinf.outputs.documents import gain, number, percent, rate, value
-from sea_hinf.quantities import RATE, Quantity
+from sea_hinf.quantities import RATE, Units
 
 ROUTES = (
     ("discretized", "continuous design, discretized", "hinf"),
@@ -56,11 +56,13 @@ def rate_sweep_document(result: RateSweep) -> dict:
     }
 
 
-def rate_sweep_markdown(doc: dict, force_quantity: Quantity) -> str:
+def rate_sweep_markdown(doc: dict, units: Units) -> str:
     """Return ``rate_sweep.md``: one row per rate, both routes' radius, error, force, gamma.
 
-    Each distinct reason a route was unavailable is given once, below the table.
+    Each distinct reason a route was unavailable is given once, below the table; a rotary
+    SEA's says torque and ``max_torque``.
     """
+    force_quantity = units.force
     lines = [
         f"# Loop rate sweep (`{doc['spec']}`)",
         "",
@@ -93,7 +95,7 @@ def rate_sweep_markdown(doc: dict, force_quantity: Quantity) -> str:
         lines.append("| " + " | ".join(cells) + " |")
     for reason, where in reasons.items():
         lines += ["", f"Unavailable ({', '.join(where)}): {reason}"]
-    return "\n".join(lines) + "\n"
+    return "\n".join(units.words(line) for line in lines) + "\n"
 
 
 def plot_rate_sweep(result: RateSweep, path: Path) -> Path:
@@ -140,6 +142,6 @@ def write_rate_sweep_files(result: RateSweep, folder: Path) -> None:
     """Write the three files into ``folder`` (a staging folder of the atomic write)."""
     doc = rate_sweep_document(result)
     (folder / "rate_sweep.json").write_text(json.dumps(doc, indent=2) + "\n")
-    markdown = rate_sweep_markdown(doc, result.spec.units.force)
+    markdown = rate_sweep_markdown(doc, result.spec.units)
     (folder / "rate_sweep.md").write_text(markdown)
     plot_rate_sweep(result, folder / "rate_sweep.png")
