@@ -73,20 +73,20 @@ def check_assumptions(plant: GeneralizedPlant) -> None:
             and min(_coupling(left[:, i], B2), _coupling(right[:, i], C2.T)) < PBH_TOLERANCE
         ):
             raise AssumptionError(
-                f"the mode at s = {_fmt(pole)} ({mode}) belongs to a weight or the target, "
+                f"the mode at s = {_fmt(pole)}, {mode}, belongs to a weight or the target, "
                 "not to the actuator, and is not stable: control cannot act on it",
                 "give the target and the weights poles clearly in the left half-plane "
                 "(e.g. weights.error.cutoff of at least 1e-3 rad/s)",
             )
         if _coupling(left[:, i], B2) < PBH_TOLERANCE:
             raise AssumptionError(
-                f"the motor force cannot stabilize the mode at s = {_fmt(pole)} ({mode})",
+                f"the motor force cannot stabilize the mode at s = {_fmt(pole)}, {mode}",
                 "a mode the motor force cannot reach must be stable by itself: add damping "
                 "(actuator.link_damping, actuator.motor_damping), or " + _UNITS_HINT,
             )
         if _coupling(right[:, i], C2.T) < PBH_TOLERANCE:
             raise AssumptionError(
-                f"the sensors cannot see the mode at s = {_fmt(pole)} ({mode}); "
+                f"the sensors cannot see the mode at s = {_fmt(pole)}, {mode}; "
                 "no controller can stabilize it from these measurements",
                 "measure a position (motor_position, link_position or both) in "
                 "weights.sense; velocities and spring deflection alone do not fix the "
@@ -111,7 +111,7 @@ def _check_finite(system: Lti) -> None:
 
 def _mode_label(states: tuple[str, ...], vector: np.ndarray) -> str:
     weights = np.abs(vector) / max(float(np.max(np.abs(vector))), 1e-300)
-    return "mostly " + ", ".join(
+    return "a motion of mostly " + " and ".join(
         states[i] for i in np.argsort(weights)[::-1][:2] if weights[i] > 1e-6
     )
 
