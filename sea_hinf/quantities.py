@@ -9,6 +9,7 @@ quantity (``peak_force``) and never the unit; files carry the units in a ``units
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, fields
 
 FREQUENCY = "rad/s"
@@ -71,12 +72,13 @@ class Units:
         """Return ``text`` (written for a linear SEA) in this kind's words.
 
         Reports and plot captions are written once, in a linear SEA's words; a rotary one's
-        say torque, inertia and ``max_torque`` instead (:data:`ROTARY_WORDS`).
+        say torque, inertia and ``max_torque`` instead (:data:`ROTARY_WORDS`). Whole words
+        only: a requirement's key (``max_force_noise_rms``) is the same for both kinds.
         """
         if self.kind != "rotary":
             return text
         for linear, rotary in ROTARY_WORDS:
-            text = text.replace(linear, rotary)
+            text = re.sub(rf"\b{re.escape(linear)}\b", rotary, text)
         return text
 
     def signal(self, name: str) -> Quantity:
@@ -124,6 +126,7 @@ ROTARY_WORDS = (
     ("Motor force", "Motor torque"), ("motor force", "motor torque"),
     ("peak force", "peak torque"), ("max_force", "max_torque"),
     ("force history", "torque history"), ("worst force", "worst torque"),
+    ("force noise", "torque noise"),
     ("environment mass", "environment inertia"),
     ("Environment class: mass", "Environment class: inertia"),
 )  # fmt: skip

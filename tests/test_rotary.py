@@ -161,3 +161,13 @@ def test_rotary_rate_sweep_speaks_rotary_units(tmp_path):
     for word in ("max_force", "peak force"):
         assert word not in table, word
     assert not LINEAR_UNITS.search(table), LINEAR_UNITS.search(table)
+
+
+def test_rotary_tune_speaks_rotary_units(tmp_path):
+    result = runner.invoke(app, ["tune", str(ROTARY), "--trials", "3", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    table = (tmp_path / "tune.md").read_text()
+    assert "| peak torque |" in table and "torque noise" in table and "N m" in table
+    for word in ("peak force", "force noise"):
+        assert word not in table, word
+    assert not LINEAR_UNITS.search(table), LINEAR_UNITS.search(table)

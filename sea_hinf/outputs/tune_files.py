@@ -16,6 +16,7 @@ import numpy as np
 import yaml
 
 from sea_hinf.outputs.documents import number, percent
+from sea_hinf.quantities import Units
 from sea_hinf.results import TuneResult
 from sea_hinf.tune_spec import tuned_data
 
@@ -68,8 +69,8 @@ def tuned_yaml(result: TuneResult) -> str:
     return "\n".join(header) + "\n" + body
 
 
-def tune_markdown(doc: dict, plots: bool = True) -> str:
-    """The trials as a table, the best and the front first."""
+def tune_markdown(doc: dict, units: Units, plots: bool = True) -> str:
+    """The trials as a table, the best and the front first (a rotary SEA's say torque)."""
     knobs = [k["field"] for k in doc["knobs"]]
     best = doc["best"]
     lines = [
@@ -108,14 +109,14 @@ def tune_markdown(doc: dict, plots: bool = True) -> str:
         )
     if plots:
         lines += ["", "![tracking error against peak force of every trial](front.png)"]
-    return "\n".join(lines) + "\n"
+    return "\n".join(units.words(line) for line in lines) + "\n"
 
 
 def write_tune_files(result: TuneResult, folder: Path, plots: bool = True) -> dict:
     """Write tune.json, tune.md, tuned.yaml (when a trial met every requirement), front.png."""
     doc = tune_document(result)
     (folder / "tune.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-    (folder / "tune.md").write_text(tune_markdown(doc, plots), encoding="utf-8")
+    (folder / "tune.md").write_text(tune_markdown(doc, result.spec.units, plots), encoding="utf-8")
     if result.best is not None:
         (folder / "tuned.yaml").write_text(tuned_yaml(result), encoding="utf-8")
     if plots:
@@ -144,7 +145,8 @@ def _plot(result: TuneResult, path: Path) -> Path:
               for label, t in marks]  # fmt: skip
     limits = (req.max_peak_force, req.max_tracking_error * 100 if req.max_tracking_error else None)
     force = f"peak motor {units.force_word} ({units.force.unit})"
-    label = f"force noise ({units.force.unit} RMS)" if colour == "force_noise" else "gamma"
+    noise_label = f"{units.force_word} noise ({units.force.unit} RMS)"
+    label = noise_label if colour == "force_noise" else "gamma"
     title = f"{result.spec.name}: {len(result.trials)} trials (hollow: misses a requirement)"
     return _draw_front(points, front, marked, limits, (force, "max tracking error (%)", label),
                       title, path)  # fmt: skip
