@@ -7,14 +7,19 @@ from functools import cache
 import numpy as np
 import pytest
 
+from sea_hinf.analysis import sampled_margins
+from sea_hinf.analysis.margins import estimate_delays
 from sea_hinf.analysis.sampled_margins import (
+    DelayedLoop,
     assess_sampled_margins,
+    find_delay_margin,
     sampled_loop_transfer,
     solve_delay,
 )
 from sea_hinf.at_rate import build_baseline_controller
 from sea_hinf.baseline import BASELINE_SENSORS
 from sea_hinf.errors import DesignError
+from sea_hinf.loading import spec_from_data
 from sea_hinf.pipeline import design
 from sea_hinf.sampled_plant import SampledLti
 from sea_hinf.spec_fields import SIGNAL_ROWS
@@ -153,10 +158,88 @@ def test_margins_agree_with_loops_closed_by_hand_on_a_large_family():
     assert any(outcomes) and not all(outcomes)
 
 
-def test_a_delay_that_cannot_be_solved_fails_the_design():
-    """Newton's method from a start it cannot leave (a negative delay: the residual is flat
-    in it, the Jacobian singular) fails with the reason, not with numpy's LinAlgError."""
+FLAT_BAND = {
+    "name": "flat-band",
+    "actuator": {"spring_stiffness": 1525.03, "link_damping": 0.0, "motor_damping": 32.979,
+                 "link_mass": 1.73757, "motor_mass": 0.122403, "max_force": 10.8118},
+    "target": {"mass": 2.87741, "damping": 28.2057, "stiffness": 806.084},
+    "weights": {"sense": ["motor_position"]},
+    "implementation": {"control_rate_hz": 500.0, "computation_delay": 1, "design": "sampled"},
+}  # fmt: skip
+"""Found by random specs: one sensor at 500 Hz, a design whose loop stays near -1 from 130 to
+600 rad/s (|1 + L| about 0.002), so every delay has a near-solution and Newton wandered from
+the phase estimates of the crossovers; the design failed, "could not be solved"."""
+
+
+def test_a_loop_near_minus_one_over_a_band_gets_its_delay_margin():
+    d = design(spec_from_data(FLAT_BAND), analyze=False)
+    margins = d.running.margins
+    assert check_margins_against_oracle((d.spec, d.synthesis.controller, 1 / 500, 1))
+    assert 0 < margins.delay_margin < 1e-4  # a fraction of a sample: the loop is fragile
+    assert margins.phase_margin < 1.0
+
+
+def paper_loop() -> tuple[DelayedLoop, np.ndarray, np.ndarray]:
+    """The paper k3000 sampled design's delayed loop, its gain crossovers (found here on a
+    dense grid) and their phase estimates."""
+    d = sampled_design(3000)
+    K, spec = d.synthesis.controller, d.spec
+    loop = sampled_loop_transfer(spec, K, 1e-3, 1)
+    crossovers = find_gain_crossovers(loop)
+    guesses = estimate_delays(loop.freqresp(crossovers)[:, 0, 0], crossovers)
+    return DelayedLoop(spec, K, 1e-3, 1), crossovers, guesses
+
+
+def find_gain_crossovers(loop: SampledLti) -> np.ndarray:
+    """|L| = 1 on a dense grid of the unit circle, by linear interpolation of log |L|."""
+    w = np.geomspace(1e-1, np.pi / loop.sample_time * (1 - 1e-9), 200_000)
+    g = np.log(np.abs(loop.freqresp(w)[:, 0, 0]))
+    i = np.flatnonzero(np.sign(g[:-1]) != np.sign(g[1:]))
+    return w[i] - g[i] * (w[i + 1] - w[i]) / (g[i + 1] - g[i])
+
+
+def test_the_delay_scan_finds_the_margin_newton_misses(monkeypatch):
+    """With no Newton branch (all dropped), or one solved far beyond the first instability,
+    the scan of the spectral radius finds the same margin as Newton's method does."""
+    margin = sampled_design(3000).running.margins.delay_margin
+    loop, crossovers, guesses = paper_loop()
+    for lost in (lambda loop, w, g: None, lambda loop, w, g: (3 * margin, w)):
+        monkeypatch.setattr(sampled_margins, "solve_delay", lost)
+        extra, frequency = find_delay_margin(loop, crossovers, guesses)
+        assert extra == pytest.approx(margin, rel=1e-6)
+        samples = extra / 1e-3
+        assert loop.radius(samples * (1 - 1e-6)) < 1.0 <= loop.radius(samples * (1 + 1e-6))
+        assert 0 < frequency < np.pi / 1e-3
+
+
+def test_a_delay_margin_nothing_finds_fails_the_design(monkeypatch):
+    """No branch solved and no instability within the scan's reach: the margin is unknown,
+    and the design fails with the reason (not with a figure)."""
+    loop, crossovers, guesses = paper_loop()
+    monkeypatch.setattr(sampled_margins, "solve_delay", lambda loop, w, g: None)
+    monkeypatch.setattr(sampled_margins, "DELAY_SCAN_REACH", 1e-3)
+    with pytest.raises(DesignError, match="could not be solved: Newton's method converged from"):
+        find_delay_margin(loop, crossovers, guesses)
+
+
+def test_newton_from_a_start_it_cannot_leave_drops_the_branch():
+    """A negative delay: the residual is flat in it, the Jacobian singular: no branch (None),
+    not numpy's LinAlgError."""
     spec = spec_with(300)
     K = build_baseline_controller(spec)
-    with pytest.raises(DesignError, match="could not be solved"):
-        solve_delay(spec.with_sensors(BASELINE_SENSORS), K, 1e-3, 1, 476.6, -2e-4)
+    loop = DelayedLoop(spec.with_sensors(BASELINE_SENSORS), K, 1e-3, 1)
+    assert solve_delay(loop, 476.6, -2e-4) is None
+
+
+def test_the_delayed_loop_at_whole_delays_is_the_loop_with_that_computation_delay():
+    """The fractional-delay closed loop at 0, 1 and 2 extra samples has the eigenvalues of
+    the loop built with that integer delay (sampled_loop_transfer, closed by hand)."""
+    d = sampled_design(3000)
+    K, spec = d.synthesis.controller, d.spec
+    loop = DelayedLoop(spec, K, 1e-3, 1)
+    for extra in (0, 1, 2):
+        whole = sampled_loop_transfer(spec, K, 1e-3, 1 + extra)
+        expected = np.sort_complex(np.linalg.eigvals(whole.A - whole.B @ whole.C))
+        got = np.sort_complex(np.linalg.eigvals(loop.closed_loop(float(extra))))
+        big = lambda e: e[np.abs(e) > 1e-6]  # noqa: E731  (the delay line's zeros differ in count)
+        np.testing.assert_allclose(big(got), big(expected), atol=1e-9)

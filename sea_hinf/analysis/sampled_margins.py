@@ -15,8 +15,11 @@ sample included: the hold then switches inside the period, which is not a phase 
 crossover frequency: within 0.05 % of the exact figure on the sampled designs of the tests,
 but 37 % low on one of the baseline's loops there, 0.055 ms against 0.088 ms at 5 kHz).
 From each gain crossover's estimate, Newton's method solves ``1 + L_tau(exp(j theta)) = 0``
-for the angle and the delay, ``L_tau`` the loop with that longer delay. Stability: the
-spectral radius of the closed loop.
+for the angle and the delay, ``L_tau`` the loop with that longer delay; the spectral radius of
+the closed loop with the extra delay is then scanned up to the least solution, so that an
+instability the branches missed (a loop near -1 over a band leaves Newton wandering) is
+found and solved by Brent's method (:func:`find_delay_margin`). Stability: the spectral
+radius of the closed loop.
 """
 
 from __future__ import annotations
@@ -24,30 +27,46 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from scipy import optimize
 
 from sea_hinf.analysis.crossings import find_roots, scan_around
 from sea_hinf.analysis.margins import CHECK_TOLERANCE, Margins, collect_margins, estimate_delays
 from sea_hinf.errors import DesignError
 from sea_hinf.lti import Lti
 from sea_hinf.plant import CONTROL, build_physical_loop_plant
-from sea_hinf.sampled_plant import SampledLti, SampledSea, as_sampled, sample_sea, zoh_matrices
+from sea_hinf.sampled_plant import (
+    SampledLti,
+    SampledSea,
+    as_sampled,
+    bound_spectral_radii,
+    sample_sea,
+    zoh_matrices,
+)
 from sea_hinf.spec import Spec
 
 METHOD = (
     "loop broken at the commanded motor force, L(z) = -K(z) z^-d P(z) with the SEA "
     "ZOH-sampled; crossovers on the unit circle z = exp(j w T) up to the Nyquist frequency, "
     "sampled (log grid, scans around every pole, refined extrema, bisected sign changes) "
-    "and checked against L; the delay margin solved exactly for the loop with the longer "
-    "delay (a fraction of a sample: the hold switching inside the period); closed-loop "
-    "stability by the spectral radius"
+    "and checked against L; the delay margin solved for the loop with the longer delay (a "
+    "fraction of a sample: the hold switching inside the period) by Newton's method from "
+    "each crossover's phase estimate, and the spectral radius with the extra delay scanned "
+    "up to it in steps of 1/8 sample (sampled), an earlier crossing of the circle solved by "
+    "Brent's method; closed-loop stability by the spectral radius"
 )
 SAMPLE_POINTS = 2000
 """Log-spaced points from 1e-4 times the Nyquist frequency to it (plus the pole scans)."""
 NEWTON_STEPS, NEWTON_TOLERANCE = 20, 1e-8
 """Newton steps on ``1 + L_tau = 0`` from each crossover's estimate (1 to 4 are taken on the
 tests' families), and the residual at which a delay is solved; a branch that does not
-converge (or whose Jacobian is singular) fails the analysis rather than keep its
-estimate."""
+converge (or whose Jacobian is singular) is dropped, never kept at its estimate."""
+DELAY_SCAN_STEP, DELAY_SCAN_MIN, DELAY_SCAN_MAX = 0.125, 32, 2000
+"""The scan of the spectral radius over the extra delay: a step of at most this many
+samples, with at least and at most this many steps (:func:`find_delay_margin`). Lower the
+step to look for narrower bands of instability."""
+DELAY_SCAN_REACH = 2.0
+"""With no branch solved, the scan reaches this factor times the largest phase estimate
+(the estimate was 37 % low on one baseline loop of the tests)."""
 
 
 def assess_sampled_margins(spec: Spec, controller: Lti, sample_time: float, delay: int) -> Margins:
@@ -95,53 +114,144 @@ def assess_sampled_margins(spec: Spec, controller: Lti, sample_time: float, dela
     if not (margins.closed_loop_stable and gain_crossovers.size):
         return margins  # an unstable loop's margins mean nothing (Margins)
     guesses = estimate_delays(response(gain_crossovers), gain_crossovers)
-    solved = [solve_delay(spec, controller, sample_time, delay, w, guess)
-              for w, guess in zip(gain_crossovers, guesses, strict=True)]  # fmt: skip
-    extra, frequency = min(solved)
+    extra, frequency = find_delay_margin(
+        DelayedLoop(spec, controller, sample_time, delay), gain_crossovers, guesses
+    )
     return dataclasses.replace(margins, delay_margin=extra, delay_margin_frequency=frequency)
 
 
-def solve_delay(
-    spec: Spec, controller: Lti, sample_time: float, delay: int, frequency: float, guess: float
+class DelayedLoop:
+    """The loop that runs with a longer computation delay, a fraction of a sample included.
+
+    Parameters
+    ----------
+    spec, controller, sample_time, delay
+        As for :func:`assess_sampled_margins`; extra delays are added to ``delay``.
+    """
+
+    def __init__(self, spec: Spec, controller: Lti, sample_time: float, delay: int) -> None:
+        self.sea = sample_sea(spec, controller.inputs, sample_time, 0)  # the period, once
+        plant = build_physical_loop_plant(spec)
+        self.A = plant.A
+        self.force = plant.B[:, [plant.inputs.index(CONTROL)]]
+        self.controller = as_sampled(controller, sample_time)
+        self.sample_time, self.delay = sample_time, delay
+
+    def residual(self, angle: float, extra: float) -> complex:
+        """``1 + L`` at ``z = exp(j angle)`` with ``extra`` samples more delay."""
+        T = self.sample_time
+        return 1.0 + delayed_response(self.A, self.force, self.controller, self.sea,
+                                      self.delay + max(extra, 0.0), angle / T)  # fmt: skip
+
+    def closed_loop(self, extra: float) -> np.ndarray:
+        """The closed loop's matrix with ``extra`` samples more delay: state ``[x_SEA,
+        u[k-1] .. u[k-N-1], x_K]`` for a delay of ``N + f`` samples, ``u[k-N-1]`` held for
+        the first ``f T`` of the period and ``u[k-N]`` after it (see :func:`delayed_response`)."""
+        total = self.delay + max(extra, 0.0)
+        whole, fraction = int(total // 1), total % 1
+        T, sea, K = self.sample_time, self.sea, self.controller
+        late_Phi, late_Gamma = zoh_matrices(self.A, self.force, (1.0 - fraction) * T)
+        older = late_Phi @ zoh_matrices(self.A, self.force, fraction * T)[1][:, 0]
+        n, lags = sea.Phi.shape[0], whole + 1
+        size = n + lags + K.order
+        command = np.concatenate([(K.D @ sea.Cy)[0], np.zeros(lags), K.C[0]])  # u[k]
+        M = np.zeros((size, size))
+        M[:n, :n] = sea.Phi
+        for column, lag in ((late_Gamma[:, 0], whole), (older, whole + 1)):
+            if lag:
+                M[:n, n + lag - 1] += column
+            else:
+                M[:n] += np.outer(column, command)
+        M[n] = command  # u[k-1] <- u[k]
+        M[n + 1 : n + lags, n : n + lags - 1] = np.eye(lags - 1)
+        M[n + lags :, :n] = K.B @ sea.Cy
+        M[n + lags :, n + lags :] = K.A
+        return M
+
+    def radius(self, extra: float) -> float:
+        """The closed loop's spectral radius with ``extra`` samples more delay, rounding-
+        bounded (:func:`sea_hinf.sampled_plant.bound_spectral_radii`)."""
+        return float(bound_spectral_radii(self.closed_loop(extra)))
+
+
+def find_delay_margin(
+    loop: DelayedLoop, crossovers: np.ndarray, guesses: np.ndarray
 ) -> tuple[float, float]:
-    """Return ``(extra delay, s; frequency, rad/s)`` at which the loop with ``guess`` s more
-    delay (the phase estimate at the gain crossover ``frequency``) has a pole on the circle.
+    """Return ``(extra delay, s; frequency, rad/s)``: the least extra delay at which the
+    closed loop turns unstable, and the frequency of the pole that reaches the circle.
+
+    Newton's method solves ``1 + L_tau = 0`` from each gain crossover's phase estimate
+    (:func:`solve_delay`); a branch that does not converge is dropped (on loops whose
+    ``|L|`` stays near 1 over a band, every delay has a near-solution and Newton wanders).
+    The spectral radius with the extra delay is then scanned (:data:`DELAY_SCAN_STEP`)
+    up to the least solution, or, with none, to :data:`DELAY_SCAN_REACH` times the largest
+    estimate; an instability before it is a margin the branches missed, its crossing of
+    the circle solved by Brent's method. Sampled in the delay, as the walls are in
+    stiffness: a band of instability narrower than a step would be missed.
 
     Raises
     ------
     DesignError
-        Newton's method did not converge from the estimate: the margin is not known.
+        No branch converged and the scan found no instability: the margin is not known.
     """
+    T = loop.sample_time
+    solved = [s for w, g in zip(crossovers, guesses, strict=True)
+              if (s := solve_delay(loop, w, g)) is not None]  # fmt: skip
+    reach = min(solved)[0] / T if solved else DELAY_SCAN_REACH * float(np.max(guesses)) / T
+    steps = int(min(max(np.ceil(reach / DELAY_SCAN_STEP), DELAY_SCAN_MIN), DELAY_SCAN_MAX))
+    grid = np.linspace(0.0, reach * (1.0 - 1e-6), steps + 1)
+    stable = grid[0]
+    for extra in grid[1:]:
+        if loop.radius(extra) >= 1.0:
+            return _crossing(loop, stable, extra)
+        stable = extra
+    if solved:
+        return min(solved)
+    raise DesignError(
+        f"the delay margin of the loop at {1.0 / T:.6g} Hz could not be solved: Newton's "
+        "method converged from none of the gain crossovers' phase estimates "
+        f"({', '.join(f'{g:.4g} s' for g in guesses)}), and the loop stays stable up to "
+        f"{reach * T:.4g} s more delay",
+        "report this spec; a design whose margins are unknown is not delivered",
+    )
 
-    sea = sample_sea(spec, controller.inputs, sample_time, 0)  # the period, once
-    plant = build_physical_loop_plant(spec)
-    force = plant.B[:, [plant.inputs.index(CONTROL)]]
-    discrete = as_sampled(controller, sample_time)
+
+def _crossing(loop: DelayedLoop, stable: float, unstable: float) -> tuple[float, float]:
+    """The extra delay, s, between ``stable`` and ``unstable`` samples at which the
+    spectral radius reaches 1 (Brent's method), and the frequency of that pole, rad/s."""
+
+    def excess(extra: float) -> float:
+        return loop.radius(extra) - 1.0
+
+    extra = optimize.brentq(excess, stable, unstable, xtol=1e-12, rtol=1e-10)
+    eigenvalues = np.linalg.eigvals(loop.closed_loop(extra))
+    pole = eigenvalues[np.argmax(np.abs(eigenvalues))]
+    return float(extra * loop.sample_time), float(abs(np.angle(pole)) / loop.sample_time)
+
+
+def solve_delay(loop: DelayedLoop, frequency: float, guess: float) -> tuple[float, float] | None:
+    """Return ``(extra delay, s; frequency, rad/s)`` at which the loop with about ``guess``
+    s more delay (the phase estimate at the gain crossover ``frequency``) has a pole on the
+    circle, by Newton's method on ``1 + L_tau = 0``; None when it does not converge."""
+    T = loop.sample_time
 
     def residual(x: np.ndarray) -> np.ndarray:
-        extra = max(x[1], 0.0)
-        value = 1.0 + delayed_response(plant.A, force, discrete, sea, delay + extra,
-                                       x[0] / sample_time)  # fmt: skip
+        value = loop.residual(x[0], x[1])
         return np.array([value.real, value.imag])
 
-    x = np.array([frequency * sample_time, guess / sample_time])  # angle, samples
+    x = np.array([frequency * T, guess / T])  # angle, samples
     for _ in range(NEWTON_STEPS):
         r = residual(x)
         if np.max(np.abs(r)) <= NEWTON_TOLERANCE:
-            return float(max(x[1], 0.0) * sample_time), float(x[0] / sample_time)
+            return float(max(x[1], 0.0) * T), float(x[0] / T)
         steps = 1e-7 * np.maximum(1.0, np.abs(x))
         jacobian = np.column_stack([(residual(x + h * e) - r) / h
                                     for h, e in zip(steps, np.eye(2), strict=True)])  # fmt: skip
         try:
             x = x - np.linalg.solve(jacobian, r)
         except np.linalg.LinAlgError:  # flat in the delay (a step below 0): no branch here
-            break
-    raise DesignError(
-        f"the delay margin of the loop at {1.0 / sample_time:.6g} Hz (gain crossover "
-        f"{frequency:.4g} rad/s) could not be solved: Newton's method from the phase "
-        f"estimate {guess:.4g} s stopped at a residual of {np.max(np.abs(r)):.2g}",
-        "report this spec; a design whose margins are unknown is not delivered",
-    )
+            return None
+    return None
 
 
 def sampled_loop_transfer(
