@@ -5,6 +5,7 @@ verdict on the loop the selected controller closes."""
 from __future__ import annotations
 
 import json
+import warnings
 from functools import cache
 
 import numpy as np
@@ -20,6 +21,7 @@ from sea_hinf.analysis.reduction import (
 )
 from sea_hinf.at_rate import synthesize_at
 from sea_hinf.errors import DeploymentError
+from sea_hinf.loading import spec_from_data
 from sea_hinf.loop import close_physical_loop
 from sea_hinf.lti import Lti
 from sea_hinf.outputs.controller_files import read_controller
@@ -274,6 +276,26 @@ def test_a_sampled_reduction_is_verified_in_the_loop_that_runs(order):
 def test_an_unstable_sampled_order_is_refused_with_the_stable_ones():
     with pytest.raises(DeploymentError, match=r"order 3 destabilizes .*stable orders: 4, 5, 6"):
         check_reduction(sampled_reduction(order=3)[3])
+
+
+DIVERGING_ORDER = {
+    "name": "diverging-order",
+    "actuator": {"spring_stiffness": 2886.18, "link_damping": 0.0, "motor_damping": 1.60931,
+                 "link_mass": 1.68716, "motor_mass": 0.290953, "max_force": 123.057},
+    "target": {"mass": 3.22645, "damping": 59.9068, "stiffness": 3680.06},
+    "weights": {"sense": ["motor_position"]},
+    "implementation": {"control_rate_hz": 20000.0, "computation_delay": 2, "design": "sampled",
+                       "discretization": "zoh", "reduce_to": 2},
+}  # fmt: skip
+"""Found by random specs: its order-2 controller's loop grows at 3.5e3 1/s, and the step of
+that loop (before it was refused) overflowed with numpy's warnings on the terminal."""
+
+
+def test_an_unstable_order_is_refused_without_numpy_warnings():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a RuntimeWarning would raise here instead
+        with pytest.raises(DeploymentError, match=r"order 2 destabilizes .*stable orders"):
+            design(spec_from_data(DIVERGING_ORDER))
 
 
 def test_synth_runs_the_reduced_sampled_controller(tmp_path):

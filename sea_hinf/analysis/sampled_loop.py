@@ -10,6 +10,7 @@ radius (a :class:`~sea_hinf.sampled_plant.SampledLti`), and the force step is si
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,7 +52,9 @@ def evaluate_sampled(spec: Spec, controller: SampledLti, delay: int) -> Evaluati
     sampled at the controller's rate: its stability is the spectral radius); the step
     response is simulated :data:`SUBSTEPS` times per sample with the force held, so that
     the link's motion between the samples (and its largest tracking error) is seen. An
-    unstable loop (``loop.is_stable()`` False) is stepped too: the caller refuses it.
+    unstable loop (``loop.is_stable()`` False) is stepped too: the caller refuses it. Its
+    response may overflow to inf and NaN, silently (numpy's warnings reached the terminal
+    of a ``synth`` whose reduced controller was unstable); a stable loop's still warns.
     """
     T = controller.sample_time
     plant = build_physical_loop_plant(spec)
@@ -59,7 +62,9 @@ def evaluate_sampled(spec: Spec, controller: SampledLti, delay: int) -> Evaluati
     desired = build_desired(spec)
     steps = _steps(spec, T)
     amplitude = spec.simulation.step
-    response = simulate_between_samples(plant, controller, delay, amplitude, steps)
+    diverging = np.errstate(over="ignore", invalid="ignore")
+    with diverging if not loop.is_stable() else contextlib.nullcontext():
+        response = simulate_between_samples(plant, controller, delay, amplitude, steps)
     fine = T / SUBSTEPS
     desired_response = simulate_discrete_step(
         sample_system(desired, fine), amplitude, steps * SUBSTEPS, fine
