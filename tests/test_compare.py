@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import csv
 import json
+import warnings
 from dataclasses import replace
 from functools import cache
 
 import numpy as np
 import pytest
+import yaml
 from typer.testing import CliRunner
 
 from sea_hinf.cli import app
@@ -138,6 +140,28 @@ def test_unrenderable_target_is_reported_and_hinf_still_runs(tmp_path):
     assert "only reaches stiffnesses below" in case["baseline"]["reason"]
     assert "unavailable: the passivity-based baseline" in (out / "comparison.md").read_text()
     assert not (out / "old-design").exists()
+
+
+def test_a_case_with_no_controller_draws_no_empty_plots(tmp_path):
+    """The H-infinity design fails (only the spring deflection sensed) and the baseline
+    cannot render the target: no case plots and no summary panel for it (they were empty
+    axes, and matplotlib warned of an empty legend), while the other case draws as before."""
+    data = yaml.safe_load((SPECS / "paper-k4500.yaml").read_text())
+    data["name"], data["target"]["stiffness"] = "blind", 8000
+    data["weights"]["sense"] = ["spring_deflection"]
+    blind = tmp_path / "blind.yaml"
+    blind.write_text(yaml.safe_dump(data))
+    out = tmp_path / "out"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # matplotlib's UserWarning would fail the command
+        result = runner.invoke(app, ["compare", str(blind), str(SPECS / "paper-k300.yaml"),
+                                     "--out", str(out)])  # fmt: skip
+    assert result.exit_code == 1, result.output  # a case without any controller
+    assert not list((out / "blind").glob("*.png"))
+    assert (out / "paper-k300" / "compare_step.png").exists() and (out / "summary.png").exists()
+    markdown = (out / "comparison.md").read_text()
+    assert "No plots: no controller of this case was designed." in markdown
+    assert "blind/compare_step.png" not in markdown and "paper-k300/compare_step.png" in markdown
 
 
 def test_compare_refuses_a_foreign_folder(tmp_path):

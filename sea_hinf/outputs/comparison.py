@@ -79,6 +79,7 @@ def write_comparison_files(
     from sea_hinf.outputs.html import write_html_report
 
     document = build_comparison_document(comparisons)
+    drawn = [c for c, case in zip(comparisons, document["cases"], strict=True) if _drawn(case)]
     for comparison in comparisons:
         case = folder / comparison.spec.name
         case.mkdir()
@@ -87,10 +88,10 @@ def write_comparison_files(
         if comparison.passive is not None:  # the third controller's matrices, beside
             (case / PASSIVE_FOLDER).mkdir()
             write_controller(comparison.passive.controller, comparison.spec, case / PASSIVE_FOLDER)
-        if plots:
+        if plots and comparison in drawn:
             write_case_plots(comparison, case)
-    if plots:
-        write_summary_plots(comparisons, folder)
+    if plots and drawn:
+        write_summary_plots(drawn, folder)
     (folder / "comparison.json").write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
     write_metrics_csv(document, folder / "comparison.csv")
     markdown = render_comparison_markdown(document, plots)
@@ -176,6 +177,12 @@ def _passive_document(comparison: Comparison) -> dict:
         **_safety_documents(comparison.passive_safety, comparison.spec),
         "step": metrics_document(passive.evaluation.metrics, comparison.spec.units),
     }
+
+
+def _drawn(case: dict) -> bool:
+    """True when a controller of the case was designed: its step is plotted (a case with
+    none has no plots and no panel in the summary: there is nothing to draw)."""
+    return any(side["status"] == "ok" for side, _ in _sides(case))
 
 
 def _sides(case: dict) -> list[tuple[dict, str]]:
@@ -328,7 +335,7 @@ def render_comparison_markdown(document: dict, plots: bool = True) -> str:
         "Step of the external force on each spec's SEA, both controllers closed around "
         "the same noise-free model (the paper's Figs. 5 to 8).",
         "",
-        *(figures if plots else []),
+        *(figures if plots and any(map(_drawn, document["cases"])) else []),
         render_metrics_table(document),
         "",
         "Definitions: " + "; ".join(f"{k}: {v}" for k, v in document["metrics"].items()) + ".",
@@ -360,7 +367,9 @@ def render_comparison_markdown(document: dict, plots: bool = True) -> str:
             lines.append(f"- {BASELINE_LABEL}: unavailable: {base['reason']}.")
         lines += _passive_lines(case.get("passive"))
         lines.append("")
-        if plots:
+        if plots and not _drawn(case):
+            lines += ["No plots: no controller of this case was designed.", ""]
+        elif plots:
             lines += [
                 f"![Step response]({case['name']}/compare_step.png)",
                 f"![Motor force]({case['name']}/compare_force.png)",
