@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import json
+import warnings
+
 import numpy as np
 import pytest
 
 from sea_hinf.analysis.saturation import SUBSTEPS, assess_saturation
+from sea_hinf.loading import spec_from_data
+from sea_hinf.outputs.analysis_report import saturation_document, saturation_lines
+from sea_hinf.pipeline import design
 from tests.conftest import paper_design, spec_with
 
 
@@ -89,3 +95,36 @@ def test_clipped_step_is_the_one_substep_at_a_time_simulation(step):
     assert result.saturated == bool(np.any(np.abs(commands[:-1]) > limit))
     clipped = np.clip(commands[::SUBSTEPS], -limit, limit)
     np.testing.assert_allclose(result.response.signal("u"), clipped, rtol=0, atol=1e-10 * limit)
+
+
+WINDUP = {
+    "name": "windup",
+    "actuator": {"spring_stiffness": 1693.13, "link_damping": 0.0, "motor_damping": 2.59684,
+                 "link_mass": 0.0914085, "motor_mass": 0.16499, "max_force": 24.7523},
+    "target": {"mass": 0.13124, "damping": 43.7147, "stiffness": 0.0},
+    "weights": {"sense": ["motor_position", "motor_velocity"]},
+    "implementation": {"control_rate_hz": 10000.0, "computation_delay": 1, "design": "sampled"},
+}  # fmt: skip
+"""Found by random specs: a sampled design whose controller has poles far outside the unit
+circle; clipped, it runs open loop and its step overflows. report.json held NaN (not JSON),
+report.md "nan %" and a settling time of 0 ms, and numpy's warnings reached the terminal."""
+
+
+def test_a_clipped_loop_that_diverges_says_so_and_writes_no_nan():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # an overflow warning would raise here
+        d = design(spec_from_data(WINDUP))
+    result, units = d.rate_saturation, d.spec.units
+    assert result.saturated and result.diverged and d.rate_saturation.linear_response is not None
+    assert np.all(np.isfinite(result.linear_response.outputs))  # the linear loop is stable
+    doc = saturation_document(result, units)
+    json.dumps(doc, allow_nan=False)  # raises on NaN or infinity
+    assert doc["diverged"] and doc["clipped"] is None and doc["peak_command"] is None
+    text = "\n".join(saturation_lines(doc, units))
+    assert "the clipped loop diverges" in text and "| diverges |" in text and "nan" not in text
+
+
+def test_a_bounded_clipped_step_is_not_called_diverged():
+    spec = spec_with(3000, simulation={"step": 10.0})
+    result = assess_saturation(spec, paper_design(3000).controller)
+    assert result.saturated and not result.diverged

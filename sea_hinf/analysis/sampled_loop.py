@@ -159,16 +159,20 @@ def _clipped_samples(
     x, xk = np.zeros(Phi.shape[0]), np.zeros(controller.order)
     pending = [0.0] * delay
     states, held = np.empty((steps, Phi.shape[0])), np.empty((steps, Gamma.shape[1]))
-    for k in range(steps):
-        y = sensors @ x  # sensors read states (no feedthrough)
-        command = float((controller.C @ xk + controller.D @ y)[0])
-        if commands is not None:
-            commands.append(command)
-        pending.append(command if limit is None else min(max(command, -limit), limit))
-        xk = controller.A @ xk + controller.B @ y
-        inputs = np.array([amplitude, pending.pop(0)])
-        states[k], held[k] = x, inputs
-        x = Phi @ x + Gamma @ inputs
+    # A clipped loop that windup destabilizes (an unstable controller, the plant saturated)
+    # grows until it overflows to inf and nan; the result says so (the continuous analysis
+    # does the same: :mod:`sea_hinf.analysis.saturation`), so numpy's warnings are noise.
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(steps):
+            y = sensors @ x  # sensors read states (no feedthrough)
+            command = float((controller.C @ xk + controller.D @ y)[0])
+            if commands is not None:
+                commands.append(command)
+            pending.append(command if limit is None else min(max(command, -limit), limit))
+            xk = controller.A @ xk + controller.B @ y
+            inputs = np.array([amplitude, pending.pop(0)])
+            states[k], held[k] = x, inputs
+            x = Phi @ x + Gamma @ inputs
     return states, held, x
 
 

@@ -75,6 +75,14 @@ class SaturationResult:
         """Increase of the max tracking error due to clipping (clipped - linear), 1."""
         return self.clipped.max_tracking_error - self.linear.max_tracking_error
 
+    @property
+    def diverged(self) -> bool:
+        """True when the clipped loop grew without bound (windup: an unstable controller run
+        open loop while the force is clipped): its step overflowed, and its figures mean
+        nothing (reports say "diverges", never NaN)."""
+        finite = np.isfinite(self.peak_command) and np.all(np.isfinite(self.response.outputs))
+        return not finite
+
 
 def assess_saturation(
     spec: Spec,

@@ -7,6 +7,8 @@ reduction, the sampled controller and parameter tolerances (see
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from sea_hinf.analysis.assessment import Assessment
 from sea_hinf.analysis.discretization import ImplementableRate, SamplingResult
 from sea_hinf.analysis.passivity import PassivityResult
@@ -101,15 +103,18 @@ def passivity_document(result: PassivityResult, units: Units) -> dict:
 
 
 def saturation_document(result: SaturationResult, units: Units) -> dict:
+    """The clipped step as plain data; a clipped loop that diverged has no figures (null)."""
+    diverged = result.diverged
     return {
         "max_force": result.max_force,
         "saturated": result.saturated,
         "saturated_time": result.saturated_time,
         "first_saturation": result.first_saturation,
         "last_saturation": result.last_saturation,
-        "peak_command": result.peak_command,
-        "tracking_error_increase": result.degradation,
-        "clipped": metrics_document(result.clipped, units),
+        "diverged": diverged,
+        "peak_command": None if diverged else result.peak_command,
+        "tracking_error_increase": None if diverged else result.degradation,
+        "clipped": None if diverged else metrics_document(result.clipped, units),
         "linear": metrics_document(result.linear, units),
         "units": {
             "max_force": units.force.unit,
@@ -260,9 +265,21 @@ def saturation_lines(
     doc: dict, units: Units, anti_windup: dict | None = None, where: str = ""
 ) -> list[str]:
     clipped, linear, force = doc["clipped"], doc["linear"], units.force
-    aw = anti_windup["clipped"] if anti_windup else None
     word = units.force_word
-    if doc["saturated"]:
+    if doc["diverged"]:
+        head = (
+            f"The motor {word} saturates at {value(doc['max_force'], force)} from "
+            f"{duration(doc['first_saturation'])}, and **the clipped loop diverges**: while "
+            f"the {word} is clipped the controller runs open loop, and its state grows "
+            "without bound (windup)"
+            + (
+                "; with anti-windup it does not."
+                if anti_windup and not anti_windup["diverged"]
+                else ". Raise weights.control for a gentler controller, or set "
+                "implementation.anti_windup (continuous designs and design: discretize)."
+            )
+        )
+    elif doc["saturated"]:
         head = (
             f"The motor {word} saturates at {value(doc['max_force'], force)} for "
             f"{duration(doc['saturated_time'])} in total (first at "
@@ -278,8 +295,8 @@ def saturation_lines(
         head,
         "",
         *_rows(
-            ("linear", "clipped") + (("clipped, anti-windup",) if aw else ()),
-            [m for m in (linear, clipped, aw) if m],
+            ("linear", "clipped") + (("clipped, anti-windup",) if anti_windup else ()),
+            [linear, clipped] + ([anti_windup["clipped"]] if anti_windup else []),
             word,
             force,
         ),
@@ -290,25 +307,29 @@ def saturation_lines(
                 "then takes u_applied).",
                 "",
             ]
-            if aw
+            if anti_windup
             else []
         ),
     ]
 
 
-def _rows(columns: tuple[str, ...], metrics: list[dict], word: str, force: Quantity) -> list[str]:
-    """The saturation table: one column per step (linear, clipped, with anti-windup)."""
+def _rows(
+    columns: tuple[str, ...], metrics: list[dict | None], word: str, force: Quantity
+) -> list[str]:
+    """The saturation table: one column per step (linear, clipped, with anti-windup); a step
+    that diverged (None) reads "diverges"."""
 
-    def row(name: str, cells: list[str]) -> str:
+    def row(name: str, show: Callable[[dict], str]) -> str:
+        cells = [show(m) if m is not None else "diverges" for m in metrics]
         return f"| {name} | " + " | ".join(cells) + " |"
 
     return [
-        row("metric", list(columns)),
+        f"| metric | {' | '.join(columns)} |",
         "|---" * (len(columns) + 1) + "|",
-        row("max tracking error", [percent(m["max_tracking_error"]) for m in metrics]),
-        row("overshoot", [percent(m["overshoot"]) for m in metrics]),
-        row("settling time", [duration(m["settling_time"]) for m in metrics]),
-        row(f"peak motor {word}", [value(m["peak_force"], force) for m in metrics]),
+        row("max tracking error", lambda m: percent(m["max_tracking_error"])),
+        row("overshoot", lambda m: percent(m["overshoot"])),
+        row("settling time", lambda m: duration(m["settling_time"])),
+        row(f"peak motor {word}", lambda m: value(m["peak_force"], force)),
         "",
     ]
 
