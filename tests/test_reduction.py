@@ -26,6 +26,7 @@ from sea_hinf.loop import close_physical_loop
 from sea_hinf.lti import Lti
 from sea_hinf.outputs.controller_files import read_controller
 from sea_hinf.pipeline import design, write_design
+from sea_hinf.plant import build_generalized_plant
 from sea_hinf.sampled_plant import SampledLti, as_sampled, sample_sea, sampled_loop_matrices
 from sea_hinf.synthesis import hinf_norm
 from tests.conftest import paper_design, spec_with
@@ -224,6 +225,22 @@ def test_unstable_part_is_kept_whole():
     assert np.max(np.linalg.norm(error, 2, axis=(1, 2))) <= 2 * np.sum(sigma[3:])
     with pytest.raises(ValueError, match="unstable poles"):
         reduce_controller(controller, 0)
+
+
+def test_an_order_below_the_unstable_poles_is_a_typed_refusal():
+    """reduce_to below a controller's unstable poles: the design fails with the reason and
+    the smallest reachable order (it was a ValueError, exit 3, found by random specs)."""
+    stable = paper_design(300).controller
+    A = linalg.block_diag(stable.A, [[20.0]], [[30.0]])  # two antistable first-order terms
+    B = np.vstack([stable.B, [[1.0, 0.0]], [[0.0, 1.0]]])
+    C = np.hstack([stable.C, [[50.0, 40.0]]])
+    controller = Lti(A, B, C, stable.D, stable.inputs, stable.outputs)
+    spec = paper_design(300).spec
+    plant = build_generalized_plant(spec)
+    with pytest.raises(DeploymentError, match=r"cannot be reduced to order 1: it has 2 unstable"
+                       r" poles.*smallest order is 2") as refusal:  # fmt: skip
+        assess_reduction(spec, plant, controller, order=1)
+    assert "reduce_to to 2 or more" in refusal.value.hint
 
 
 @cache

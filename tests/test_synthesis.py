@@ -27,6 +27,7 @@ from sea_hinf.synthesis import (
     synthesize,
 )
 from sea_hinf.synthesis.certificate import _error_bound, _lyapunov, check_gamma
+from sea_hinf.synthesis.formulations import find_position_sensors, select_sensors
 from tests.conftest import SPECS, paper_spec, spec_with
 
 # Optimal gamma at sensor noise 1e-6 m: ../shared/numerics.md, section 1, measured
@@ -499,3 +500,31 @@ def test_riccati_error_bound_covers_a_perturbed_solution():
 @pytest.mark.parametrize("seed", range(100, 160))
 def test_certificate_never_contradicts_a_verified_controller_oracle(seed):
     check_certificate(seed)
+
+
+def test_the_sensor_subset_is_the_plant_built_with_those_sensors():
+    """select_sensors (the certificate's positions-only plant) against the plant built from
+    a spec with those sensors and their noise: the same transfer from every input to every
+    output. It crashed (TypeError) since the plant's partitions became named, whenever
+    SB10FD refused a plant with velocity sensors at every gamma (found by random specs)."""
+    full = build_generalized_plant(_spec(SENSORS, [1e-6, 2e-6, 3e-6, 4e-6]))
+    keep = find_position_sensors(full)
+    assert [full.sensors[i] for i in keep] == ["motor_position", "link_position"]
+    sub = select_sensors(full, keep)
+    built = build_generalized_plant(_spec(POSITIONS, [1e-6, 3e-6]))
+    assert (sub.exogenous, sub.control, sub.performance, sub.measurements) == (
+        built.exogenous, built.control, built.performance, built.measurements)  # fmt: skip
+    assert list(sub.noise) == list(built.noise) and sub.sensors == built.sensors
+    omega = np.logspace(-1, 5, 40)
+    np.testing.assert_allclose(sub.system.freqresp(omega), built.system.freqresp(omega),
+                               rtol=1e-9, atol=1e-12)  # fmt: skip
+
+
+def test_certify_tries_the_position_sensors_alone():
+    """The certificates tried before calling a plant infeasible run (they crashed): the
+    positions-only controller, padded with zero velocity gains, verified on the full plant."""
+    spec = _spec(SENSORS, 1e-6)
+    state = search._Search(build_generalized_plant(spec), spec.synthesis)
+    state.certify()
+    alone = [t for t in state.tried if "position sensors alone" in t]
+    assert len(alone) == 1 and "norm " in alone[0], state.tried

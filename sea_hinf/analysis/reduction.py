@@ -203,6 +203,11 @@ def assess_reduction(
     delay
         Samples of computation delay of a discrete controller's loop (``plant`` is then the
         sampled generalized plant, :func:`sea_hinf.sampled_plant.build_sampled_plant`).
+
+    Raises
+    ------
+    DeploymentError
+        ``order`` is below the controller's unstable poles (balanced truncation keeps them).
     """
     minimal, sigma = _balance_truncate(controller, None)
     unstable = controller.order - len(sigma)
@@ -214,7 +219,13 @@ def assess_reduction(
     ]
     if order is not None:
         if order < rows[0].order:
-            reduce_controller(controller, order)  # raises with the reason
+            raise DeploymentError(
+                f"the controller cannot be reduced to order {order}: it has {unstable} "
+                "unstable poles, which balanced truncation keeps (and at least one state "
+                f"is kept), so its smallest order is {rows[0].order}",
+                f"set implementation.reduce_to to {rows[0].order} or more, or use "
+                "implementation.reduction_tolerance (it only selects reachable orders)",
+            )
         selected = [row for row in rows if row.order <= order][-1]
     else:
         ratio = np.inf if tolerance is None else tolerance

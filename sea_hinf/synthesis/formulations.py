@@ -61,8 +61,9 @@ def select_sensors(plant: GeneralizedPlant, keep: list[int]) -> GeneralizedPlant
         tuple(sys.inputs[j] for j in cols), tuple(sys.outputs[i] for i in rows), sys.states,
     )  # fmt: skip
     return replace(
-        plant, system=system, n_exogenous=n_other + len(keep), n_measurements=len(keep),
-        noise=np.asarray(plant.noise)[keep], sensors=tuple(plant.sensors[i] for i in keep),
+        plant, system=system, exogenous=system.inputs[: n_other + len(keep)],
+        measurements=system.outputs[n_z:], noise=np.asarray(plant.noise)[keep],
+        sensors=tuple(plant.sensors[i] for i in keep),
     )  # fmt: skip
 
 
