@@ -7,6 +7,7 @@ measured value, the limit and the verdict, so that a report says by how much it 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
@@ -86,14 +87,23 @@ class Check:
         unit = "" if self.unit == "1" else f" {self.unit}"
         if self.measured is None:
             return f"{self.name}: none (limit {self.limit:.4g}{unit}){note}"
+        if self.unbounded:
+            return f"{self.name}: infinite (limit {self.limit:.4g}{unit}){note}"
         op = ("<=" if self.upper else ">=") if self.passed else (">" if self.upper else "<")
         return f"{self.name}: {self.measured:.4g}{unit} {op} limit {self.limit:.4g}{unit}{note}"
 
+    @property
+    def unbounded(self) -> bool:
+        """True when the measured value is infinite (a margin with no crossover)."""
+        return isinstance(self.measured, float) and math.isinf(self.measured)
+
     def as_dict(self) -> dict:
-        """Return the check as plain data for report.json and summary.json."""
+        """Return the check as plain data for report.json and summary.json (an infinite
+        measure, which JSON cannot hold, is ``measured: null`` with ``unbounded: true``)."""
         return {
             "name": self.name,
-            "measured": self.measured,
+            "measured": None if self.unbounded else self.measured,
+            "unbounded": self.unbounded,
             "limit": self.limit,
             "unit": self.unit,
             "passed": self.passed,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 
 import pytest
@@ -10,7 +11,7 @@ from sea_hinf.analysis.passivity import assess_passivity
 from sea_hinf.analysis.timing import required_loop_rate
 from sea_hinf.errors import SpecError
 from sea_hinf.loading import spec_from_data
-from sea_hinf.outputs.report import build_report, render_markdown
+from sea_hinf.outputs.report import build_report, render_markdown, requirements_markdown
 from sea_hinf.requirements import Check, CheckKind, check_requirements, missed_requirements
 from sea_hinf.results import Design
 from tests.conftest import paper_design, paper_spec, spec_with
@@ -100,10 +101,23 @@ def test_sample_rate_requirement_needs_a_stable_sampled_loop(share, passes):
         (Check("rate", 900.0, 1000.0, "Hz", False, upper=False), "rate: 900 Hz < limit 1000 Hz"),
         (Check("passive", False, True, "", False, kind=CheckKind.PROPERTY),
          "passive: no (required: yes)"),
+        (Check("min_phase_margin", float("inf"), 45.0, "deg", True, upper=False),
+         "min_phase_margin: infinite (limit 45 deg)"),
     ],
 )  # fmt: skip
 def test_describe_says_measured_limit_and_direction(check, text):
     assert check.describe() == text
+
+
+def test_an_infinite_margin_is_json_and_reads_infinite():
+    """A loop with no gain crossover has an infinite phase margin: report.json held
+    ``Infinity`` (not JSON) and report.md "inf deg" (found by random specs)."""
+    check = Check("min_phase_margin", float("inf"), 20.0, "deg", True, upper=False)
+    doc = check.as_dict()
+    assert json.loads(json.dumps(doc, allow_nan=False))["measured"] is None
+    assert doc["unbounded"] and not Check("x", 3.0, 1.0, "1", True).as_dict()["unbounded"]
+    table = "\n".join(requirements_markdown({"met": True, "checks": [doc]}))
+    assert "| min_phase_margin | infinite | 20 deg | pass |" in table
 
 
 @pytest.mark.parametrize(

@@ -220,7 +220,7 @@ def margins_markdown(
 
 def _margin_row(label: str, doc: dict) -> str:
     gain = (
-        "none (inf)"
+        "infinite (no phase crossover)"
         if doc["gain_margin_db"] is None
         else f"{number(doc['gain_margin_db'], 3)} dB at {frequency(doc['gain_margin_frequency'])}"
     )
@@ -232,7 +232,11 @@ def _margin_row(label: str, doc: dict) -> str:
             f"{frequency(doc['phase_margin_frequency'])}"
         )
     )
-    delay = "none (inf)" if doc["delay_margin"] is None else duration(doc["delay_margin"])
+    delay = (
+        "infinite (no gain crossover)"
+        if doc["delay_margin"] is None
+        else duration(doc["delay_margin"])
+    )
     if doc.get("delay_margin_samples") is not None:
         delay += f" ({number(doc['delay_margin_samples'], 3)} samples)"
     if not doc["closed_loop_stable"]:

@@ -235,7 +235,7 @@ def _check_value(amount: float | bool | None, check: dict) -> str:
     if check["kind"] == "property":
         return "yes" if amount else "no"
     if amount is None:
-        return "none"
+        return "infinite" if check.get("unbounded") else "none"
     if check["name"] == "max_gamma":
         return gain(amount)
     if check["unit"] == "1":
