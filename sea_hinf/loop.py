@@ -9,8 +9,11 @@ closed loop" (the lower LFT of the paper's Fig. 3, noise-free) and of its step m
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Sequence
 from dataclasses import dataclass
+
+import numpy as np
 
 from sea_hinf.lti import Lti, lower_lft
 from sea_hinf.plant import build_desired, build_physical_loop_plant
@@ -59,17 +62,16 @@ def evaluate_controller(
     Used for the H-infinity design and for any other controller with the same
     measurements (a reduced or sampled one, or one loaded from a file); ``sense`` names
     other measurements, e.g. the passivity-based baseline's (see :mod:`sea_hinf.baseline`).
+    An unstable loop is stepped too (the caller refuses it): its step may overflow to inf
+    and NaN, silently (a passive design's round whose realized loop rounding made unstable
+    printed numpy's warnings); a stable loop's still warns.
     """
     loop = close_physical_loop(spec, controller, sense)
     desired = build_desired(spec)
-    response = simulate_step(loop, spec.simulation)
     desired_response = simulate_step(desired, spec.simulation)
-    metrics = measure_step(
-        loop,
-        desired,
-        response,
-        desired_response,
-        spec.sea.max_force,
-        spec.simulation.settling_band,
-    )
+    diverging = np.errstate(over="ignore", invalid="ignore")
+    with diverging if not loop.is_stable() else contextlib.nullcontext():
+        response = simulate_step(loop, spec.simulation)
+        metrics = measure_step(loop, desired, response, desired_response, spec.sea.max_force,
+                               spec.simulation.settling_band)  # fmt: skip
     return Evaluation(loop, desired, response, desired_response, metrics)

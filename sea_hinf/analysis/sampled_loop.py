@@ -62,17 +62,17 @@ def evaluate_sampled(spec: Spec, controller: SampledLti, delay: int) -> Evaluati
     desired = build_desired(spec)
     steps = _steps(spec, T)
     amplitude = spec.simulation.step
-    diverging = np.errstate(over="ignore", invalid="ignore")
-    with diverging if not loop.is_stable() else contextlib.nullcontext():
-        response = simulate_between_samples(plant, controller, delay, amplitude, steps)
     fine = T / SUBSTEPS
     desired_response = simulate_discrete_step(
         sample_system(desired, fine), amplitude, steps * SUBSTEPS, fine
     )
-    metrics = measure_step(
-        loop, desired, response, desired_response, spec.sea.max_force,
-        spec.simulation.settling_band,
-    )  # fmt: skip
+    diverging = np.errstate(over="ignore", invalid="ignore")
+    with diverging if not loop.is_stable() else contextlib.nullcontext():
+        response = simulate_between_samples(plant, controller, delay, amplitude, steps)
+        metrics = measure_step(
+            loop, desired, response, desired_response, spec.sea.max_force,
+            spec.simulation.settling_band,
+        )  # fmt: skip
     return Evaluation(loop, desired, response, desired_response, metrics)
 
 
