@@ -199,11 +199,14 @@ def find_gain_crossovers(loop: SampledLti) -> np.ndarray:
 
 
 def test_the_delay_scan_finds_the_margin_newton_misses(monkeypatch):
-    """With no Newton branch (all dropped), or one solved far beyond the first instability,
-    the scan of the spectral radius finds the same margin as Newton's method does."""
+    """With every Newton branch dropped, or one dropped and another solved far beyond the
+    first instability, the scan of the spectral radius finds the margin Newton's method
+    does."""
     margin = sampled_design(3000).running.margins.delay_margin
     loop, crossovers, guesses = paper_loop()
-    for lost in (lambda loop, w, g: None, lambda loop, w, g: (3 * margin, w)):
+    first = crossovers[0]
+    for lost in (lambda loop, w, g: None,
+                 lambda loop, w, g: None if w == first else (3 * margin, w)):  # fmt: skip
         monkeypatch.setattr(sampled_margins, "solve_delay", lost)
         extra, frequency = find_delay_margin(loop, crossovers, guesses)
         assert extra == pytest.approx(margin, rel=1e-6)

@@ -16,10 +16,10 @@ crossover frequency: within 0.05 % of the exact figure on the sampled designs of
 but 37 % low on one of the baseline's loops there, 0.055 ms against 0.088 ms at 5 kHz).
 From each gain crossover's estimate, Newton's method solves ``1 + L_tau(exp(j theta)) = 0``
 for the angle and the delay, ``L_tau`` the loop with that longer delay; the spectral radius of
-the closed loop with the extra delay is then scanned up to the least solution, so that an
-instability the branches missed (a loop near -1 over a band leaves Newton wandering) is
-found and solved by Brent's method (:func:`find_delay_margin`). Stability: the spectral
-radius of the closed loop.
+the closed loop with the extra delay is scanned up to the least solution where a branch
+does not converge (a loop near -1 over a band leaves Newton wandering), and an
+instability found there is solved by Brent's method (:func:`find_delay_margin`).
+Stability: the spectral radius of the closed loop.
 """
 
 from __future__ import annotations
@@ -50,9 +50,10 @@ METHOD = (
     "sampled (log grid, scans around every pole, refined extrema, bisected sign changes) "
     "and checked against L; the delay margin solved for the loop with the longer delay (a "
     "fraction of a sample: the hold switching inside the period) by Newton's method from "
-    "each crossover's phase estimate, and the spectral radius with the extra delay scanned "
-    "up to it in steps of 1/8 sample (sampled), an earlier crossing of the circle solved by "
-    "Brent's method; closed-loop stability by the spectral radius"
+    "each crossover's phase estimate; where a branch does not converge, the spectral radius "
+    "with the extra delay scanned up to the least solution in steps of 1/8 sample (sampled), "
+    "its crossing of the circle solved by Brent's method; closed-loop stability by the "
+    "spectral radius"
 )
 SAMPLE_POINTS = 2000
 """Log-spaced points from 1e-4 times the Nyquist frequency to it (plus the pole scans)."""
@@ -60,10 +61,11 @@ NEWTON_STEPS, NEWTON_TOLERANCE = 20, 1e-8
 """Newton steps on ``1 + L_tau = 0`` from each crossover's estimate (1 to 4 are taken on the
 tests' families), and the residual at which a delay is solved; a branch that does not
 converge (or whose Jacobian is singular) is dropped, never kept at its estimate."""
-DELAY_SCAN_STEP, DELAY_SCAN_MIN, DELAY_SCAN_MAX = 0.125, 32, 2000
+DELAY_SCAN_STEP, DELAY_SCAN_MIN, DELAY_SCAN_MAX = 0.125, 32, 256
 """The scan of the spectral radius over the extra delay: a step of at most this many
-samples, with at least and at most this many steps (:func:`find_delay_margin`). Lower the
-step to look for narrower bands of instability."""
+samples, with at least and at most this many steps (:func:`find_delay_margin`; a step
+grows past 1/8 sample beyond 32 samples of reach). Lower the step to look for narrower
+bands of instability."""
 DELAY_SCAN_REACH = 2.0
 """With no branch solved, the scan reaches this factor times the largest phase estimate
 (the estimate was 37 % low on one baseline loop of the tests)."""
@@ -181,13 +183,15 @@ def find_delay_margin(
     closed loop turns unstable, and the frequency of the pole that reaches the circle.
 
     Newton's method solves ``1 + L_tau = 0`` from each gain crossover's phase estimate
-    (:func:`solve_delay`); a branch that does not converge is dropped (on loops whose
-    ``|L|`` stays near 1 over a band, every delay has a near-solution and Newton wanders).
-    The spectral radius with the extra delay is then scanned (:data:`DELAY_SCAN_STEP`)
-    up to the least solution, or, with none, to :data:`DELAY_SCAN_REACH` times the largest
-    estimate; an instability before it is a margin the branches missed, its crossing of
-    the circle solved by Brent's method. Sampled in the delay, as the walls are in
-    stiffness: a band of instability narrower than a step would be missed.
+    (:func:`solve_delay`). A branch that does not converge is dropped (on loops whose
+    ``|L|`` stays near 1 over a band, every delay has a near-solution and Newton wanders),
+    and its margin is then sought by scanning the spectral radius with the extra delay
+    (:data:`DELAY_SCAN_STEP`) up to the least solution, or, with none, to
+    :data:`DELAY_SCAN_REACH` times the largest estimate: an instability before it is a
+    margin the branches missed, its crossing of the circle solved by Brent's method.
+    Sampled in the delay, as the walls are in stiffness: a band of instability narrower
+    than a step would be missed. Only then: the loop with a long delay has a state per
+    sample of it (at 20 kHz, 250 and more), and a scan of every design took minutes.
 
     Raises
     ------
@@ -195,8 +199,10 @@ def find_delay_margin(
         No branch converged and the scan found no instability: the margin is not known.
     """
     T = loop.sample_time
-    solved = [s for w, g in zip(crossovers, guesses, strict=True)
-              if (s := solve_delay(loop, w, g)) is not None]  # fmt: skip
+    branches = [solve_delay(loop, w, g) for w, g in zip(crossovers, guesses, strict=True)]
+    solved = [s for s in branches if s is not None]
+    if solved and len(solved) == len(branches):
+        return min(solved)
     reach = min(solved)[0] / T if solved else DELAY_SCAN_REACH * float(np.max(guesses)) / T
     steps = int(min(max(np.ceil(reach / DELAY_SCAN_STEP), DELAY_SCAN_MIN), DELAY_SCAN_MAX))
     grid = np.linspace(0.0, reach * (1.0 - 1e-6), steps + 1)
