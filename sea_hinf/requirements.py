@@ -245,8 +245,10 @@ def check_requirements(
             checks.append(Check(name, float(measured), limit, unit, passed, False, why))
     if req.max_force_noise_rms is not None:
         rms = encoder_noise.rms_force if encoder_noise is not None else None
-        detail = ("the encoders' quantization through the loop that runs" if rms is not None
-                  else "not computed: the loop that runs is unstable")  # fmt: skip
+        detail = ("not computed: the loop that runs is unstable" if rms is None
+                  else "unbounded: a pole of the loop that runs is within 1e-5 of the unit "
+                  "circle" if math.isinf(rms)
+                  else "the encoders' quantization through the loop that runs")  # fmt: skip
         limit = req.max_force_noise_rms
         passed = rms is not None and rms <= limit
         unit = spec.units.force.unit

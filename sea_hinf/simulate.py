@@ -11,6 +11,7 @@ from the loop's modes rather than read off the last samples (:func:`measure_step
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -234,12 +235,31 @@ def measure_step(
 
 
 def _flow(A: np.ndarray, b: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
-    """Return ``(Phi, Gamma)``: ``x(t + tau) = Phi x(t) + Gamma`` under ``x' = A x + b``."""
+    """Return ``(Phi, Gamma)``: ``x(t + tau) = Phi x(t) + Gamma`` under ``x' = A x + b``.
+
+    ``expm`` of the block ``[[A, b], [0, 0]] tau``; where its spectral radius exceeds the
+    exact one, ``exp(max Re eig(A) tau)``, by more than :data:`FLOW_SLACK`, the exponential
+    is taken again on the block's complex Schur form (``Z expm(T) Z^H``, unitary, so its
+    error does not grow with the eigenvectors' condition). A stable loop of a rotary SEA
+    from random specs (``||A||_1`` 5.8e8, eigenvector condition 4.5e7) got a transition of
+    radius 18.5 from scaling and squaring, and its step overflowed; on its Schur form,
+    0.9999999, as the exact one. Elsewhere the plain ``expm`` stays, to the last bit.
+    """
     n = A.shape[0]
     block = np.zeros((n + 1, n + 1))
     block[:n, :n], block[:n, n] = A * tau, b * tau
     exp = linalg.expm(block)
+    if n:
+        exact = math.exp(float(np.max(np.linalg.eigvals(A).real)) * tau)
+        if np.max(np.abs(np.linalg.eigvals(exp[:n, :n]))) > max(exact, 1e-300) * (1 + FLOW_SLACK):
+            T, Z = linalg.schur(block, output="complex")
+            exp = (Z @ linalg.expm(T) @ Z.conj().T).real
     return exp[:n, :n], exp[:n, n]
+
+
+FLOW_SLACK = 1e-6
+"""Relative excess of a transition's spectral radius over the exact one beyond which
+:func:`_flow` recomputes it on the Schur form (rounding of a good ``expm`` is ~1e-13)."""
 
 
 class _FineGrid:

@@ -15,6 +15,7 @@ first trial: the result is never worse than the hand-picked weights.
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -209,6 +210,8 @@ def evaluate_knobs(data: dict, knobs: dict[str, float], number: int, objective: 
     except (DesignError, SpecError) as error:
         return TuneTrial(number, knobs, {}, (), str(error.args[0]))
     noise = result.encoder_noise.rms_force if result.encoder_noise is not None else None
+    unbounded = noise is not None and not math.isfinite(noise)  # a pole on the circle's edge
+    noise = None if unbounded else noise
     metrics = {
         "max_tracking_error": result.evaluation.metrics.max_tracking_error,
         "peak_force": result.evaluation.metrics.peak_force,
@@ -216,8 +219,10 @@ def evaluate_knobs(data: dict, knobs: dict[str, float], number: int, objective: 
         "force_noise": noise,
     }
     if objective == "force_noise" and noise is None:
-        return TuneTrial(number, knobs, metrics, tuple(c.as_dict() for c in result.checks),
-                         "no force noise: the loop that runs is unstable")  # fmt: skip
+        why = ("the force noise is unbounded: a pole of the loop that runs is within 1e-5 of "
+               "the unit circle" if unbounded else "no force noise: the loop that runs is "
+               "unstable")  # fmt: skip
+        return TuneTrial(number, knobs, metrics, tuple(c.as_dict() for c in result.checks), why)
     return TuneTrial(number, knobs, metrics, tuple(c.as_dict() for c in result.checks), None)
 
 

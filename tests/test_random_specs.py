@@ -7,8 +7,10 @@ sweeps, the schedule, passive designs) found eight defects the hand-written test
 two internal errors (the positions-only certificate, a reduction below the unstable poles),
 a delay margin Newton's method could not solve, numpy's overflow warnings from the steps of
 diverging loops (continuous, sampled, clipped), NaN and Infinity in report.json (not JSON),
-and empty compare plots; this family then found a delay-margin scan that took minutes at
-20 kHz. The family in ``make test`` is small; ``make oracle`` runs a larger one.
+and empty compare plots. This family then found a delay-margin scan that took minutes at
+20 kHz, encoder noise computed as NaN through a pole at the circle's edge, and the step of
+a stable, ill-conditioned loop that overflowed (scaling and squaring's transition had
+radius 18.5). The family in ``make test`` is small; ``make oracle`` runs a larger one.
 """
 
 from __future__ import annotations

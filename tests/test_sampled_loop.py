@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
+import json
+import math
+import warnings
+
 import numpy as np
 import pytest
 
 from sea_hinf.analysis.discretization import simulate_discrete_step
 from sea_hinf.analysis.sampled_loop import SUBSTEPS, evaluate_sampled, simulate_between_samples
+from sea_hinf.loading import spec_from_data
+from sea_hinf.outputs.report import build_report, render_markdown
+from sea_hinf.pipeline import design
 from sea_hinf.plant import build_physical_loop_plant
 from sea_hinf.sampled_plant import build_sampled_plant
 from sea_hinf.synthesis.discrete import synthesize_discrete
@@ -198,3 +205,32 @@ def test_a_discretized_design_over_the_uncertainty_box_as_it_runs():
             loop = build_sampled_plant(perturbed, 1000.0, 1).close(K)
             assert case.norm == pytest.approx(sampled_norm(loop), rel=1e-6)
     assert verdicts == {True, False}
+
+
+DRIFTING = {
+    "name": "drifting",
+    "actuator": {"spring_stiffness": 1116.59, "link_damping": 0.0, "motor_damping": 19.5029,
+                 "link_mass": 0.144017, "motor_mass": 0.542799, "max_force": 64.2009},
+    "target": {"mass": 0.0908923, "damping": 51.729, "stiffness": 0.0},
+    "weights": {"sense": ["motor_position", "motor_velocity"]},
+    "implementation": {"control_rate_hz": 2000.0, "computation_delay": 2, "design": "sampled",
+                       "encoder_resolution": 3.43487e-07},
+    "requirements": {"max_force_noise_rms": 1.0},
+}  # fmt: skip
+"""Found by random specs: a damper target sensed at the motor only; the loop that runs has a
+pole 5e-7 inside the unit circle (the link's drift), the Lyapunov solution's trace came out
+negative, and the encoder noise was NaN (sqrt of it), with numpy's warning."""
+
+
+def test_encoder_noise_through_a_pole_at_the_circle_is_unbounded_not_nan():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy's sqrt of a negative would raise here
+        d = design(spec_from_data(DRIFTING))
+        report = build_report(d, plots=False)
+        markdown = render_markdown(report)
+    assert math.isinf(d.encoder_noise.rms_force)
+    json.dumps(report, allow_nan=False)  # raises on NaN or infinity
+    assert report["controller"]["encoder_noise"]["unbounded"]
+    check = next(c for c in report["requirements"]["checks"] if c["name"] == "max_force_noise_rms")
+    assert not check["passed"] and check["unbounded"] and "within 1e-5" in check["detail"]
+    assert "noise **unbounded**" in markdown

@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 from scipy import linalg
 
+from sea_hinf.loading import spec_from_data
 from sea_hinf.lti import Lti
-from sea_hinf.pipeline import design_baseline
+from sea_hinf.pipeline import design, design_baseline
 from sea_hinf.plant import build_desired
 from sea_hinf.settings import Simulation
-from sea_hinf.simulate import BLOCK, iterate_states, measure_step, simulate_step
+from sea_hinf.simulate import BLOCK, _flow, iterate_states, measure_step, simulate_step
 from tests.conftest import ACROSS_MACHINES, paper_design, paper_spec, spec_with
 
 
@@ -297,3 +298,27 @@ def test_a_slow_mode_cannot_hide_behind_the_run():
     assert metrics.max_tracking_error >= abs(metrics.steady_state_error)
     assert metrics.error_after_run >= abs(metrics.steady_state_error)
     assert metrics.slowest_time_constant > settings.duration
+
+
+STIFF_ROTARY = {
+    "name": "stiff-rotary",
+    "actuator": {"kind": "rotary", "spring_stiffness": 77.5485, "link_inertia": 0.00579847,
+                 "motor_inertia": 2.06137e-06, "gear_ratio": 61.0017,
+                 "motor_damping": 2.24079e-05, "link_damping": 0.0560345, "max_torque": 130.051},
+    "target": {"mass": 0.00938203, "damping": 7.63306, "stiffness": 0.0},
+    "weights": {"sense": ["motor_position", "motor_velocity"]},
+}  # fmt: skip
+"""Found by random specs: a stable loop (poles from -1e-3 to -6.8e4 1/s, 60-digit checked)
+with ||A||_1 5.8e8 and eigenvectors of condition 4.5e7, whose transition over one output
+step scaling and squaring got with spectral radius 18.5: its step overflowed."""
+
+
+def test_the_step_of_a_stable_but_ill_conditioned_loop_stays_bounded():
+    d = design(spec_from_data(STIFF_ROTARY), analyze=False)
+    loop = d.evaluation.loop
+    assert loop.is_stable()
+    h = d.spec.simulation.duration / (d.spec.simulation.samples - 1)
+    phi, _ = _flow(loop.A, loop.B[:, 0], h)
+    assert np.max(np.abs(np.linalg.eigvals(phi))) < 1.0
+    assert np.all(np.isfinite(d.evaluation.response.outputs))
+    assert d.evaluation.metrics.max_tracking_error < 1.0  # it tracks: a finite, sane step

@@ -11,6 +11,7 @@ radius (a :class:`~sea_hinf.sampled_plant.SampledLti`), and the force step is si
 from __future__ import annotations
 
 import contextlib
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,7 +28,14 @@ from sea_hinf.analysis.saturation import SaturationResult
 from sea_hinf.loop import Evaluation
 from sea_hinf.lti import Lti, lower_lft
 from sea_hinf.plant import build_desired, build_physical_loop_plant
-from sea_hinf.sampled_plant import SampledLti, as_sampled, sample_system, zoh_matrices
+from sea_hinf.sampled_plant import (
+    NEAR_CIRCLE,
+    SampledLti,
+    as_sampled,
+    bound_spectral_radii,
+    sample_system,
+    zoh_matrices,
+)
 from sea_hinf.simulate import BLOCK, StepResponse, iterate_states, measure_step
 from sea_hinf.spec import Spec
 from sea_hinf.synthesis import SynthesisResult
@@ -250,7 +258,10 @@ class EncoderNoise:
     rms_force
         Standard deviation of the applied force, N: the quantization error of each sensor
         taken as white, uniform on one count (variance q^2/12), through the discrete loop
-        (its H2 norm, a discrete Lyapunov equation).
+        (its H2 norm, a discrete Lyapunov equation); infinite when a pole of the loop lies
+        within :data:`~sea_hinf.sampled_plant.NEAR_CIRCLE` of the unit circle, where the
+        noise is not bounded reliably (the Lyapunov solution's trace came out negative at
+        a radius of 1 - 5e-7) and nearly integrated.
     force_per_count
         ``|D_i| q_i``, N: the force step one count of sensor i causes at once.
     """
@@ -282,7 +293,11 @@ def assess_encoder_noise(spec: Spec, controller: SampledLti, delay: int) -> Enco
         np.hstack([plant.D, E]), plant.inputs + names, plant.outputs, plant.states,
     )  # fmt: skip
     loop = lower_lft(noisy, controller).select(outputs=["u"], inputs=list(names))
-    gramian = linalg.solve_discrete_lyapunov(loop.A, loop.B @ loop.B.T)
-    variance = np.trace(loop.C @ gramian @ loop.C.T + loop.D @ loop.D.T)
     sensors = tuple(n.removeprefix("y_") for n in controller.inputs)
-    return EncoderNoise(sensors, q, float(np.sqrt(variance)), np.abs(controller.D[0]) * q)
+    per_count = np.abs(controller.D[0]) * q
+    if bound_spectral_radii(loop.A) > 1.0 - NEAR_CIRCLE:
+        return EncoderNoise(sensors, q, math.inf, per_count)
+    gramian = linalg.solve_discrete_lyapunov(loop.A, loop.B @ loop.B.T)
+    variance = float(np.trace(loop.C @ gramian @ loop.C.T + loop.D @ loop.D.T))
+    rms = math.sqrt(variance) if variance >= 0.0 and math.isfinite(variance) else math.inf
+    return EncoderNoise(sensors, q, rms, per_count)

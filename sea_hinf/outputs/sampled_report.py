@@ -8,6 +8,7 @@ and, for any design run at a control rate, for the encoders' force noise.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from sea_hinf.outputs.analysis_report import HEADER_FILE, REDUCED_FILE
 from sea_hinf.outputs.documents import duration, frequency, gain, number, percent, rate, value
@@ -101,7 +102,8 @@ def encoder_noise(design: Design) -> dict | None:
     return {
         "sensors": list(noise.sensors),
         "resolution": noise.resolution.tolist(),
-        "rms_force": noise.rms_force,
+        "rms_force": noise.rms_force if math.isfinite(noise.rms_force) else None,
+        "unbounded": not math.isfinite(noise.rms_force),
         "force_per_count": noise.force_per_count.tolist(),
         "max_force": design.spec.sea.max_force,
         "meaning": "applied-force noise from quantization (white, uniform on one count) "
@@ -120,6 +122,14 @@ def encoder_lines(doc: dict | None, units: Units) -> list[str]:
         f"{value(f, units.force)} per count of {name}"
         for name, f in zip(doc["sensors"], doc["force_per_count"], strict=True)
     )
+    if doc["unbounded"]:
+        return [
+            "",
+            f"Encoder quantization: motor {units.force_word} noise **unbounded**: a pole of "
+            "the loop that runs lies within 1e-5 of the unit circle and nearly integrates "
+            f"the quantization error ({steps}). Bound it with requirements.max_force_noise_rms "
+            "(it fails), or make the loop better damped.",
+        ]
     lines = [
         "",
         f"Encoder quantization: motor {units.force_word} noise "
