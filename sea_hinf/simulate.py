@@ -243,7 +243,9 @@ def _flow(A: np.ndarray, b: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndar
     error does not grow with the eigenvectors' condition). A stable loop of a rotary SEA
     from random specs (``||A||_1`` 5.8e8, eigenvector condition 4.5e7) got a transition of
     radius 18.5 from scaling and squaring, and its step overflowed; on its Schur form,
-    0.9999999, as the exact one. Elsewhere the plain ``expm`` stays, to the last bit.
+    0.9999999, as the exact one. The Schur result is kept only if finite and closer to the
+    exact radius (with gear_ratio 1e-6 on OpenBLAS's Prescott kernels it overflowed);
+    elsewhere the plain ``expm`` stays, to the last bit.
     """
     n = A.shape[0]
     block = np.zeros((n + 1, n + 1))
@@ -251,10 +253,21 @@ def _flow(A: np.ndarray, b: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndar
     exp = linalg.expm(block)
     if n:
         exact = math.exp(float(np.max(np.linalg.eigvals(A).real)) * tau)
-        if np.max(np.abs(np.linalg.eigvals(exp[:n, :n]))) > max(exact, 1e-300) * (1 + FLOW_SLACK):
-            T, Z = linalg.schur(block, output="complex")
-            exp = (Z @ linalg.expm(T) @ Z.conj().T).real
+        radius = _radius(exp[:n, :n])
+        if radius > max(exact, 1e-300) * (1 + FLOW_SLACK):
+            with np.errstate(all="ignore"):  # an attempt: kept only if finite and closer
+                T, Z = linalg.schur(block, output="complex")
+                other = (Z @ linalg.expm(T) @ Z.conj().T).real
+            if np.all(np.isfinite(other)) and _radius(other[:n, :n]) < radius:
+                exp = other
     return exp[:n, :n], exp[:n, n]
+
+
+def _radius(matrix: np.ndarray) -> float:
+    """Spectral radius (inf when the matrix is not finite)."""
+    if not np.all(np.isfinite(matrix)):
+        return math.inf
+    return float(np.max(np.abs(np.linalg.eigvals(matrix))))
 
 
 FLOW_SLACK = 1e-6
