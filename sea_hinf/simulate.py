@@ -237,15 +237,11 @@ def measure_step(
 def _flow(A: np.ndarray, b: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
     """Return ``(Phi, Gamma)``: ``x(t + tau) = Phi x(t) + Gamma`` under ``x' = A x + b``.
 
-    ``expm`` of the block ``[[A, b], [0, 0]] tau``; where its spectral radius exceeds the
-    exact one, ``exp(max Re eig(A) tau)``, by more than :data:`FLOW_SLACK`, the exponential
-    is taken again on the block's complex Schur form (``Z expm(T) Z^H``, unitary, so its
-    error does not grow with the eigenvectors' condition). A stable loop of a rotary SEA
-    from random specs (``||A||_1`` 5.8e8, eigenvector condition 4.5e7) got a transition of
-    radius 18.5 from scaling and squaring, and its step overflowed; on its Schur form,
-    0.9999999, as the exact one. The Schur result is kept only if finite and closer to the
-    exact radius (with gear_ratio 1e-6 on OpenBLAS's Prescott kernels it overflowed);
-    elsewhere the plain ``expm`` stays, to the last bit.
+    ``expm`` of ``[[A, b], [0, 0]] tau``; where its spectral radius exceeds the exact
+    ``exp(max Re eig(A) tau)`` by more than :data:`FLOW_SLACK`, it is tried again on the
+    complex Schur form (unitary: no growth with the eigenvectors' condition), kept if finite
+    and closer. A stable rotary loop from random specs (``||A||_1`` 5.8e8, condition 4.5e7)
+    got radius 18.5 from scaling and squaring, 0.9999999 (exact) on its Schur form.
     """
     n = A.shape[0]
     block = np.zeros((n + 1, n + 1))
@@ -271,8 +267,7 @@ def _radius(matrix: np.ndarray) -> float:
 
 
 FLOW_SLACK = 1e-6
-"""Relative excess of a transition's spectral radius over the exact one beyond which
-:func:`_flow` recomputes it on the Schur form (rounding of a good ``expm`` is ~1e-13)."""
+"""Excess of a transition's radius over the exact one (relative) that tries the Schur form."""
 
 
 class _FineGrid:
