@@ -9,13 +9,10 @@ closed loop" (the lower LFT of the paper's Fig. 3, noise-free) and of its step m
 
 from __future__ import annotations
 
-import contextlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numpy as np
-
-from sea_hinf.lti import Lti, lower_lft
+from sea_hinf.lti import Lti, diverging_quietly, lower_lft
 from sea_hinf.plant import build_desired, build_physical_loop_plant
 from sea_hinf.simulate import StepMetrics, StepResponse, measure_step, simulate_step
 from sea_hinf.spec import Spec
@@ -69,8 +66,7 @@ def evaluate_controller(
     loop = close_physical_loop(spec, controller, sense)
     desired = build_desired(spec)
     desired_response = simulate_step(desired, spec.simulation)
-    diverging = np.errstate(over="ignore", invalid="ignore")
-    with diverging if not loop.is_stable() else contextlib.nullcontext():
+    with diverging_quietly(loop):
         response = simulate_step(loop, spec.simulation)
         metrics = measure_step(loop, desired, response, desired_response, spec.sea.max_force,
                                spec.simulation.settling_band)  # fmt: skip

@@ -8,6 +8,7 @@ whose import alone took over half a second of every ``seahinf synth`` (benchmark
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass, field
 from functools import cache, cached_property
@@ -435,3 +436,11 @@ def _default_names(kind: str, size: int) -> tuple[str, ...]:
     since analyses build thousands of small unnamed systems."""
     prefix = {"inputs": "u", "outputs": "y", "states": "x"}[kind]
     return tuple(f"{prefix}{i}" for i in range(size))
+
+
+def diverging_quietly(loop: Lti) -> contextlib.AbstractContextManager:
+    """A context in which stepping ``loop`` overflows silently when it is unstable (the
+    caller refuses it; numpy's warnings only reached the terminal), and warns when not."""
+    if loop.is_stable():
+        return contextlib.nullcontext()
+    return np.errstate(over="ignore", invalid="ignore")

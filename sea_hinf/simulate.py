@@ -121,7 +121,7 @@ def simulate_step(system: Lti, settings: Simulation) -> StepResponse:
     """Simulate a step of ``settings.step`` in the first input from rest (exact ZOH)."""
     time = np.linspace(0.0, settings.duration, settings.samples)
     b = system.B[:, 0] * settings.step
-    states = iterate_states(*_flow(system.A, b, time[1] - time[0]), len(time))
+    states = iterate_states(*_flow(system.A, b, time[1] - time[0], iterated=True), len(time))
     outputs = states @ system.C.T + system.D[:, 0] * settings.step
     return StepResponse(time, outputs, system.outputs, settings.step, system, states)
 
@@ -234,20 +234,19 @@ def measure_step(
     )
 
 
-def _flow(A: np.ndarray, b: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
+def _flow(A: np.ndarray, b: np.ndarray, tau: float, iterated: bool = False) -> tuple:
     """Return ``(Phi, Gamma)``: ``x(t + tau) = Phi x(t) + Gamma`` under ``x' = A x + b``.
-
-    ``expm`` of ``[[A, b], [0, 0]] tau``; where its spectral radius exceeds the exact
-    ``exp(max Re eig(A) tau)`` by more than :data:`FLOW_SLACK`, it is tried again on the
-    complex Schur form (unitary: no growth with the eigenvectors' condition), kept if finite
-    and closer. A stable rotary loop from random specs (``||A||_1`` 5.8e8, condition 4.5e7)
-    got radius 18.5 from scaling and squaring, 0.9999999 (exact) on its Schur form.
+    ``expm`` of ``[[A, b], [0, 0]] tau``. An ``iterated`` transition (the output step, run
+    thousands of times) whose spectral radius exceeds the exact ``exp(max Re eig(A) tau)``
+    by :data:`FLOW_SLACK` is tried again on the complex Schur form, kept if finite and
+    closer: a stable rotary loop from random specs (``||A||_1`` 5.8e8, condition 4.5e7) got
+    radius 18.5 from scaling and squaring, 0.9999999 (exact) on its Schur form.
     """
     n = A.shape[0]
     block = np.zeros((n + 1, n + 1))
     block[:n, :n], block[:n, n] = A * tau, b * tau
     exp = linalg.expm(block)
-    if n:
+    if iterated and n:
         exact = math.exp(float(np.max(np.linalg.eigvals(A).real)) * tau)
         radius = _radius(exp[:n, :n])
         if radius > max(exact, 1e-300) * (1 + FLOW_SLACK):

@@ -318,7 +318,7 @@ def test_the_step_of_a_stable_but_ill_conditioned_loop_stays_bounded():
     loop = d.evaluation.loop
     assert loop.is_stable()
     h = d.spec.simulation.duration / (d.spec.simulation.samples - 1)
-    phi, _ = _flow(loop.A, loop.B[:, 0], h)
+    phi, _ = _flow(loop.A, loop.B[:, 0], h, iterated=True)
     assert np.max(np.abs(np.linalg.eigvals(phi))) < 1.0
     assert np.all(np.isfinite(d.evaluation.response.outputs))
     assert d.evaluation.metrics.max_tracking_error < 1.0  # it tracks: a finite, sane step

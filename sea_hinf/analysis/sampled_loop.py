@@ -10,7 +10,6 @@ radius (a :class:`~sea_hinf.sampled_plant.SampledLti`), and the force step is si
 
 from __future__ import annotations
 
-import contextlib
 import math
 from dataclasses import dataclass
 
@@ -26,7 +25,7 @@ from sea_hinf.analysis.frequency import frequency_grid
 from sea_hinf.analysis.responses import FrequencyResponses, responses_on
 from sea_hinf.analysis.saturation import SaturationResult
 from sea_hinf.loop import Evaluation
-from sea_hinf.lti import Lti, lower_lft
+from sea_hinf.lti import Lti, diverging_quietly, lower_lft
 from sea_hinf.plant import build_desired, build_physical_loop_plant
 from sea_hinf.sampled_plant import (
     NEAR_CIRCLE,
@@ -74,8 +73,7 @@ def evaluate_sampled(spec: Spec, controller: SampledLti, delay: int) -> Evaluati
     desired_response = simulate_discrete_step(
         sample_system(desired, fine), amplitude, steps * SUBSTEPS, fine
     )
-    diverging = np.errstate(over="ignore", invalid="ignore")
-    with diverging if not loop.is_stable() else contextlib.nullcontext():
+    with diverging_quietly(loop):
         response = simulate_between_samples(plant, controller, delay, amplitude, steps)
         metrics = measure_step(
             loop, desired, response, desired_response, spec.sea.max_force,
