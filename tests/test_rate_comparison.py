@@ -88,6 +88,7 @@ def test_compare_at_a_rate_writes_the_table(tmp_path):
         (["--rate", "-5"], "must be a positive number of Hz, got -5"),
         (["--rate", "nan"], "must be a positive number of Hz, got nan"),
         (["--rate", "1000", "--delay", "-1"], "greater than or equal to 0"),
+        (["--delay", "1"], "for --delay: needs --rate HZ"),
     ],
 )
 def test_bad_rates(tmp_path, arguments, message):

@@ -57,9 +57,15 @@ def compare(
         ),
     ] = None,
     delay: Annotated[
-        int,
-        typer.Option(metavar="N", help="Samples of computation delay with --rate.", min=0, max=8),
-    ] = 1,
+        int | None,
+        typer.Option(
+            metavar="N",
+            help="Samples of computation delay with --rate (default 1).",
+            min=0,
+            max=8,
+            show_default=False,
+        ),
+    ] = None,
     force: ForceOption = False,
     debug: DebugOption = False,
 ) -> None:
@@ -82,6 +88,9 @@ def compare(
     if rate is not None and not 0 < rate < float("inf"):  # NaN fails too
         raise typer.BadParameter(f"must be a positive number of Hz, got {rate:g}",
                                  param_hint="--rate")  # fmt: skip
+    if delay is not None and rate is None:  # the delay is of the sampled loop only
+        raise typer.BadParameter("needs --rate HZ: it delays the sampled loop's controller",
+                                 param_hint="--delay")  # fmt: skip
 
     def body() -> int:
         loaded = load_specs(specs)
@@ -105,7 +114,9 @@ def compare(
             typer.echo(f"[{done}/{len(loaded)}, {elapsed:.0f} s] {comparison_line(comparison)}")
 
         cores = jobs or usable_jobs()
-        comparisons = compare_all(loaded, cores, report, passive, rate, delay)
+        comparisons = compare_all(
+            loaded, cores, report, passive, rate, 1 if delay is None else delay
+        )
         what = "files" if no_plots else "files and plots"
         cases = f"{len(loaded)} case" + ("" if len(loaded) == 1 else "s")
         typer.echo(f"writing {what} of {cases} into {out} ...")
