@@ -16,6 +16,8 @@ from functools import cache, cached_property
 import numpy as np
 from scipy import linalg
 
+from sea_hinf.hurwitz import is_exactly_hurwitz
+
 
 @dataclass(frozen=True)
 class Lti:
@@ -205,10 +207,11 @@ A pole of condition ``kappa`` is computed within ``kappa n eps ||A_bal||_1`` of 
 ``AXIS_RESOLUTION n eps ||A_bal||_1`` catches, in doubt, every pole on the axis of condition
 up to 1e3 and every cluster on it (a Jordan block: a free mass's double pole at 0) whose
 spectral projector's norm is up to 1e3: the computed real parts of a cluster sum to the
-exact sum plus ``trace(P E)``, so they cannot all lie below ``-resolution``. Lowering it
-risks a conservative loop called stable; raising it toward the nearest designs (the
-shipped specs' loops sit 568 resolutions or farther from the axis) would put sound designs
-in doubt.
+exact sum plus ``trace(P E)``, so they cannot all lie below ``-resolution``. A worse
+conditioned pole is left to the exact test. Raising the resolution toward the nearest
+designs (568 resolutions or farther from the axis) would put sound designs in doubt: a pole
+within it stays in doubt whatever the exact test says, the loop's construction having
+rounded too.
 """
 
 
@@ -229,8 +232,8 @@ def bound_growth_rates(matrices: np.ndarray) -> np.ndarray:
     axis. Here a largest real part is in doubt when it is within the resolution
     :data:`AXIS_RESOLUTION` ``n eps ||A_bal||_1`` (``A_bal`` balanced as the eigenvalue
     routine balances it) and an eigenvalue that close has a first-order bound reaching the
-    axis (a pole on it has, unless its error exceeds that bound); the test is applied
-    within :data:`NEAR_AXIS` of the axis.
+    axis. Farther out, where a bound still reaches it (an axis pole of condition over 1e3),
+    the exact Hurwitz test (:mod:`sea_hinf.hurwitz`) decides. All within :data:`NEAR_AXIS`.
 
     Parameters
     ----------
@@ -255,21 +258,22 @@ def bound_growth_rates(matrices: np.ndarray) -> np.ndarray:
 def _bound_near_axis(flat: np.ndarray, rates: np.ndarray, radii: np.ndarray) -> np.ndarray:
     """``rates`` (of the matrices ``flat``) with those in doubt bounded: within the
     resolution of 0, and an eigenvalue that close whose first-order error bound
-    (``n eps ||A_bal||_1 / rcond``) reaches the axis. A slow but well-conditioned mode of a
-    stiff loop (a coupled pole at -3e-6 1/s of an 84-state passive design against a soft
-    wall, resolution 1e-4) is computed far more accurately than the resolution: certain."""
+    (``n eps ||A_bal||_1 / rcond``) reaches the axis; or beyond it, a bound reaching the axis
+    and the exact test failing (0). A slow but well-conditioned mode of a stiff loop (a
+    coupled pole at -3e-6 1/s of an 84-state passive design against a soft wall, resolution
+    1e-4) is computed far more accurately than the resolution: certain."""
     bounded = rates.copy()
     n = flat.shape[-1]
     for i in np.flatnonzero((rates < 0.0) & (rates > -NEAR_AXIS * radii)):
         balanced = linalg.matrix_balance(flat[i], permute=True, separate=False)[0]
         norm = np.linalg.norm(balanced, 1)
         resolution = AXIS_RESOLUTION * n * np.finfo(float).eps * norm
-        if rates[i] + resolution < 0.0:
-            continue
         values, bound = bound_eigenvalues(balanced, norm)
-        near = values.real > -resolution
-        if np.any(values.real[near] + bound[near] >= 0.0):
+        reaches = values.real + bound >= 0.0
+        if np.any(reaches & (values.real > -resolution)):
             bounded[i] = rates[i] + resolution
+        elif np.any(reaches) and not is_exactly_hurwitz(flat[i]):
+            bounded[i] = 0.0
     return bounded
 
 

@@ -257,6 +257,39 @@ def test_a_pole_on_the_axis_is_never_stable_on_seeded_exact_spectra():
     assert fooled > 20  # the family does reach the case the resolution is for
 
 
+def ill_conditioned_axis_pair(rng: np.random.Generator, shift: float) -> np.ndarray:
+    """A rotation ``s +- j w`` coupled by ``2^8`` to a twin at ``-2^-10 +- j w``: its
+    eigenvalues' condition is up to 6e17 (median 8e5), so computed they leave the axis by up
+    to 1.6e-6, beyond the resolution (at most 1.1e-8). Dyadic stable values below,
+    unimodular coordinates: the spectrum is exact."""
+    rotation = float(rng.integers(1, 9)) * np.array([[0.0, 1.0], [-1.0, 0.0]])
+    stable = rng.choice([-0.25, -0.5, -1.0, -3.0], int(rng.integers(1, 3)))
+    A = linalg.block_diag(shift * np.eye(2) + rotation, rotation - 2.0**-10 * np.eye(2),
+                          np.diag(stable))  # fmt: skip
+    A[:2, 2:4] = (rng.integers(-2, 3, (2, 2)) + np.eye(2)) * 2.0**8
+    A[:4, 4:] = rng.integers(-2, 3, (4, len(stable)))
+    A[4:, 4:] += np.triu(rng.integers(-2, 3, (len(stable), len(stable))), 1)
+    return in_unimodular_coordinates(rng, A, 8, 1)
+
+
+def test_an_ill_conditioned_pole_on_the_axis_is_never_stable():
+    """The resolution covers axis poles of condition up to 1e3. Worse conditioned ones,
+    computed beyond it, fooled the rule on 61 of these 200 matrices (poles exactly on the
+    axis); the exact Hurwitz test now decides them. The same matrices with the axis pair at
+    -2^-20 stay stable at their computed rate, 86 of them confirmed by the exact test."""
+    beyond = 0
+    for seed in range(200):
+        on_axis = ill_conditioned_axis_pair(np.random.default_rng(seed), 0.0)
+        resolution = 1e3 * len(on_axis) * np.finfo(float).eps * np.linalg.norm(
+            linalg.matrix_balance(on_axis, permute=True, separate=False)[0], 1)  # fmt: skip
+        beyond += int(np.max(np.linalg.eigvals(on_axis).real) < -resolution)
+        assert bound_growth_rates(on_axis) >= 0.0
+        inside = ill_conditioned_axis_pair(np.random.default_rng(seed), -(2.0**-20))
+        computed = np.max(np.linalg.eigvals(inside).real)
+        assert float(bound_growth_rates(inside)) == computed < 0.0
+    assert beyond > 20  # the family reaches past the resolution
+
+
 def test_a_slow_well_conditioned_mode_of_a_stiff_loop_is_certain():
     """A pole at -3e-6 1/s beside one at -1e7 1/s (in random orthogonal coordinates) lies
     within the resolution (8.9e-6), but its first-order bound is 9e-9: stable, as the slow coupled

@@ -1,0 +1,70 @@
+"""The exact Hurwitz test of a floating-point matrix: every eigenvalue in the open left
+half-plane, decided in exact integer arithmetic, with no eigenvalue solver.
+
+A float is a dyadic rational, so a float matrix scaled by a power of two is an integer
+matrix with the same eigenvalue signs. Its characteristic polynomial is computed exactly
+(FLINT), and Routh's array, in exact rationals, decides whether every root lies in the open
+left half-plane: all its first-column entries positive (Hurwitz's criterion; a zero entry
+means a root on or beyond the axis). Nothing rounds, so the answer is exact for the matrix
+as it is stored, whatever the condition of its eigenvalues.
+
+It is the arbiter :func:`sea_hinf.lti.bound_growth_rates` calls where an eigenvalue's
+first-order error bound reaches the axis but the rounding resolution there does not. It
+adds doubt, never removes it: a loop built in floating point carries the rounding of its
+construction, so a pole within the resolution of the axis stays in doubt however the
+stored matrix tests.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def is_exactly_hurwitz(matrix: np.ndarray) -> bool:
+    """Return whether every eigenvalue of ``matrix``, exactly as stored, has a negative real
+    part.
+
+    Cost: FLINT's integer characteristic polynomial and an exact Routh array; measured 0.5 s
+    for a 56-state matrix and 3.8 s for an 84-state one whose entries span nine decades
+    (the bits grow with the span), so the callers ask only where rounding leaves doubt.
+    """
+    import flint  # loaded only here: the arbiter runs on few loops
+
+    A = np.asarray(matrix, dtype=float)
+    if not np.all(np.isfinite(A)):
+        return False
+    if A.size == 0:
+        return True
+    nonzero = A[A != 0.0]
+    if nonzero.size == 0:
+        return False  # the zero matrix: every eigenvalue at 0
+    low = int(np.min(np.frexp(nonzero)[1])) - 53  # every entry an integer times 2^low
+    rows = [[_scaled(value, low) for value in row] for row in A.tolist()]
+    polynomial = flint.fmpz_mat(rows).charpoly()
+    coefficients = [polynomial[k] for k in range(polynomial.degree(), -1, -1)]
+    return _routh_positive(coefficients)
+
+
+def _scaled(value: float, low: int) -> int:
+    """``value * 2^-low``, exactly (an integer, ``low`` being below every entry's last bit)."""
+    numerator, denominator = value.as_integer_ratio()  # denominator a power of two
+    return numerator * 2 ** (-low) // denominator
+
+
+def _routh_positive(coefficients: list) -> bool:
+    """Routh's first column of the monic-signed polynomial (highest power first) is all
+    positive: every root in the open left half-plane (a zero entry: a root on the axis or a
+    pair symmetric about it, never Hurwitz)."""
+    import flint
+
+    top = [flint.fmpq(c) for c in coefficients]
+    if any(c <= 0 for c in top):  # Hurwitz polynomials have positive coefficients
+        return False
+    upper, lower = top[0::2], top[1::2]
+    while lower:
+        if lower[0] <= 0:
+            return False
+        ratio = upper[0] / lower[0]
+        padded = [*lower[1:], *([flint.fmpq(0)] * len(upper))]
+        upper, lower = lower, [upper[k + 1] - ratio * padded[k] for k in range(len(upper) - 1)]
+    return True

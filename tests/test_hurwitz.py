@@ -1,0 +1,68 @@
+"""The exact Hurwitz test: Routh's array on hand-derived polynomials, and matrices whose
+spectrum is known exactly (no eigenvalue solver in the oracle)."""
+
+import numpy as np
+import pytest
+from scipy import linalg
+
+from sea_hinf.hurwitz import _routh_positive, is_exactly_hurwitz
+from tests.conftest import in_unimodular_coordinates
+
+
+@pytest.mark.parametrize(
+    ("coefficients", "hurwitz"),
+    [
+        ([1, 1], True),  # s + 1
+        ([1, -1], False),  # s - 1
+        ([1, 0], False),  # s: a root at 0
+        ([1, 3, 3, 1], True),  # (s + 1)^3
+        ([1, 1, 1, 1], False),  # (s + 1)(s^2 + 1): +-j on the axis, a zero in the array
+        ([1, 0, 1], False),  # s^2 + 1
+        ([1, -1, 1], False),  # s^2 - s + 1: a pair in the right half-plane
+        ([1, 1, 2, 8], False),  # coefficients positive, yet Routh's column 1, 1, -6, 8
+        ([1, 2, 3, 2, 1], True),  # (s^2 + s + 1)^2: a double pair
+        ([1, 4, 6, 4, 1], True),  # (s + 1)^4
+        ([1, 2, 2, 2, 1], False),  # (s + 1)^2 (s^2 + 1)
+        ([1, 15, 85, 225, 274, 120], True),  # (s + 1)(s + 2)(s + 3)(s + 4)(s + 5)
+    ],
+)
+def test_routh_decides_hand_derived_polynomials(coefficients, hurwitz):
+    assert _routh_positive(coefficients) is hurwitz
+
+
+def exact_spectrum(rng: np.random.Generator, shift: float) -> np.ndarray:
+    """Rotations ``s +- j w`` (integer ``w``), a Jordan block at ``s`` and dyadic stable
+    values, coupled by small integers above the diagonal, in unimodular integer coordinates:
+    the floating-point matrix has exactly this spectrum."""
+    blocks = [shift * np.eye(2) + w * np.array([[0.0, 1.0], [-1.0, 0.0]])
+              for w in rng.integers(1, 9, int(rng.integers(1, 3)))]  # fmt: skip
+    blocks += [np.array([[shift, 1.0], [0.0, shift]]), [[-0.25]], [[-3.0]]]
+    owner = np.repeat(np.arange(len(blocks)), [len(b) for b in blocks])
+    A = linalg.block_diag(*blocks)
+    above = owner[:, None] < owner[None, :]  # block upper triangular: the spectrum stays
+    A[above] = rng.integers(-2, 3, int(np.sum(above)))
+    return in_unimodular_coordinates(rng, A, 8, 1)
+
+
+def test_exact_spectra_on_and_off_the_axis():
+    """On 100 matrices with poles exactly on the axis (and a Jordan block at 0) none is
+    Hurwitz; the same with those poles at -2^-6 all are."""
+    for seed in range(100):
+        assert not is_exactly_hurwitz(exact_spectrum(np.random.default_rng(seed), 0.0))
+        assert is_exactly_hurwitz(exact_spectrum(np.random.default_rng(seed), -(2.0**-6)))
+
+
+@pytest.mark.parametrize(
+    ("matrix", "hurwitz"),
+    [
+        (np.diag([-1e-300, -1e300]), True),  # entries 2000 decades apart: exact all the same
+        (np.array([[0.0, 1.0], [-1.0, 0.0]]) * 1e-300, False),  # a tiny rotation, on the axis
+        (np.array([[-5e-324, 1.0], [0.0, -1.0]]), True),  # a subnormal entry, still exact
+        (np.zeros((2, 2)), False),
+        (np.zeros((0, 0)), True),  # no eigenvalue
+        (np.array([[-1.0, np.nan], [0.0, -1.0]]), False),
+        (np.array([[-1.0, 0.0], [0.0, np.inf]]), False),
+    ],
+)
+def test_edge_matrices(matrix, hurwitz):
+    assert is_exactly_hurwitz(matrix) is hurwitz
