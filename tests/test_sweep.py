@@ -25,6 +25,7 @@ BAD_RANGES = [
     ("-1:40:5", "must be >= 0 for spring_damping"),
     ("0:inf:2", "must be finite"),
     ("3000:3000:2", "must differ when N > 1"),
+    ("100:500:1", "N = 1 is START alone: write START:START:1, or N >= 2"),
 ]
 
 

@@ -179,8 +179,8 @@ def parse_range(text: str, parameter: str = "stiffness") -> np.ndarray:
     ------
     ValueError
         Not three fields (or four, the last ``log``), non-numbers, N < 1, values below 0
-        (0 itself for parameters outside :data:`ZERO_ALLOWED`, and for log spacing), or
-        N > 1 equal values.
+        (0 itself for parameters outside :data:`ZERO_ALLOWED`, and for log spacing),
+        N > 1 equal values, or N = 1 with STOP other than START.
     """
     parts = text.split(":")
     spacing = parts.pop() if len(parts) == 4 else "lin"
@@ -200,6 +200,8 @@ def parse_range(text: str, parameter: str = "stiffness") -> np.ndarray:
         raise ValueError(f"START and STOP must be positive for {parameter}, got '{text}'")
     if count > 1 and start == stop:
         raise ValueError(f"START and STOP must differ when N > 1 (N equal values), got '{text}'")
+    if count == 1 and start != stop:  # linspace would keep START and drop STOP unsaid
+        raise ValueError(f"N = 1 is START alone: write START:START:1, or N >= 2, got '{text}'")
     return (np.geomspace if spacing == "log" else np.linspace)(start, stop, count)
 
 
