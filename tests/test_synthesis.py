@@ -107,6 +107,21 @@ def test_undetectable_sensor_sets_are_explained(sense, message):
     assert "weights.sense" in info.value.hint
 
 
+@pytest.mark.parametrize(
+    ("sections", "message"),
+    [  # the rigid-body mode of an SEA without damping is defective: computed 8.9e-7 j
+        ({"actuator": {"motor_damping": 0.0}, "weights": {"sense": ["spring_deflection"]}},
+         "cannot see the mode at s = 0 (the rigid-body mode: the whole actuator moving as one)"),
+        ({"weights": {"error": {"cutoff": 1e-12}}},
+         "the mode at s = 0, a motion of mostly werr_x0, belongs to a weight or the target"),
+    ],
+)  # fmt: skip
+def test_a_mode_at_zero_is_named_as_such(sections, message):
+    with pytest.raises(AssumptionError) as info:
+        synthesize(*_problem(spec_with(3000, **sections)))
+    assert message in info.value.message
+
+
 def test_infeasible_range_is_reported():
     spec = spec_with(synthesis={"gamma_min": 1e-6, "gamma_max": 1e-3})
     with pytest.raises(InfeasibleError, match=r"no controller achieves gamma <= 0\.001") as info:

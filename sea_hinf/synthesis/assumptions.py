@@ -61,6 +61,7 @@ def check_assumptions(plant: GeneralizedPlant) -> None:
         balanced = sys.rescaled(scales)
     _check_finite(balanced)
     poles, left, right = linalg.eig(balanced.A, left=True, right=True)
+    zero = max(RIGID_BODY, np.sqrt(np.finfo(float).eps) * np.linalg.norm(balanced.A, 1))
     B2, C2 = balanced.B[:, n_w:], balanced.C[n_z:]
     for i, pole in enumerate(poles):
         if pole.real < -1e-9 * max(1.0, abs(pole)):
@@ -73,20 +74,21 @@ def check_assumptions(plant: GeneralizedPlant) -> None:
             and min(_coupling(left[:, i], B2), _coupling(right[:, i], C2.T)) < PBH_TOLERANCE
         ):
             raise AssumptionError(
-                f"the mode at s = {_fmt(pole)}, {mode}, belongs to a weight or the target, "
-                "not to the actuator, and is not stable: control cannot act on it",
+                f"the mode at s = {_fmt(pole, zero, actuator=False)}, {mode}, belongs to a "
+                "weight or the target, not to the actuator, and is not stable: control cannot "
+                "act on it",
                 "give the target and the weights poles clearly in the left half-plane "
                 "(e.g. weights.error.cutoff of at least 1e-3 rad/s)",
             )
         if _coupling(left[:, i], B2) < PBH_TOLERANCE:
             raise AssumptionError(
-                f"the motor force cannot stabilize the mode at s = {_fmt(pole)}, {mode}",
+                f"the motor force cannot stabilize the mode at s = {_fmt(pole, zero)}, {mode}",
                 "a mode the motor force cannot reach must be stable by itself: add damping "
                 "(actuator.link_damping, actuator.motor_damping), or " + _UNITS_HINT,
             )
         if _coupling(right[:, i], C2.T) < PBH_TOLERANCE:
             raise AssumptionError(
-                f"the sensors cannot see the mode at s = {_fmt(pole)}, {mode}; "
+                f"the sensors cannot see the mode at s = {_fmt(pole, zero)}, {mode}; "
                 "no controller can stabilize it from these measurements",
                 "measure a position (motor_position, link_position or both) in "
                 "weights.sense; velocities and spring deflection alone do not fix the "
@@ -117,12 +119,14 @@ def _mode_label(states: tuple[str, ...], vector: np.ndarray) -> str:
 
 
 RIGID_BODY = 1e-9
-"""A mode this close to s = 0 (rad/s) is the rigid-body mode, whatever its rounding."""
+"""A mode this close to s = 0 (rad/s) is the rigid-body mode, whatever its rounding; with
+no damping its double pole is defective and splits by up to ``sqrt(eps) ||A_bal||_1``
+(8.9e-7 j for the paper's SEA without damping), which counts as 0 too."""
 
 
-def _fmt(value: complex) -> str:
-    if abs(value) < RIGID_BODY:
-        return "0 (the rigid-body mode: the whole actuator moving as one)"
+def _fmt(value: complex, zero: float, actuator: bool = True) -> str:
+    if abs(value) < zero:  # a weight's or the target's pole is no rigid-body mode
+        return "0 (the rigid-body mode: the whole actuator moving as one)" if actuator else "0"
     if abs(value.imag) < 1e-9:
         return f"{value.real:.3g}"
     return f"{value.real:.3g}{value.imag:+.3g}j"
