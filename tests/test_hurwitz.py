@@ -66,3 +66,11 @@ def test_exact_spectra_on_and_off_the_axis():
 )
 def test_edge_matrices(matrix, hurwitz):
     assert is_exactly_hurwitz(matrix) is hurwitz
+
+
+def test_the_paper_designs_loops_are_exactly_hurwitz(paper_case):
+    """The verified closed loop (the generalized plant's) and the SEA's physical loop of each
+    paper case, called stable by the rounding-resolved growth rate, pass the exact test."""
+    assert paper_case.synthesis.closed_loop.is_stable()
+    assert is_exactly_hurwitz(paper_case.synthesis.closed_loop.A)
+    assert is_exactly_hurwitz(paper_case.evaluation.loop.A)
