@@ -150,6 +150,31 @@ def in_unimodular_coordinates(rng, A, steps: int, multiplier: int):
     return U @ A @ U_inv
 
 
+def is_exactly_schur(matrix) -> bool:
+    """Whether every eigenvalue of ``matrix``, exactly as stored, lies inside the unit circle:
+    the discrete oracle beside :func:`sea_hinf.hurwitz.is_exactly_hurwitz`. The exact
+    rational characteristic polynomial ``p(z)`` is mapped by ``z = (1 + s) / (1 - s)`` (the
+    disc onto the left half-plane) to ``q(s) = (1 - s)^n p((1 + s) / (1 - s))``, and Routh's
+    array decides ``q``; a degree below ``n`` is a root at ``z = -1``, on the circle."""
+    import flint
+    import numpy as np
+
+    from sea_hinf.hurwitz import _routh_positive
+
+    A = np.asarray(matrix, dtype=float)
+    if not np.all(np.isfinite(A)):
+        return False
+    n = len(A)
+    rows = [[flint.fmpq(*value.as_integer_ratio()) for value in row] for row in A.tolist()]
+    p = flint.fmpq_mat(rows).charpoly() if n else flint.fmpq_poly([1])
+    plus, minus = flint.fmpq_poly([1, 1]), flint.fmpq_poly([1, -1])
+    q = sum((p[k] * plus**k * minus ** (n - k) for k in range(n + 1)), flint.fmpq_poly([]))
+    if q.degree() < n:
+        return False
+    coefficients = [q[k] for k in range(n, -1, -1)]
+    return _routh_positive([c if coefficients[0] > 0 else -c for c in coefficients])
+
+
 NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
 
 

@@ -10,9 +10,10 @@ diverging loops (continuous, sampled, clipped), NaN and Infinity in report.json 
 and empty compare plots. This family then found a delay-margin scan that took minutes at
 20 kHz, encoder noise computed as NaN through a pole at the circle's edge, and the step of
 a stable, ill-conditioned loop that overflowed (scaling and squaring's transition had
-radius 18.5). Every continuous closed loop a design calls stable is also held against the
-exact Hurwitz test of its stored matrix (:mod:`sea_hinf.hurwitz`, which needs no eigenvalue
-solver). The family in ``make test`` is small; ``make oracle`` runs a larger one.
+radius 18.5). Every closed loop a design calls stable is also held against the exact test
+of its stored matrix, which needs no eigenvalue solver (:mod:`sea_hinf.hurwitz`, and
+:func:`tests.conftest.is_exactly_schur` for a sampled design's loop). The family in
+``make test`` is small; ``make oracle`` runs a larger one.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from sea_hinf.hurwitz import is_exactly_hurwitz
 from sea_hinf.loading import spec_from_data
 from sea_hinf.pipeline import design, write_design
 from sea_hinf.sampled_plant import SampledLti
+from tests.conftest import is_exactly_schur
 
 SENSES = (
     ["motor_position", "link_position"],
@@ -126,9 +128,9 @@ def check_random_specs(seed: int, count: int, out: Path) -> list[str]:
             except SeahinfError as error:
                 outcomes.append(type(error).__name__)
                 continue
-            loop = result.synthesis.closed_loop
-            if not isinstance(loop, SampledLti):  # "stable", held against the exact test
-                assert is_exactly_hurwitz(loop.A), data
+            loop = result.synthesis.closed_loop  # "stable", held against the exact tests
+            exact = is_exactly_schur if isinstance(loop, SampledLti) else is_exactly_hurwitz
+            assert exact(loop.A), data
             folder = write_design(result, out, plots=i % 4 == 0)
         for path in (*folder.glob("*.json"), *folder.glob("*.md"), *folder.glob("*.h")):
             text = path.read_text(encoding="utf-8")

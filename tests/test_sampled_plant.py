@@ -10,7 +10,7 @@ from sea_hinf.lti import Lti
 from sea_hinf.plant import build_generalized_plant
 from sea_hinf.sampled_plant import as_sampled, bound_spectral_radii, build_sampled_plant
 from sea_hinf.synthesis.norms import is_schur_stable
-from tests.conftest import in_unimodular_coordinates, paper_spec
+from tests.conftest import in_unimodular_coordinates, is_exactly_schur, paper_spec
 
 RATE = 1000.0
 
@@ -109,6 +109,18 @@ def test_a_radius_exactly_one_is_never_stable_on_seeded_exact_spectra():
         inside, radius = exact_spectrum(np.random.default_rng(seed), 1.0 - 2.0**-10)
         assert abs(float(bound_spectral_radii(inside)) - radius) < 1e-9
     assert fooled > 20  # the family does reach the case the bound is for
+
+
+def test_the_exact_schur_oracle_on_exact_spectra():
+    """The tests' exact discrete oracle (:func:`tests.conftest.is_exactly_schur`): none of
+    the 200 matrices with radius exactly 1 passes it, all of them scaled by 1 - 2^-10 do, as
+    do z = -1 alone (no: on the circle) and an empty matrix (yes)."""
+    for seed in range(200):
+        assert not is_exactly_schur(exact_spectrum(np.random.default_rng(seed), 1.0)[0])
+        assert is_exactly_schur(exact_spectrum(np.random.default_rng(seed), 1.0 - 2.0**-10)[0])
+    assert not is_exactly_schur(-np.eye(1)) and is_exactly_schur(np.zeros((0, 0)))
+    assert is_exactly_schur(np.diag([0.0, -0.5, 1.0 - 2.0**-52]))
+    assert not is_exactly_schur(np.array([[0.0, 1.0], [-1.0, 0.0]]))  # +-j
 
 
 def test_a_jordan_block_on_the_circle_is_in_doubt_and_stacks_keep_their_shape():
