@@ -24,8 +24,8 @@ def is_exactly_hurwitz(matrix: np.ndarray) -> bool:
     """Return whether every eigenvalue of ``matrix``, exactly as stored, has a negative real
     part.
 
-    Cost: FLINT's integer characteristic polynomial and an exact Routh array; measured 0.5 s
-    for a 56-state matrix and 3.8 s for an 84-state one whose entries span nine decades
+    Cost: FLINT's integer characteristic polynomial and an exact Routh array; measured 0.5 to
+    0.7 s for a 56-state matrix and 3.8 s for an 84-state one with eigenvalues over nine decades
     (the bits grow with the span), so the callers ask only where rounding leaves doubt.
     """
     import flint  # loaded only here: the arbiter runs on few loops
