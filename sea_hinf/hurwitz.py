@@ -3,10 +3,13 @@ half-plane, decided in exact integer arithmetic, with no eigenvalue solver.
 
 A float is a dyadic rational, so a float matrix scaled by a power of two is an integer
 matrix with the same eigenvalue signs. Its characteristic polynomial is computed exactly
-(FLINT), and Routh's array, in exact rationals, decides whether every root lies in the open
-left half-plane: all its first-column entries positive (Hurwitz's criterion; a zero entry
-means a root on or beyond the axis). Nothing rounds, so the answer is exact for the matrix
-as it is stored, whatever the condition of its eigenvalues.
+(FLINT). FLINT's certified root enclosures (Arb) then decide each root whose enclosure lies
+wholly on one side of the axis; where one touches it, Routh's array in exact rationals
+decides: all its first-column entries positive (Hurwitz's criterion; a zero entry means a
+root on or beyond the axis). The answer is exact for the matrix as it is stored, whatever
+the condition of its eigenvalues; the enclosures only make it fast (Routh's array alone took
+3.8 s on an 84-state passive design's loop whose entries span 16 decades, the enclosures
+0.17 s).
 
 It is the arbiter :func:`sea_hinf.lti.bound_growth_rates` calls where an eigenvalue's
 first-order error bound reaches the axis but the rounding resolution there does not. It
@@ -24,9 +27,10 @@ def is_exactly_hurwitz(matrix: np.ndarray) -> bool:
     """Return whether every eigenvalue of ``matrix``, exactly as stored, has a negative real
     part.
 
-    Cost: FLINT's integer characteristic polynomial and an exact Routh array; measured 0.5 to
-    0.7 s for a 56-state matrix and 3.8 s for an 84-state one with eigenvalues over nine decades
-    (the bits grow with the span), so the callers ask only where rounding leaves doubt.
+    Cost: FLINT's integer characteristic polynomial (0.03 s at 84 states) and root
+    enclosures (0.17 s); Routh's array, run only where an enclosure touches the axis, takes
+    seconds at that size (the bits grow with the entries' span), so the callers ask only
+    where rounding leaves doubt.
     """
     import flint  # loaded only here: the arbiter runs on few loops
 
@@ -42,7 +46,14 @@ def is_exactly_hurwitz(matrix: np.ndarray) -> bool:
     rows = [[_scaled(value, low) for value in row] for row in A.tolist()]
     polynomial = flint.fmpz_mat(rows).charpoly()
     coefficients = [polynomial[k] for k in range(polynomial.degree(), -1, -1)]
-    return _routh_positive(coefficients)
+    if any(c <= 0 for c in coefficients):  # Hurwitz polynomials have positive coefficients
+        return False
+    for root, _ in polynomial.complex_roots():  # certified enclosures of every root
+        if root.real.lower() > 0:
+            return False
+        if not root.real.upper() < 0:  # an enclosure touching the axis: decide exactly
+            return _routh_positive(coefficients)
+    return True
 
 
 def _scaled(value: float, low: int) -> int:

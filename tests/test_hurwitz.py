@@ -74,3 +74,23 @@ def test_the_paper_designs_loops_are_exactly_hurwitz(paper_case):
     assert paper_case.synthesis.closed_loop.is_stable()
     assert is_exactly_hurwitz(paper_case.synthesis.closed_loop.A)
     assert is_exactly_hurwitz(paper_case.evaluation.loop.A)
+
+
+def test_the_root_enclosures_agree_with_routh_alone():
+    """The certified root enclosures only make the test fast: on 300 seeded random matrices
+    (half of them with poles exactly on the axis, the rest near it or far) the answer is
+    Routh's array's on the exact rational characteristic polynomial, computed here without
+    the power-of-two scaling."""
+    import flint
+
+    rng = np.random.default_rng(11)
+    answers = set()
+    for seed in range(300):
+        shift = [0.0, -(2.0**-30), -(2.0**-6), 2.0**-30][seed % 4]
+        A = exact_spectrum(np.random.default_rng(seed), shift) * 2.0 ** int(rng.integers(-20, 21))
+        rows = [[flint.fmpq(*value.as_integer_ratio()) for value in row] for row in A.tolist()]
+        p = flint.fmpq_mat(rows).charpoly()
+        expected = _routh_positive([p[k] for k in range(p.degree(), -1, -1)])
+        assert is_exactly_hurwitz(A) is expected
+        answers.add(expected)
+    assert answers == {True, False}
