@@ -72,8 +72,7 @@ class Lti:
         imaginary axis, its upper bound (:func:`bound_growth_rates`, from the kept poles)."""
         if not self.order:
             return -math.inf
-        return float(_bound_near_axis(self.A[None], np.max(self.poles().real)[None],
-                                      np.max(np.abs(self.poles()))[None])[0])  # fmt: skip
+        return float(_bound_near_axis(self.A[None], np.max(self.poles().real)[None])[0])
 
     def dc_gain(self) -> np.ndarray:
         """Return ``D - C A^-1 B``, the steady-state gain (requires a nonsingular A)."""
@@ -189,15 +188,6 @@ class Lti:
         )
 
 
-NEAR_AXIS = 1e-5
-"""Largest real parts within this fraction of the spectral radius of 0 get their rounding
-resolution (a balancing of the matrix). Farther ones are taken as certain: the resolution
-reaches 1e-5 of the radius only where ``n ||A_bal||_1`` exceeds 4.5e7 times the radius
-(``AXIS_RESOLUTION`` 1e3); the largest measured on the 1,543 loops whose stability the
-shipped specs' synth and compare runs ask about is 3.1e3 (the 56-state passive design), and
-the nearest of them to the axis, a passive design's 12-state loop with a pole at -1.0e-3 1/s,
-sits 568 resolutions from it (tests/test_lti.py)."""
-
 AXIS_RESOLUTION = 1e3
 """The eigenvalue condition number up to which a pole on the imaginary axis is within the
 resolution (and then in doubt when its first-order bound reaches the axis).
@@ -233,7 +223,11 @@ def bound_growth_rates(matrices: np.ndarray) -> np.ndarray:
     :data:`AXIS_RESOLUTION` ``n eps ||A_bal||_1`` (``A_bal`` balanced as the eigenvalue
     routine balances it) and an eigenvalue that close has a first-order bound reaching the
     axis. Farther out, where a bound still reaches it (an axis pole of condition over 1e3),
-    the exact Hurwitz test (:mod:`sea_hinf.hurwitz`) decides. All within :data:`NEAR_AXIS`.
+    the exact Hurwitz test (:mod:`sea_hinf.hurwitz`) decides. Every loop computed stable is
+    bounded, however far from the axis: an eigenvalue of condition 1e12 on the axis can be
+    computed 1e-5 of the spectral radius off it (a gate there had let 28 of 200 such
+    matrices through). The bounds cost two to three plain eigenvalue solves (0.2 ms at 14
+    states, 5 ms at 84).
 
     Parameters
     ----------
@@ -250,12 +244,11 @@ def bound_growth_rates(matrices: np.ndarray) -> np.ndarray:
     if n == 0:
         return np.full(stack.shape[:-2], -math.inf)
     values = np.linalg.eigvals(stack)
-    rates, radii = np.max(values.real, axis=-1), np.max(np.abs(values), axis=-1)
-    flat = stack.reshape(-1, n, n)
-    return _bound_near_axis(flat, rates.reshape(-1), radii.reshape(-1)).reshape(rates.shape)
+    rates = np.max(values.real, axis=-1)
+    return _bound_near_axis(stack.reshape(-1, n, n), rates.reshape(-1)).reshape(rates.shape)
 
 
-def _bound_near_axis(flat: np.ndarray, rates: np.ndarray, radii: np.ndarray) -> np.ndarray:
+def _bound_near_axis(flat: np.ndarray, rates: np.ndarray) -> np.ndarray:
     """``rates`` (of the matrices ``flat``) with those in doubt bounded: within the
     resolution of 0, and an eigenvalue that close whose first-order error bound
     (``n eps ||A_bal||_1 / rcond``) reaches the axis; or beyond it, a bound reaching the axis
@@ -264,7 +257,7 @@ def _bound_near_axis(flat: np.ndarray, rates: np.ndarray, radii: np.ndarray) -> 
     1e-4) is computed far more accurately than the resolution: certain."""
     bounded = rates.copy()
     n = flat.shape[-1]
-    for i in np.flatnonzero((rates < 0.0) & (rates > -NEAR_AXIS * radii)):
+    for i in np.flatnonzero(rates < 0.0):
         balanced = linalg.matrix_balance(flat[i], permute=True, separate=False)[0]
         norm = np.linalg.norm(balanced, 1)
         resolution = AXIS_RESOLUTION * n * np.finfo(float).eps * norm

@@ -257,16 +257,18 @@ def test_a_pole_on_the_axis_is_never_stable_on_seeded_exact_spectra():
     assert fooled > 20  # the family does reach the case the resolution is for
 
 
-def ill_conditioned_axis_pair(rng: np.random.Generator, shift: float) -> np.ndarray:
-    """A rotation ``s +- j w`` coupled by ``2^8`` to a twin at ``-2^-10 +- j w``: its
-    eigenvalues' condition is up to 6e17 (median 8e5), so computed they leave the axis by up
-    to 1.6e-6, beyond the resolution (at most 1.1e-8). Dyadic stable values below,
-    unimodular coordinates: the spectrum is exact."""
+def ill_conditioned_axis_pair(
+    rng: np.random.Generator, shift: float, coupling: float = 2.0**8
+) -> np.ndarray:
+    """A rotation ``s +- j w`` coupled by ``coupling`` to a twin at ``-2^-10 +- j w``: with
+    2^8, its eigenvalues' condition is up to 6e17 (median 8e5), so computed they leave the
+    axis by up to 1.6e-6, beyond the resolution (at most 1.1e-8). Dyadic stable values
+    below, unimodular coordinates: the spectrum is exact."""
     rotation = float(rng.integers(1, 9)) * np.array([[0.0, 1.0], [-1.0, 0.0]])
     stable = rng.choice([-0.25, -0.5, -1.0, -3.0], int(rng.integers(1, 3)))
     A = linalg.block_diag(shift * np.eye(2) + rotation, rotation - 2.0**-10 * np.eye(2),
                           np.diag(stable))  # fmt: skip
-    A[:2, 2:4] = (rng.integers(-2, 3, (2, 2)) + np.eye(2)) * 2.0**8
+    A[:2, 2:4] = (rng.integers(-2, 3, (2, 2)) + np.eye(2)) * coupling
     A[:4, 4:] = rng.integers(-2, 3, (4, len(stable)))
     A[4:, 4:] += np.triu(rng.integers(-2, 3, (len(stable), len(stable))), 1)
     return in_unimodular_coordinates(rng, A, 8, 1)
@@ -288,6 +290,20 @@ def test_an_ill_conditioned_pole_on_the_axis_is_never_stable():
         computed = np.max(np.linalg.eigvals(inside).real)
         assert float(bound_growth_rates(inside)) == computed < 0.0
     assert beyond > 20  # the family reaches past the resolution
+
+
+@pytest.mark.parametrize("coupling", [2.0**12, 2.0**14, 2.0**16])
+def test_a_pole_on_the_axis_computed_far_from_it_is_never_stable(coupling):
+    """Coupled harder, the axis pair is computed up to 1e-5 of the spectral radius off the
+    axis (28 of these 200 with 2^14), where a gate had taken every real part as certain and
+    called them stable. Every loop computed stable is now bounded, and none of these is."""
+    far = 0
+    for seed in range(200):
+        on_axis = ill_conditioned_axis_pair(np.random.default_rng(seed), 0.0, coupling)
+        values = np.linalg.eigvals(on_axis)
+        far += int(np.max(values.real) < -1e-5 * np.max(np.abs(values)))
+        assert bound_growth_rates(on_axis) >= 0.0
+    assert far >= 3  # the family reaches past where the gate was
 
 
 def test_a_slow_well_conditioned_mode_of_a_stiff_loop_is_certain():
@@ -332,9 +348,7 @@ def test_an_undamped_sea_closed_by_a_spring_is_not_stable():
 
 def assert_far_from_the_axis(monkeypatch, designs) -> None:
     """Run ``designs``; over every loop asked whether it is stable and found so, assert that
-    ``n ||A_bal||_1 / radius`` stays below 1 % of ``NEAR_AXIS / (AXIS_RESOLUTION eps)``
-    (4.5e7: where the resolution could reach the band it is applied in) and that the
-    largest real part is at least 100 resolutions from the axis."""
+    the largest real part is at least 100 resolutions from the axis."""
     from sea_hinf import lti
 
     asked = []
@@ -353,25 +367,20 @@ def assert_far_from_the_axis(monkeypatch, designs) -> None:
     for A in asked:
         norm = np.linalg.norm(linalg.matrix_balance(A, permute=True, separate=False)[0], 1)
         values, n = np.linalg.eigvals(A), len(A)
-        assert n * norm / np.max(np.abs(values)) < 1e-2 * lti.NEAR_AXIS / (
-            lti.AXIS_RESOLUTION * eps
-        )
         assert -np.max(values.real) > 100.0 * lti.AXIS_RESOLUTION * n * eps * norm
 
 
-def test_the_resolution_is_far_from_every_paper_design_and_from_where_it_is_skipped(monkeypatch):
-    """Real parts farther than ``NEAR_AXIS`` of the radius from 0 are taken as certain, and
-    the resolution must not put a sound design in doubt. On every loop the synthesis of the
-    paper's three cases finds stable, ``n ||A_bal||_1 / radius`` is at most 90 and the
-    nearest is 6.0e5 resolutions from the axis (every shipped spec: ``make oracle``)."""
+def test_the_resolution_is_far_from_every_paper_design(monkeypatch):
+    """The resolution must not put a sound design in doubt. On every loop the synthesis of
+    the paper's three cases finds stable, the nearest is 6.0e5 resolutions from the axis
+    (every shipped spec: ``make oracle``)."""
     assert_far_from_the_axis(monkeypatch, lambda: [design(paper_spec(k)) for k in PAPER_STIFFNESS])
 
 
 @pytest.mark.oracle
 def test_the_resolution_is_far_from_every_shipped_design(monkeypatch):
-    """As above, over every shipped spec's design (measured: ratio 3.1e3, on a passive
-    design's 56-state loop; nearest 568 resolutions, its 12-state loop with a pole at
-    -1.0e-3 1/s)."""
+    """As above, over every shipped spec's design (measured: nearest 568 resolutions, a
+    passive design's 12-state loop with a pole at -1.0e-3 1/s)."""
     from sea_hinf.errors import DesignError
     from sea_hinf.loading import load_spec
 
