@@ -28,6 +28,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 from scipy import linalg
 
+from sea_hinf.hurwitz import is_exactly_schur
 from sea_hinf.lti import Lti, bound_eigenvalues, connect, static_gain
 from sea_hinf.plant import (
     CONTROL,
@@ -65,8 +66,8 @@ class SampledLti(Lti):
 
     def spectral_radius(self) -> float:
         """Largest eigenvalue magnitude of A (0 without states); where rounding could put
-        it on or beyond the unit circle, its upper bound (:func:`bound_spectral_radii`)."""
-        return float(bound_spectral_radii(self.A))
+        it on or beyond the unit circle, its upper bound (:func:`bound_spectral_radius`)."""
+        return bound_spectral_radius(self.A)
 
     def dc_gain(self) -> np.ndarray:
         """Return ``D + C (I - A)^-1 B``, the gain at z = 1."""
@@ -103,11 +104,13 @@ class SampledLti(Lti):
 
 NEAR_CIRCLE = 1e-5
 """Radii this close below 1 get their rounding bound (an eigen-decomposition with left
-vectors). Farther ones are taken as certain: a bound reaching 1e-5 needs ``n ||A|| / rcond``
-above 4.5e10, and the largest measured is 3.7e9 (the shipped ``k300-passive`` spec's class
-test at 50 kHz, a 57-state loop), 2.4e6 on the paper's sampled loops at 1 and 5 kHz and on
-six random sampled designs (eigenvalues within 1e-2 of the circle). Raising it costs time:
-at 1e-4 the shipped spec's class test took 6.0 s of CPU instead of 1.3 s."""
+vectors). In the batch rule (:func:`bound_spectral_radii`, the class test at the rate)
+farther ones are taken as certain (a verdict on one loop, :func:`bound_spectral_radius`,
+bounds them too): a bound reaching 1e-5 needs ``n ||A|| / rcond`` above 4.5e10, and the
+largest measured is 3.7e9 (the shipped ``k300-passive`` spec's class test at 50 kHz, a
+57-state loop), 2.4e6 on the paper's sampled loops at 1 and 5 kHz and on six random sampled
+designs (eigenvalues within 1e-2 of the circle). Raising it costs time: at 1e-4 the shipped
+spec's class test took 6.0 s of CPU instead of 1.3 s."""
 
 
 def bound_spectral_radii(matrices: np.ndarray) -> np.ndarray:
@@ -117,8 +120,10 @@ def bound_spectral_radii(matrices: np.ndarray) -> np.ndarray:
     A conservative loop (no damping) has its poles on the circle and a free SEA its
     rigid-body pole at z = 1; computed, they can fall 1e-15 below 1, and a verdict "stable"
     would rest on rounding alone. Every discrete stability verdict therefore reads this
-    radius, never the computed one. The bound is LAPACK's first-order one for the balanced
-    matrix numpy's eigenvalue call works on, ``p(n) eps ||A_bal||_1 / rcond`` with
+    radius, never the computed one: the class test at the rate this batch rule, a verdict
+    on one loop :func:`bound_spectral_radius`, which bounds its farther eigenvalues too. The
+    bound is LAPACK's first-order one for the balanced matrix numpy's eigenvalue call works
+    on, ``p(n) eps ||A_bal||_1 / rcond`` with
     ``rcond = |y^H x|`` of the unit left and right eigenvectors (LAPACK Users' Guide,
     "Error Bounds for the Nonsymmetric Eigenproblem"), and ``p(n) = n``: with ``p = 1`` the
     free SEA's rigid-body pole, computed 1 - 1.6e-15, was not in doubt. A defective
@@ -151,6 +156,33 @@ def bound_spectral_radii(matrices: np.ndarray) -> np.ndarray:
         if upper >= 1.0:
             bounded[i] = upper
     return bounded.reshape(radii.shape)
+
+
+def bound_spectral_radius(matrix: np.ndarray) -> float:
+    """Return one loop's spectral radius as its stability verdict reads it: that of
+    :func:`bound_spectral_radii`, or 1 (in doubt) where an eigenvalue farther inside than
+    :data:`NEAR_CIRCLE` has a first-order bound reaching the circle and the exact Schur
+    test (:func:`sea_hinf.hurwitz.is_exactly_schur`) fails.
+
+    An eigenvalue on the circle of condition 1e10 or more can be computed beyond
+    ``NEAR_CIRCLE`` inside it: a pair at ``+-j`` or at 1 and -1 coupled by 2^12 to 2^16 to a
+    twin at radius ``1 - 2^-10`` was, on 11 to 20 of 200 matrices, all called stable by the
+    batch rule. Every discrete verdict on one loop reads this radius. The class test at the
+    rate (:mod:`sea_hinf.analysis.rate_coupling`, 2625 loops of up to 135 states a design)
+    reads the batch rule, whose gate its loops' conditioning is measured far from
+    (``tests/test_rate_coupling.py``); bounding every eigenvalue there would cost two to
+    three eigenvalue solves a loop. The exact test runs where the bound of a delay line's
+    defective ``z = 0`` reaches the circle too (its error is far smaller), and confirms it.
+    """
+    radius = float(bound_spectral_radii(matrix))
+    A = np.asarray(matrix, dtype=float)
+    if not radius < 1.0 or A.size == 0:
+        return radius
+    balanced = linalg.matrix_balance(A, permute=True, separate=False)[0]
+    values, bound = bound_eigenvalues(balanced, np.linalg.norm(balanced, 1))
+    if np.any(np.abs(values) + bound >= 1.0) and not is_exactly_schur(A):
+        return 1.0
+    return radius
 
 
 def as_sampled(system: Lti, sample_time: float) -> SampledLti:

@@ -44,7 +44,7 @@ from sea_hinf.lti import Lti
 from sea_hinf.plant import build_sea
 from sea_hinf.sampled_plant import (
     as_sampled,
-    bound_spectral_radii,
+    bound_spectral_radius,
     build_sampled_plant,
     zoh_matrices,
 )
@@ -210,7 +210,7 @@ def verify_sampled(spec: Spec, controller: Lti, sample_time: float, delay: int) 
         The member does not stabilize the sampled loop.
     """
     loop = build_sampled_plant(spec, 1.0 / sample_time, delay).close(controller)
-    if bound_spectral_radii(loop.A) >= 1.0:
+    if bound_spectral_radius(loop.A) >= 1.0:
         raise DesignError("a sampled schedule member does not stabilize its loop",
                           "widen the basis or raise implementation.control_rate_hz")  # fmt: skip
     return sampled_norm(loop)

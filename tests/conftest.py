@@ -150,9 +150,27 @@ def in_unimodular_coordinates(rng, A, steps: int, multiplier: int):
     return U @ A @ U_inv
 
 
+def coupled_circle_pair(rng, radius: float, coupling: float):
+    """A pair at ``+-j radius`` or at ``radius`` and ``-radius``, coupled by ``coupling`` to a
+    twin at radius ``1 - 2^-10``, with dyadic values inside below, in unimodular coordinates:
+    an exact spectrum. On the circle (``radius`` 1) and coupled by 2^12 or more, the pair's
+    condition puts its computed radius more than 1e-5 inside it."""
+    import numpy as np
+    from scipy import linalg
+
+    pair = [np.array([[0.0, 1.0], [-1.0, 0.0]]), np.diag([1.0, -1.0])][int(rng.integers(0, 2))]
+    inside = rng.choice([0.0, 0.25, -0.5, 0.75], int(rng.integers(1, 3)))
+    A = linalg.block_diag(radius * pair, (1.0 - 2.0**-10) * pair, np.diag(inside))
+    A[:2, 2:4] = (rng.integers(-2, 3, (2, 2)) + np.eye(2)) * coupling
+    A[:4, 4:] = rng.integers(-2, 3, (4, len(inside)))
+    A[4:, 4:] += np.triu(rng.integers(-2, 3, (len(inside), len(inside))), 1)
+    return in_unimodular_coordinates(rng, A, 8, 1)
+
+
 def is_exactly_schur(matrix) -> bool:
     """Whether every eigenvalue of ``matrix``, exactly as stored, lies inside the unit circle:
-    the discrete oracle beside :func:`sea_hinf.hurwitz.is_exactly_hurwitz`. The exact
+    the tests' discrete oracle, independent of :func:`sea_hinf.hurwitz.is_exactly_schur`
+    (rationals and Routh's array alone: no scaling, no root enclosures). The exact
     rational characteristic polynomial ``p(z)`` is mapped by ``z = (1 + s) / (1 - s)`` (the
     disc onto the left half-plane) to ``q(s) = (1 - s)^n p((1 + s) / (1 - s))``, and Routh's
     array decides ``q``; a degree below ``n`` is a root at ``z = -1``, on the circle."""

@@ -1,12 +1,14 @@
-"""The exact Hurwitz test: Routh's array on hand-derived polynomials, and matrices whose
-spectrum is known exactly (no eigenvalue solver in the oracle)."""
+"""The exact Hurwitz and Schur tests: Routh's array on hand-derived polynomials, matrices
+whose spectrum is known exactly (no eigenvalue solver in the oracle), and the tests' own
+rational Schur oracle."""
 
 import numpy as np
 import pytest
 from scipy import linalg
 
-from sea_hinf.hurwitz import _routh_positive, is_exactly_hurwitz
-from tests.conftest import in_unimodular_coordinates
+from sea_hinf.hurwitz import _routh_positive, is_exactly_hurwitz, is_exactly_schur
+from tests.conftest import coupled_circle_pair, in_unimodular_coordinates
+from tests.conftest import is_exactly_schur as schur_oracle
 
 
 @pytest.mark.parametrize(
@@ -93,4 +95,43 @@ def test_the_root_enclosures_agree_with_routh_alone():
         expected = _routh_positive([p[k] for k in range(p.degree(), -1, -1)])
         assert is_exactly_hurwitz(A) is expected
         answers.add(expected)
+    assert answers == {True, False}
+
+
+@pytest.mark.parametrize(
+    ("matrix", "schur"),
+    [
+        (np.zeros((3, 3)), True),  # every eigenvalue at 0
+        (np.array([[0.0, 1e6], [0.0, 0.0]]), True),  # nilpotent, however large its entry
+        (np.zeros((0, 0)), True),
+        (-np.eye(1), False),  # z = -1: the mapped polynomial loses its degree
+        (np.eye(2), False),
+        (np.array([[0.0, 1.0], [-1.0, 0.0]]), False),  # +-j
+        (np.diag([0.0, -0.5, 1.0 - 2.0**-52]), True),
+        (np.diag([0.0, -0.5, 1.0 + 2.0**-52]), False),
+        (np.diag([1e-300, 0.5]), True),  # entries 300 decades apart
+        (np.array([[0.5, np.nan], [0.0, 0.5]]), False),
+    ],
+)
+def test_schur_edge_matrices(matrix, schur):
+    assert is_exactly_schur(matrix) is schur
+
+
+def test_the_schur_test_agrees_with_the_rational_oracle():
+    """On the coupled circle pairs (exactly on the circle, and 2^-20 inside it, coupled by
+    2^8 and 2^14) and on 300 random matrices of up to 11 states, near and across the circle,
+    the answer is the tests' oracle's (exact rationals and Routh's array alone)."""
+    rng = np.random.default_rng(2)
+    answers = set()
+    for seed in range(100):
+        for radius in (1.0, 1.0 - 2.0**-20):
+            for coupling in (2.0**8, 2.0**14):
+                A = coupled_circle_pair(np.random.default_rng(seed), radius, coupling)
+                assert is_exactly_schur(A) is schur_oracle(A) is (radius < 1.0)
+    for _ in range(300):
+        n = int(rng.integers(1, 12))
+        A = rng.normal(size=(n, n)) / np.sqrt(n) * rng.choice([0.5, 1.0, 1.5])
+        answers.add(expected := schur_oracle(A))
+        assert is_exactly_schur(A) is expected
+        assert expected is bool(np.max(np.abs(np.linalg.eigvals(A))) < 1.0)  # none that close
     assert answers == {True, False}

@@ -8,9 +8,20 @@ from scipy import linalg
 
 from sea_hinf.lti import Lti
 from sea_hinf.plant import build_generalized_plant
-from sea_hinf.sampled_plant import as_sampled, bound_spectral_radii, build_sampled_plant
+from sea_hinf.sampled_plant import (
+    NEAR_CIRCLE,
+    as_sampled,
+    bound_spectral_radii,
+    bound_spectral_radius,
+    build_sampled_plant,
+)
 from sea_hinf.synthesis.norms import is_schur_stable
-from tests.conftest import in_unimodular_coordinates, is_exactly_schur, paper_spec
+from tests.conftest import (
+    coupled_circle_pair,
+    in_unimodular_coordinates,
+    is_exactly_schur,
+    paper_spec,
+)
 
 RATE = 1000.0
 
@@ -109,6 +120,31 @@ def test_a_radius_exactly_one_is_never_stable_on_seeded_exact_spectra():
         inside, radius = exact_spectrum(np.random.default_rng(seed), 1.0 - 2.0**-10)
         assert abs(float(bound_spectral_radii(inside)) - radius) < 1e-9
     assert fooled > 20  # the family does reach the case the bound is for
+
+
+@pytest.mark.parametrize("coupling", [2.0**12, 2.0**14, 2.0**16])
+def test_a_pole_on_the_circle_computed_far_inside_it_is_never_stable(coupling):
+    """Coupled harder, a pair on the circle is computed more than ``NEAR_CIRCLE`` inside it
+    (11 to 20 of these 200), where the batch rule takes radii as certain and called them
+    stable. A verdict on one loop (:func:`bound_spectral_radius`) bounds every eigenvalue and
+    asks the exact Schur test: none is stable. With the pair at the twin's radius, every one
+    computed farther than ``NEAR_CIRCLE`` inside is stable at its computed radius (the exact
+    test confirms it; nearer, the batch rule's first-order doubt stands)."""
+    far = confirmed = 0
+    for seed in range(200):
+        on_circle = coupled_circle_pair(np.random.default_rng(seed), 1.0, coupling)
+        radius = np.max(np.abs(np.linalg.eigvals(on_circle)))
+        far += int(radius < 1.0 - NEAR_CIRCLE)
+        system = as_sampled(Lti(on_circle, np.zeros((len(on_circle), 0)),
+                                np.zeros((0, len(on_circle))), np.zeros((0, 0))), 1e-3)  # fmt: skip
+        assert bound_spectral_radius(on_circle) >= 1.0
+        assert not system.is_stable() and not is_schur_stable(system)
+        inside = coupled_circle_pair(np.random.default_rng(seed), 1.0 - 2.0**-10, coupling)
+        computed = np.max(np.abs(np.linalg.eigvals(inside)))
+        if computed < 1.0 - NEAR_CIRCLE:
+            confirmed += 1
+            assert bound_spectral_radius(inside) == computed
+    assert far > 10 and confirmed > 150  # the family reaches past the gate
 
 
 def test_the_exact_schur_oracle_on_exact_spectra():

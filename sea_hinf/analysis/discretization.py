@@ -31,7 +31,7 @@ from sea_hinf.lti import Lti, connect, lower_lft
 from sea_hinf.plant import CONTROL, build_desired, build_physical_loop_plant
 from sea_hinf.sampled_plant import (
     APPLIED,
-    bound_spectral_radii,
+    bound_spectral_radius,
     build_delay,
     sample_system,
     zoh_matrices,
@@ -380,10 +380,10 @@ def _sampling_problem(controller: Lti, rate_hz: float, method: Method) -> str | 
 
 def _spectral_radius(loop: Lti) -> float:
     """Return the largest eigenvalue magnitude, bounded for rounding
-    (:func:`sea_hinf.sampled_plant.bound_spectral_radii`; inf when it cannot be computed
+    (:func:`sea_hinf.sampled_plant.bound_spectral_radius`; inf when it cannot be computed
     finitely)."""
     with np.errstate(all="ignore"):
-        radius = float(bound_spectral_radii(loop.A))
+        radius = bound_spectral_radius(loop.A)
     return radius if np.isfinite(radius) else np.inf
 
 

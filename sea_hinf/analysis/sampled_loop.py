@@ -31,7 +31,7 @@ from sea_hinf.sampled_plant import (
     NEAR_CIRCLE,
     SampledLti,
     as_sampled,
-    bound_spectral_radii,
+    bound_spectral_radius,
     sample_system,
     zoh_matrices,
 )
@@ -293,7 +293,7 @@ def assess_encoder_noise(spec: Spec, controller: SampledLti, delay: int) -> Enco
     loop = lower_lft(noisy, controller).select(outputs=["u"], inputs=list(names))
     sensors = tuple(n.removeprefix("y_") for n in controller.inputs)
     per_count = np.abs(controller.D[0]) * q
-    if bound_spectral_radii(loop.A) > 1.0 - NEAR_CIRCLE:
+    if bound_spectral_radius(loop.A) > 1.0 - NEAR_CIRCLE:
         return EncoderNoise(sensors, q, math.inf, per_count)
     gramian = linalg.solve_discrete_lyapunov(loop.A, loop.B @ loop.B.T)
     variance = float(np.trace(loop.C @ gramian @ loop.C.T + loop.D @ loop.D.T))

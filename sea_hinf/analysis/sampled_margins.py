@@ -38,7 +38,7 @@ from sea_hinf.sampled_plant import (
     SampledLti,
     SampledSea,
     as_sampled,
-    bound_spectral_radii,
+    bound_spectral_radius,
     sample_sea,
     zoh_matrices,
 )
@@ -172,8 +172,8 @@ class DelayedLoop:
 
     def radius(self, extra: float) -> float:
         """The closed loop's spectral radius with ``extra`` samples more delay, rounding-
-        bounded (:func:`sea_hinf.sampled_plant.bound_spectral_radii`)."""
-        return float(bound_spectral_radii(self.closed_loop(extra)))
+        bounded (:func:`sea_hinf.sampled_plant.bound_spectral_radius`)."""
+        return bound_spectral_radius(self.closed_loop(extra))
 
 
 def find_delay_margin(

@@ -15,7 +15,7 @@ import numpy as np
 import slycot
 
 from sea_hinf.lti import Lti
-from sea_hinf.sampled_plant import bound_spectral_radii
+from sea_hinf.sampled_plant import bound_spectral_radius
 
 NORM_TOLERANCE = 1e-10
 """AB13DD's relative accuracy (its default); raise it only to trade accuracy for speed."""
@@ -68,8 +68,8 @@ def peak_gain(system: Lti, sample_time: float | None = None) -> tuple[float, flo
 
 def is_schur_stable(system: Lti) -> bool:
     """True when a discrete system's spectral radius is below 1 (every pole inside |z| = 1)
-    by more than its rounding bound (:func:`sea_hinf.sampled_plant.bound_spectral_radii`)."""
-    return bool(bound_spectral_radii(system.A) < 1.0)
+    by more than its rounding bound (:func:`sea_hinf.sampled_plant.bound_spectral_radius`)."""
+    return bool(bound_spectral_radius(system.A) < 1.0)
 
 
 def balance_states(system: Lti, sweeps: int = 50) -> np.ndarray:
