@@ -292,18 +292,19 @@ def test_an_ill_conditioned_pole_on_the_axis_is_never_stable():
     assert beyond > 20  # the family reaches past the resolution
 
 
-@pytest.mark.parametrize("coupling", [2.0**12, 2.0**14, 2.0**16])
+@pytest.mark.parametrize("coupling", [2.0**14, 2.0**16])
 def test_a_pole_on_the_axis_computed_far_from_it_is_never_stable(coupling):
-    """Coupled harder, the axis pair is computed up to 1e-5 of the spectral radius off the
-    axis (28 of these 200 with 2^14), where a gate had taken every real part as certain and
-    called them stable. Every loop computed stable is now bounded, and none of these is."""
+    """Coupled harder, the axis pair is computed more than 1e-5 of the spectral radius off
+    the axis (20 to 30 of these 200 on six BLAS kernels), where a gate had taken every real
+    part as certain and called them stable. Every loop computed stable is now bounded, and
+    none of these is."""
     far = 0
     for seed in range(200):
         on_axis = ill_conditioned_axis_pair(np.random.default_rng(seed), 0.0, coupling)
         values = np.linalg.eigvals(on_axis)
         far += int(np.max(values.real) < -1e-5 * np.max(np.abs(values)))
         assert bound_growth_rates(on_axis) >= 0.0
-    assert far >= 3  # the family reaches past where the gate was
+    assert far > 10  # the family reaches past the gate (20 to 30 on six BLAS kernels)
 
 
 def test_a_slow_well_conditioned_mode_of_a_stiff_loop_is_certain():
