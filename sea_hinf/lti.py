@@ -224,10 +224,10 @@ def bound_growth_rates(matrices: np.ndarray) -> np.ndarray:
     routine balances it) and an eigenvalue that close has a first-order bound reaching the
     axis. Farther out, where a bound still reaches it (an axis pole of condition over 1e3),
     the exact Hurwitz test (:mod:`sea_hinf.hurwitz`) decides. Every loop computed stable is
-    bounded, however far from the axis: an eigenvalue of condition 1e12 on the axis can be
-    computed 1e-5 of the spectral radius off it (a gate there had let 28 of 200 such
-    matrices through). The bounds cost two to three plain eigenvalue solves (0.2 ms at 14
-    states, 5 ms at 84).
+    bounded, however far from the axis: an eigenvalue on the axis of condition 1e7 or more
+    can be computed more than 1e-5 of the spectral radius off it (a gate there had let 28
+    of 200 such matrices, coupled by 2^14, through). The bounds cost two to three plain
+    eigenvalue solves (0.2 ms at 14 states, 5 ms at 84).
 
     Parameters
     ----------

@@ -164,7 +164,7 @@ def bound_spectral_radius(matrix: np.ndarray) -> float:
     :data:`NEAR_CIRCLE` has a first-order bound reaching the circle and the exact Schur
     test (:func:`sea_hinf.hurwitz.is_exactly_schur`) fails.
 
-    An eigenvalue on the circle of condition 1e10 or more can be computed beyond
+    An eigenvalue on the circle of condition 1e7 or more can be computed beyond
     ``NEAR_CIRCLE`` inside it: a pair at ``+-j`` or at 1 and -1 coupled by 2^12 to 2^16 to a
     twin at radius ``1 - 2^-10`` was, on 11 to 20 of 200 matrices, all called stable by the
     batch rule. Every discrete verdict on one loop reads this radius. The class test at the
