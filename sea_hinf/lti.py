@@ -72,7 +72,7 @@ class Lti:
         imaginary axis, its upper bound (:func:`bound_growth_rates`, from the kept poles)."""
         if not self.order:
             return -math.inf
-        return float(_bound_near_axis(self.A[None], np.max(self.poles().real)[None])[0])
+        return float(_bound_rates(self.A[None], np.max(self.poles().real)[None])[0])
 
     def dc_gain(self) -> np.ndarray:
         """Return ``D - C A^-1 B``, the steady-state gain (requires a nonsingular A)."""
@@ -245,10 +245,10 @@ def bound_growth_rates(matrices: np.ndarray) -> np.ndarray:
         return np.full(stack.shape[:-2], -math.inf)
     values = np.linalg.eigvals(stack)
     rates = np.max(values.real, axis=-1)
-    return _bound_near_axis(stack.reshape(-1, n, n), rates.reshape(-1)).reshape(rates.shape)
+    return _bound_rates(stack.reshape(-1, n, n), rates.reshape(-1)).reshape(rates.shape)
 
 
-def _bound_near_axis(flat: np.ndarray, rates: np.ndarray) -> np.ndarray:
+def _bound_rates(flat: np.ndarray, rates: np.ndarray) -> np.ndarray:
     """``rates`` (of the matrices ``flat``) with those in doubt bounded: within the
     resolution of 0, and an eigenvalue that close whose first-order error bound
     (``n eps ||A_bal||_1 / rcond``) reaches the axis; or beyond it, a bound reaching the axis
