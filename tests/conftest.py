@@ -167,6 +167,15 @@ def coupled_circle_pair(rng, radius: float, coupling: float):
     return in_unimodular_coordinates(rng, A, 8, 1)
 
 
+def rational_charpoly(A):  # -> flint.fmpq_poly
+    """The characteristic polynomial of a float matrix, exactly, in rationals (no scaling):
+    the tests' oracles' own, independent of :mod:`sea_hinf.hurwitz`'s integer one."""
+    import flint
+
+    rows = [[flint.fmpq(*value.as_integer_ratio()) for value in row] for row in A.tolist()]
+    return flint.fmpq_mat(rows).charpoly() if len(A) else flint.fmpq_poly([1])
+
+
 def is_exactly_schur(matrix) -> bool:
     """Whether every eigenvalue of ``matrix``, exactly as stored, lies inside the unit circle:
     the tests' discrete oracle, independent of :func:`sea_hinf.hurwitz.is_exactly_schur`
@@ -182,9 +191,7 @@ def is_exactly_schur(matrix) -> bool:
     A = np.asarray(matrix, dtype=float)
     if not np.all(np.isfinite(A)):
         return False
-    n = len(A)
-    rows = [[flint.fmpq(*value.as_integer_ratio()) for value in row] for row in A.tolist()]
-    p = flint.fmpq_mat(rows).charpoly() if n else flint.fmpq_poly([1])
+    n, p = len(A), rational_charpoly(A)
     plus, minus = flint.fmpq_poly([1, 1]), flint.fmpq_poly([1, -1])
     q = sum((p[k] * plus**k * minus ** (n - k) for k in range(n + 1)), flint.fmpq_poly([]))
     if q.degree() < n:

@@ -7,7 +7,7 @@ import pytest
 from scipy import linalg
 
 from sea_hinf.hurwitz import _routh_positive, is_exactly_hurwitz, is_exactly_schur
-from tests.conftest import coupled_circle_pair, in_unimodular_coordinates
+from tests.conftest import coupled_circle_pair, in_unimodular_coordinates, rational_charpoly
 from tests.conftest import is_exactly_schur as schur_oracle
 
 
@@ -83,15 +83,12 @@ def test_the_root_enclosures_agree_with_routh_alone():
     (half of them with poles exactly on the axis, the rest near it or far) the answer is
     Routh's array's on the exact rational characteristic polynomial, computed here without
     the power-of-two scaling."""
-    import flint
-
     rng = np.random.default_rng(11)
     answers = set()
     for seed in range(300):
         shift = [0.0, -(2.0**-30), -(2.0**-6), 2.0**-30][seed % 4]
         A = exact_spectrum(np.random.default_rng(seed), shift) * 2.0 ** int(rng.integers(-20, 21))
-        rows = [[flint.fmpq(*value.as_integer_ratio()) for value in row] for row in A.tolist()]
-        p = flint.fmpq_mat(rows).charpoly()
+        p = rational_charpoly(A)
         expected = _routh_positive([p[k] for k in range(p.degree(), -1, -1)])
         assert is_exactly_hurwitz(A) is expected
         answers.add(expected)
