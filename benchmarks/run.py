@@ -40,9 +40,16 @@ HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 SPEC = HERE.parent / "specs" / "paper-k3000.yaml"
 LIBRARIES = ("numpy", "scipy", "control", "slycot", "matplotlib", "pydantic", "typer")
-EXTRA_BENCHES = ("wait_goals", "passive_bench", "schedule_bench", "tune_bench")
-"""Benchmarks of other commands (issue 30's goals, the passive design, the scheduled family),
-imported and run only when their file exists: each has ``measure() -> dict``."""
+EXTRA_BENCHES = (
+    "wait_goals",
+    "passive_bench",
+    "schedule_bench",
+    "tune_bench",
+    "certificate_bench",
+)
+"""Benchmarks of other commands (issue 30's goals, the passive design, the scheduled family,
+the stiffness certificate at the rate), imported and run only when their file exists: each
+has ``measure() -> dict``."""
 
 
 def machine() -> dict:

@@ -196,6 +196,11 @@ def check_requirements(
             f"unstable; worst {spec.units.environment(worst.mass, worst.damping, worst.stiffness)}"
             f": spectral radius {rate_coupling.radius:.8g}"
         )
+        if rate_coupling.unproven:
+            mass, damping, end = rate_coupling.unproven[0]
+            detail += (f"; in doubt: not proven between the sampled stiffnesses on "
+                       f"{len(rate_coupling.unproven)} line(s), first m = {mass:.4g}, "
+                       f"b = {damping:.4g} beyond {end:.4g}")  # fmt: skip
         stable = rate_coupling.stable
         if analysis is not None and not analysis.safety.coupled.stable:  # nothing contradicts
             stable = False

@@ -334,7 +334,8 @@ class EnvironmentRange(StrictModel):
     to a 1e6 N/m wall; widen ``stiffness`` for metal-on-metal contact, narrow ``mass`` when
     the actuator only ever touches light objects. Stiffness is checked exactly on every
     sampled (mass, damping) pair; more points resolve the sampled axes at a linear cost
-    in analysis time.
+    in analysis time. At the loop rate the stiffness is sampled too, unless
+    ``certify_stiffness`` proves the stiffnesses between the samples.
     """
 
     mass: Range = Field([0.0, 20.0], description="Environment mass range [low, high].")
@@ -344,6 +345,12 @@ class EnvironmentRange(StrictModel):
     )
     mass_points: int = Field(21, ge=2, le=200, description="Masses sampled, ends included.")
     damping_points: int = Field(5, ge=2, le=50, description="Dampings sampled, ends included.")
+    certify_stiffness: bool = Field(
+        False,
+        description="At the loop rate, prove every stiffness between the sampled ones stable "
+        "(a Lyapunov function per stiffness interval) instead of sampling them: seconds more "
+        "CPU per controller that runs; set it for a controller that goes on hardware.",
+    )
 
     @model_validator(mode="after")
     def _check_ranges(self) -> EnvironmentRange:

@@ -28,7 +28,8 @@ class AsItRuns:
     Attributes
     ----------
     coupling
-        Against the spec's environment class at the rate, with the delay.
+        Against the spec's environment class at the rate, with the delay (every stiffness
+        proven with ``environment.certify_stiffness``).
     margins
         Gain, phase and delay margins of the loop broken at the commanded motor force.
     passivity
@@ -48,7 +49,14 @@ def assess_as_it_runs(spec: Spec, controller: Lti, sample_time: float, delay: in
     """
     environment = environment_class(spec.environment)
     return AsItRuns(
-        assess_rate_coupling(spec, controller, sample_time, delay, environment),
+        assess_rate_coupling(
+            spec,
+            controller,
+            sample_time,
+            delay,
+            environment,
+            certify=spec.environment.certify_stiffness,
+        ),
         assess_sampled_margins(spec, controller, sample_time, delay),
         assess_sampled_passivity(spec, controller, sample_time, delay),
     )

@@ -62,7 +62,8 @@ class ClassShortfall:
         The loop against the class at the spec's rate (unstable).
     stiffest_wall
         The stiffest wall stable at every (mass, damping) line of the class at this rate
-        (0 when some line is unstable even without a wall).
+        (0 when some line is unstable even without a wall): the least proven end when the
+        coupling was certified (``environment.certify_stiffness``).
     slowest_rate
         The slowest rate found at which the class is met, Hz; None when no rate up to
         ``fastest_searched`` meets it.
@@ -83,8 +84,13 @@ class ClassShortfall:
         """The figures as one clause for an error message, in the actuator's units."""
         units, here = spec.units, loop_rate(self.coupling.rate_hz)
         stiffness, damping = units.stiffness.unit, units.damping.unit
+        how = (
+            "every stiffness below proven"
+            if self.coupling.certified
+            else "on the sampled stiffnesses"
+        )
         parts = [f"certified at {here} for walls up to {self.stiffest_wall:.3g} {stiffness} at "
-                 "every mass and damping of the class"]  # fmt: skip
+                 f"every mass and damping of the class ({how})"]  # fmt: skip
         if self.slowest_rate is not None:
             rate = loop_rate(self.slowest_rate)
             parts.append(f"the class is met at {rate} (the controller made again there)")
@@ -133,7 +139,9 @@ def assess_shortfall(
     fastest = min(rate * RATE_FACTOR_LIMIT, MAX_RATE_HZ)
     return ClassShortfall(
         coupling=coupling,
-        stiffest_wall=min((wall for _, _, wall in coupling.walls), default=0.0),
+        stiffest_wall=min(
+            coupling.certified or [wall for _, _, wall in coupling.walls], default=0.0
+        ),
         slowest_rate=find_slowest_rate(meets_rate, rate, fastest),
         fastest_searched=fastest,
         damping_floor=find_least(meets_damping, [float(f) for f in floors if f > low]),

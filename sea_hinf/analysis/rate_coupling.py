@@ -13,7 +13,11 @@ crosses the unit circle in its first unstable grid interval, solved by Brent's m
 spectral radius to 1e-10 relative (the circle's counterpart of the continuous route's exact
 crossing of the axis). That the grid misses no unstable band below it is sampled, so a
 verdict "stable" is a sampled one, and the report says so (the tests hold it against loops
-closed by hand on a stiffness grid 2.5 times finer and on random environments).
+closed by hand on a stiffness grid 2.5 times finer and on random environments). With
+``certify`` (the spec's ``environment.certify_stiffness``) every stiffness of each line up to
+its wall, or to the class's stiffest, is proven stable instead
+(:mod:`sea_hinf.analysis.stiffness_certificate`), and "stable" then needs that proof on
+every line.
 
 Light undamped contacts put coupled poles within 1e-5 to 1e-7 of the circle, and a
 conservative loop (no damping anywhere) puts them on it: a radius computed just below 1 is
@@ -35,6 +39,7 @@ import numpy as np
 from scipy import linalg, optimize
 
 from sea_hinf.analysis.coupled import Environment, EnvironmentClass
+from sea_hinf.analysis.stiffness_certificate import certify_intervals, cover_lines
 from sea_hinf.lti import Lti
 from sea_hinf.plant import CONTROL, build_physical_loop_plant
 from sea_hinf.sampled_plant import SampledSea, bound_spectral_radii, sampled_loop_matrices
@@ -54,6 +59,10 @@ METHOD = (
     "(within it: in doubt, counted unstable); sampled on the class's "
     "(mass, damping) grid and a log stiffness grid, the crossing of the unit circle in each "
     "line's first unstable grid interval solved (Brent's method on the spectral radius)"
+)
+CERTIFIED = (
+    "; every stiffness of each line up to its certified end proven stable by a Lyapunov "
+    "function per stiffness interval (sea_hinf/analysis/stiffness_certificate.py)"
 )
 
 
@@ -77,6 +86,10 @@ class RateCoupling:
         Per (mass, damping) line: ``(mass, damping, stiffest stable wall)`` (``inf`` when no
         stiffness of the class destabilizes it, ``0`` when the line is unstable at 0); empty
         when the caller asked for no walls.
+    certified
+        With ``certify``: per line of ``walls``, the stiffness up to which every stiffness of
+        the line is proven stable: just below its wall, ``inf`` when proven up to the class's
+        stiffest; empty without.
     method
         How the verdict was reached.
     """
@@ -89,7 +102,18 @@ class RateCoupling:
     worst: Environment
     radius: float
     walls: tuple[tuple[float, float, float], ...]
+    certified: tuple[float, ...] = ()
     method: str = METHOD
+
+    @property
+    def unproven(self) -> tuple[tuple[float, float, float], ...]:
+        """``(mass, damping, proven up to)`` of each line that no stiffness of the class
+        destabilizes on the grid but whose certificate stops short: the verdict's doubt."""
+        if not self.certified:
+            return ()
+        return tuple((mass, damping, end)
+                     for (mass, damping, wall), end in zip(self.walls, self.certified, strict=True)
+                     if math.isinf(wall) and not math.isinf(end))  # fmt: skip
 
 
 def assess_rate_coupling(
@@ -99,6 +123,7 @@ def assess_rate_coupling(
     delay: int,
     environment: EnvironmentClass,
     walls: bool = True,
+    certify: bool = False,
 ) -> RateCoupling:
     """Decide whether the discrete ``controller`` stays stable against the class at its rate.
 
@@ -117,30 +142,45 @@ def assess_rate_coupling(
         paper's sampled designs; ``walls`` is empty without it). The verdict, the count and
         the worst environment come from the grid either way: a caller that shows no walls
         (``schedule.md``) skips the crossings.
+    certify
+        Prove every stiffness between the grid points, up to each line's wall or the
+        class's stiffest (:mod:`sea_hinf.analysis.stiffness_certificate`; implies
+        ``walls``). A line that no stiffness of the class destabilizes on the grid but whose
+        proof stops short leaves the verdict in doubt: not stable. It costs seconds, not
+        the grid's fraction of one (measured in ``make bench``).
     """
     plant = build_physical_loop_plant(spec)
     columns = [plant.inputs.index(CONTROL), plant.inputs.index("F_ext")]
     Cy = plant.C[[plant.outputs.index(name) for name in controller.inputs]]
     link_mass = spec.sea.link_mass
     q, v = STATE_NAMES.index("link_position"), STATE_NAMES.index("link_velocity")
+    n = plant.A.shape[0]
+
+    def transitions(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
+        """``[[A T, B T], [0, 0]]`` of the SEA with each environment (one per entry), the
+        motor force then F_ext held."""
+        A = np.repeat(plant.A[None], len(stiffness), axis=0)
+        B = np.repeat(plant.B[None][:, :, columns], len(stiffness), axis=0)
+        share = link_mass / (link_mass + mass)  # the link's equation over its new mass
+        A[:, v] *= share[:, None]
+        B[:, v] *= share[:, None]
+        A[:, v, q] -= stiffness / (link_mass + mass)
+        A[:, v, v] -= damping / (link_mass + mass)
+        block = np.zeros((len(stiffness), n + 2, n + 2))
+        block[:, :n, :n], block[:, :n, n:] = A * sample_time, B * sample_time
+        return block
+
+    def loops(held: np.ndarray) -> np.ndarray:
+        """The loop matrices of held transitions ``[Phi, Gamma]`` (any leading dimensions)."""
+        sea = SampledSea(held[..., :n], held[..., n:], Cy, sample_time, delay)
+        return sampled_loop_matrices(sea, controller)[0]
 
     def radius(mass: float, damping: float, stiffness: np.ndarray) -> np.ndarray:
         """Spectral radii of the loop with one mass and damping, for each stiffness."""
         stiffness = np.atleast_1d(np.asarray(stiffness, dtype=float))
-        A = np.repeat(plant.A[None], len(stiffness), axis=0)
-        B = plant.B[:, columns].copy()
-        share = link_mass / (link_mass + mass)  # the link's equation over its new mass
-        A[:, v] *= share
-        B[v] *= share
-        A[:, v, q] -= stiffness / (link_mass + mass)
-        A[:, v, v] -= damping / (link_mass + mass)
-        n, m = A.shape[-1], B.shape[1]
-        block = np.zeros((len(stiffness), n + m, n + m))  # one batched ZOH for the line
-        block[:, :n, :n], block[:, :n, n:] = A * sample_time, B * sample_time
-        flow = linalg.expm(block)
-        sea = SampledSea(flow[:, :n, :n], flow[:, :n, n:], Cy, sample_time, delay)
-        loops = sampled_loop_matrices(sea, controller)[0]
-        return bound_spectral_radii(loops)
+        count = len(stiffness)
+        flow = linalg.expm(transitions(np.full(count, mass), np.full(count, damping), stiffness))
+        return bound_spectral_radii(loops(flow[:, :n]))  # one batched ZOH for the line
 
     k_low, k_high = environment.stiffness
     low = max(k_high * 1e-6, 1.0) if k_low == 0 else k_low
@@ -156,18 +196,57 @@ def assess_rate_coupling(
         if radii[best] > largest:
             largest, worst = float(radii[best]), Environment(float(mass), float(damping),
                                                              float(grid[best]))  # fmt: skip
-        if walls:
+        if walls or certify:
             lines.append((float(mass), float(damping), _wall(radius, mass, damping, grid, radii)))
+    certified: tuple[float, ...] = ()
+    if certify:
+        ends = [k_high if math.isinf(wall) else wall for _, _, wall in lines]
+        grids = [np.unique(np.append(grid[grid < end], end)) for end in ends]
+        masses = np.array([mass for mass, _, _ in lines])
+        dampings = np.array([damping for _, damping, _ in lines])
+        held = _held_inputs(loops, n, delay)
+        direction = np.zeros((n + 1, n + 1))
+        direction[v, q] = -sample_time
+
+        def certify_batch(line: np.ndarray, centre: np.ndarray, half: np.ndarray) -> np.ndarray:
+            X = transitions(masses[line], dampings[line], centre)[:, : n + 1, : n + 1]
+            N = direction[None] / (link_mass + masses[line])[:, None, None]
+            return certify_intervals(X, N, half, lambda S: loops(_with_force(S)), held)
+
+        ends = cover_lines(certify_batch, grids)
+        certified = tuple(math.inf if end >= k_high else float(end) for end in ends)
     return RateCoupling(
-        stable=unstable == 0,
+        stable=unstable == 0 and all(math.isinf(end) for end in certified),
         rate_hz=1.0 / sample_time,
         delay=delay,
         environments=count,
         unstable=unstable,
         worst=worst,
         radius=largest,
-        walls=tuple(lines),
+        walls=tuple(lines) if walls or certify else (),
+        certified=certified,
+        method=METHOD + CERTIFIED if certify else METHOD,
     )
+
+
+def _with_force(held: np.ndarray) -> np.ndarray:
+    """``[Phi, Gamma_u]`` with a zero F_ext column appended (the certificate leaves F_ext
+    out: it does not enter the loop matrix)."""
+    return np.concatenate([held, np.zeros((*held.shape[:-1], 1))], axis=-1)
+
+
+def _held_inputs(loops: Callable[[np.ndarray], np.ndarray], n: int, delay: int) -> np.ndarray:
+    """``W``: the SEA's state and the force the hold applies, ``[x; u_applied] = W x``, for
+    the loop's state ``x`` (the SEA's first; the force: the oldest delay state, or the
+    controller's command itself without delay), read off the loop's affine map."""
+    probe = np.zeros((n, n + 2))
+    probe[:, n] = 1.0  # Gamma_u of ones: the loop's rows then carry u_applied's row
+    base = loops(np.zeros((n, n + 2)))
+    force = (loops(probe) - base)[0]
+    W = np.zeros((n + 1, base.shape[-1]))
+    W[:n, :n] = np.eye(n)
+    W[n] = force
+    return W
 
 
 def _wall(

@@ -69,7 +69,13 @@ def rate_coupling_document(result: RateCoupling, units: Units) -> dict:
         "worst": {"mass": worst.mass, "damping": worst.damping, "stiffness": worst.stiffness},
         "spectral_radius": result.radius,
         "boundary": [
-            {"mass": m, "damping": b, "stiffest_wall": _finite(wall)} for m, b, wall in result.walls
+            {"mass": m, "damping": b, "stiffest_wall": _finite(wall)}
+            | ({"proven_up_to": _finite(result.certified[i])} if result.certified else {})
+            for i, (m, b, wall) in enumerate(result.walls)
+        ],
+        "stiffness_between_samples": "proven" if result.certified else "sampled",
+        "unproven": [
+            {"mass": m, "damping": b, "proven_up_to": end} for m, b, end in result.unproven
         ],
         "method": result.method,
         "units": {
@@ -88,13 +94,31 @@ def rate_coupling_markdown(doc: dict, units: Units, name: str) -> list[str]:
         f"m = {number(worst['mass'])} {units.mass.unit}, b = {number(worst['damping'])} "
         f"{units.damping.unit}, k = {number(worst['stiffness'])} {stiff}"
     )
-    verdict = (
-        f"**stable** against all {doc['environments']} sampled environments of the class "
-        f"(largest spectral radius {spectral_radius(doc['spectral_radius'])})"
-        if doc["stable"]
-        else f"**UNSTABLE** against {doc['unstable']} of the {doc['environments']} sampled "
-        f"environments; worst at {where}, spectral radius {spectral_radius(doc['spectral_radius'])}"
-    )
+    proven = doc["stiffness_between_samples"] == "proven"
+    radius = spectral_radius(doc["spectral_radius"])
+    if doc["stable"]:
+        verdict = (
+            f"**stable** against all {doc['environments']} sampled environments of the class "
+            f"(largest spectral radius {radius})"
+        )
+        verdict += "; every stiffness between them proven stable" if proven else ""
+    elif doc["unproven"]:
+        first = doc["unproven"][0]
+        line = (
+            f"m = {number(first['mass'])} {units.mass.unit}, "
+            f"b = {number(first['damping'])} {units.damping.unit}"
+        )
+        verdict = (
+            f"**in doubt**: stable against all {doc['environments']} sampled environments, but "
+            f"not proven between the sampled stiffnesses on {len(doc['unproven'])} line(s) of "
+            f"constant mass and damping (first: {line}, proven up to "
+            f"{number(first['proven_up_to'])} {stiff})"
+        )
+    else:
+        verdict = (
+            f"**UNSTABLE** against {doc['unstable']} of the {doc['environments']} sampled "
+            f"environments; worst at {where}, spectral radius {radius}"
+        )
     undamped = [row for row in doc["boundary"] if row["damping"] == min(
         r["damping"] for r in doc["boundary"])]  # fmt: skip
     shown = undamped[:: max(1, len(undamped) // TABLE_ROWS)]
@@ -108,14 +132,36 @@ def rate_coupling_markdown(doc: dict, units: Units, name: str) -> list[str]:
         f"Stiffest wall survived at the least damping of the class, {stiff} (none: no wall of "
         "the class destabilizes it):",
         "",
-        f"| environment mass ({units.mass.unit}) | stiffest wall |",
-        "|---|---|",
-        *(f"| {number(row['mass'])} | {_wall(row['stiffest_wall'])} |" for row in shown),
+        *(
+            _proven_table(shown, units)
+            if proven
+            else [
+                f"| environment mass ({units.mass.unit}) | stiffest wall |",
+                "|---|---|",
+                *(f"| {number(row['mass'])} | {_wall(row['stiffest_wall'])} |" for row in shown),
+            ]
+        ),
         "",
-        f"Method: {doc['method']} (sampled, not proven between the samples).",
+        f"Method: {doc['method']}"
+        + (
+            "."
+            if proven
+            else " (sampled, not proven between the samples; "
+            "environment.certify_stiffness proves them)."
+        ),
         "",
     ]
     return lines
+
+
+def _proven_table(rows: list[dict], units: Units) -> list[str]:
+    """The walls with what the certificate proved below each (every stiffness up to it)."""
+    return [
+        f"| environment mass ({units.mass.unit}) | stiffest wall | every stiffness proven up to |",
+        "|---|---|---|",
+        *(f"| {number(row['mass'])} | {_wall(row['stiffest_wall'])} | "
+          f"{_wall(row['proven_up_to'])} |" for row in rows),
+    ]  # fmt: skip
 
 
 def _baseline_at_rate(doc: dict, units: Units) -> str:
@@ -126,6 +172,13 @@ def _baseline_at_rate(doc: dict, units: Units) -> str:
         return (f"- The passivity-based baseline [17], its static gains at the same rate and "
                 f"delay: **stable** against all {doc['environments']} sampled environments "
                 f"(largest spectral radius {largest}).")  # fmt: skip
+    if doc["unproven"]:
+        return (
+            f"- The passivity-based baseline [17], its static gains at the same rate and "
+            f"delay: **in doubt**: stable against all {doc['environments']} sampled "
+            f"environments, not proven between the sampled stiffnesses on "
+            f"{len(doc['unproven'])} line(s)."
+        )
     return (
         f"- The passivity-based baseline [17], its static gains at the same rate and delay: "
         f"**UNSTABLE** against {doc['unstable']} of the {doc['environments']} sampled "

@@ -65,6 +65,7 @@ environment:                 # passive environments m s^2 + b s + k the report c
   stiffness: [0, 1.0e+6]     # N/m: up to a stiff wall
   mass_points: 21            # masses sampled (stiffness is checked exactly)
   damping_points: 5          # dampings sampled
+  certify_stiffness: false   # at the loop rate: prove the stiffnesses between the samples
 
 # requirements:              # pass/fail limits; a missed one makes synth and batch exit 1
 #   max_gamma: 0.6           # verified closed-loop H-infinity norm

@@ -1,0 +1,278 @@
+"""A certificate for every stiffness between the grid points of the class test at the rate.
+
+The class test at the rate (:mod:`sea_hinf.analysis.rate_coupling`) samples each (mass,
+damping) line of the class on a stiffness grid: an unstable band narrower than a grid
+interval would be missed. This module proves a whole stiffness interval ``[c - h, c + h]``
+stable at once, with one quadratic Lyapunov function ``V(x) = x' P x`` that decreases along
+the sampled loop at every stiffness of the interval (then no eigenvalue of any of those
+loops reaches the unit circle):
+
+1. the loop depends on the stiffness only through the SEA's held transition, the top rows
+   of ``expm(X + delta N)`` (``N``: the stiffness's one entry), and affinely. Its Taylor
+   coefficients ``F_0 .. F_p`` in ``delta`` come exact from one exponential of a block
+   bidiagonal matrix (Van Loan), so the loop is ``M(delta) = sum delta^j M_j + R``;
+2. the remainder ``R`` is bounded from the Dyson series, ``||F_j|| <= g^(j+1) ||N||^j / j!``
+   with ``g = exp(max(mu(X), 0))`` and ``mu`` the logarithmic norm, in the loop's balanced
+   coordinates, plus an allowance for the exponential's rounding;
+3. ``P`` makes the loop at the centre contract: ``V^-H V^-1`` from its eigenvectors (the
+   least conservative where they are well conditioned), else the Stein solution of ``M / r``
+   for ``r`` between the spectral radius and 1 (robust where two poles meet);
+4. with ``G(t) = M_p(t h)' P M_p(t h) - P + sigma I`` (``sigma`` bounds the remainder's
+   terms) and ``-G(0) = L L'``, the interval is certified when
+   ``sum_k ||L^-1 G_k L^-T|| < 1`` for the coefficients ``G_k`` of ``t^k``, ``k >= 1``: then
+   ``G(t)`` is negative definite for every ``|t| <= 1``.
+
+An interval that fails is halved, down to :data:`NARROWEST` of its stiffness. Everything is
+evaluated in floating point with the rounding allowances above: a certificate of the
+algebra, not of interval arithmetic. It cannot certify the stiffness where a pole reaches
+the circle (the wall), so a line is certified up to a stiffness just below its wall.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+
+import numpy as np
+from scipy import linalg
+
+ORDER = 6
+"""Taylor terms of the held transition in the stiffness: the remainder beyond them is
+below 1e-12 of the loop on the intervals certified (relative step ``h ||N||`` up to 0.05)."""
+KEPT = 2
+"""Taylor terms kept as a polynomial in the Lyapunov test (the rest enter through their
+norms): the test's matrix polynomial has degree ``2 KEPT``."""
+FRONT = 8
+"""Intervals tested per line and round: more rounds with fewer, or fewer with more."""
+MOST_TESTS = 4000
+"""Intervals tested per line at most (the paper's sampled designs take 100 to 1,200)."""
+NARROWEST = 1e-9
+"""Intervals narrower than this fraction of their stiffness are not split further: what
+stays uncertified next to a wall."""
+STEIN_RADIUS = 0.5
+"""Where ``P`` from the eigenvectors fails, the Stein solution for ``M / r`` is tried, with
+``r = rho + theta (1 - rho)`` at this theta (on the paper's k_des 3000 N/m design at 1 kHz it
+certified 5,008 of the 21,577 intervals the eigenvectors did not; theta 0.15 after it, 12)."""
+DOUBLINGS = 40
+"""Most squarings of Smith's iteration for the Stein solution (it stops once the powers of
+``M / r`` are negligible; any truncation still gives a ``P > 0`` that the test then checks)."""
+_EPS = float(np.finfo(float).eps)
+
+Loops = Callable[[np.ndarray], np.ndarray]
+"""``S (batch, n, n + 1) -> loop matrices (batch, nl, nl)``: affine in the held transition
+``S = [Phi, Gamma_u]``."""
+
+
+def certify_intervals(
+    transitions: np.ndarray,
+    direction: np.ndarray,
+    half_widths: np.ndarray,
+    loops: Loops,
+    held: np.ndarray,
+) -> np.ndarray:
+    """Return, per interval, whether every stiffness in it gives a stable loop.
+
+    Parameters
+    ----------
+    transitions
+        ``X`` at each interval's centre, ``(batch, s, s)``: ``[[A T, B_u T], [0, 0]]``, the
+        SEA with its environment and the held force, one sample.
+    direction
+        ``N``, ``(batch, s, s)``: the change of ``X`` per unit of stiffness.
+    half_widths
+        ``h``, ``(batch,)``, in stiffness.
+    loops
+        The loop matrix of a held transition (affine in it).
+    held
+        ``W``, ``(s, nl)``: what the held transition acts on, ``[x_SEA; u_applied] = W x``
+        for the loop's state ``x`` (so that the remainder is measured in the loop's scaling).
+    """
+    s = transitions.shape[-1]
+    n = s - 1
+    batch = transitions.shape[0]
+    p = ORDER
+    big = np.zeros((batch, (p + 1) * s, (p + 1) * s))
+    for j in range(p + 1):
+        big[:, j * s : (j + 1) * s, j * s : (j + 1) * s] = transitions
+        if j < p:
+            big[:, j * s : (j + 1) * s, (j + 1) * s : (j + 2) * s] = direction
+    flow = linalg.expm(big)
+    origin = loops(np.zeros((batch, n, s)))
+    M = [loops(flow[:, :n, :s])]
+    M += [loops(flow[:, :n, j * s : (j + 1) * s]) - origin for j in range(1, p + 1)]
+    scale = _balance(M[0])
+    ratio = scale[:, None, :] / scale[:, :, None]
+    h = np.asarray(half_widths, dtype=float)
+    terms = [M[j] * ratio * (h**j)[:, None, None] for j in range(p + 1)]  # in t = delta / h
+    norms = np.stack([np.linalg.norm(term, axis=(-2, -1)) for term in terms], axis=-1)
+    remainder = _remainder(transitions, direction, h, scale, held) + 8 * _EPS * norms.sum(-1)
+    remainder += norms[:, KEPT + 1 :].sum(-1)  # the terms past KEPT, bounded by their norms
+    terms = terms[: KEPT + 1]
+    reach = norms[:, : KEPT + 1].sum(-1)  # ||M_KEPT(delta)|| for |delta| <= h
+    nl = terms[0].shape[-1]
+    sigma = 2 * reach * remainder + remainder**2 + 10 * nl * _EPS * (reach**2 + 1)
+    values, vectors = np.linalg.eig(terms[0])
+    rho = np.abs(values).max(-1)
+    certified = np.zeros(batch, dtype=bool)
+    pending = rho < 1.0
+    for theta in (None, STEIN_RADIUS):
+        index = np.flatnonzero(pending)
+        if not index.size:
+            break
+        P = _contracted(terms[0][index], vectors[index], rho[index], theta)
+        ok = _decreases(P, [term[index] for term in terms], sigma[index])
+        certified[index[ok]] = True
+        pending[index[ok]] = False
+    return certified
+
+
+def cover_lines(
+    certify: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+    grids: list[np.ndarray],
+) -> np.ndarray:
+    """Certify each line from its grid's first point to its last; return how far each got.
+
+    ``certify(line, centre, half_width) -> ok`` takes arrays, one interval per entry, every
+    line's in one batch. A line's intervals start as its grid's; each round tests the
+    :data:`FRONT` leftmost untested intervals of every line (only the part certified
+    without a gap from the first point counts), and an interval that fails is replaced by
+    its halves until it is :data:`NARROWEST` of its stiffness wide: there the line stops.
+    A line also stops after :data:`MOST_TESTS` intervals. The result is, per line, the end
+    of its certified part.
+    """
+    queues = [[(float(a), float(b)) for a, b in itertools.pairwise(grid)] for grid in grids]
+    done: list[list[tuple[float, float]]] = [[] for _ in grids]
+    tests = [0 for _ in grids]
+    while any(queues):
+        batch = [(line, *item) for line, queue in enumerate(queues) for item in queue[:FRONT]]
+        line = np.array([item[0] for item in batch])
+        a = np.array([item[1] for item in batch])
+        b = np.array([item[2] for item in batch])
+        ok = certify(line, (a + b) / 2, (b - a) / 2)
+        for which in set(line.tolist()):
+            mine = np.flatnonzero(line == which)
+            tested = queues[which][: len(mine)]
+            rest = queues[which][len(mine) :]
+            tests[which] += len(mine)
+            halves: list[tuple[float, float]] = []
+            for index, (lo, hi) in zip(mine, tested, strict=True):
+                if ok[index]:
+                    done[which].append((lo, hi))
+                elif hi - lo > NARROWEST * hi:
+                    halves += [(lo, (lo + hi) / 2), ((lo + hi) / 2, hi)]
+                else:  # too narrow to split: the line's certified part ends at lo
+                    rest = []
+                    break
+            queues[which] = sorted(halves + rest) if tests[which] < MOST_TESTS else []
+    return np.array([_reach(parts, grid[0]) for parts, grid in zip(done, grids, strict=True)])
+
+
+def _reach(parts: list[tuple[float, float]], start: float) -> float:
+    """The end of the certified part without a gap from ``start`` (``start`` itself when
+    nothing from it is certified)."""
+    end = start
+    for a, b in sorted(parts):
+        if a > end:
+            break
+        end = max(end, b)
+    return end
+
+
+def _remainder(
+    transitions: np.ndarray,
+    direction: np.ndarray,
+    h: np.ndarray,
+    scale: np.ndarray,
+    held: np.ndarray,
+) -> np.ndarray:
+    """Bound ``||sum_{j > ORDER} delta^j F_j||`` for ``|delta| <= h``, mapped into the loop
+    in its scaling ``scale``: the transition's rows are the loop's first, its columns are
+    scaled by ``W``'s rows (each of unit norm in the loop's scaling) and the map's norm
+    ``||W||`` multiplies the bound."""
+    n = transitions.shape[-1] - 1
+    weighted = held[None] * scale[:, None, :]
+    columns = np.linalg.norm(weighted, axis=-1)  # D_s: W's rows in the loop's scaling
+    columns[:, :n] = scale[:, :n]
+    columns[columns == 0.0] = 1.0
+    ratio = columns[:, None, :] / columns[:, :, None]
+    X, N = transitions * ratio, direction * ratio
+    mu = np.linalg.eigvalsh(_symmetric(X))[:, -1]
+    g = np.exp(np.maximum(mu, 0.0))
+    step = h * np.linalg.norm(N, 2, axis=(-2, -1)) * g
+    spread = np.linalg.norm(weighted / columns[:, :, None], 2, axis=(-2, -1))
+    return spread * g * step ** (ORDER + 1) / math.factorial(ORDER + 1) * np.exp(step)
+
+
+def _balance(matrices: np.ndarray, sweeps: int = 8) -> np.ndarray:
+    """Diagonal scalings (powers of 2) that balance each matrix's rows against its columns
+    (Osborne's iteration, as LAPACK's gebal without permutations): ``D^-1 M D``."""
+    scale = np.ones(matrices.shape[:-1])
+    M = matrices.copy()
+    diagonal = np.eye(M.shape[-1], dtype=bool)
+    for _ in range(sweeps):
+        off = np.where(diagonal, 0.0, np.abs(M))
+        rows, cols = off.sum(-1), off.sum(-2)
+        both = (rows > 0) & (cols > 0)
+        ratio = np.where(both, cols, 1.0) / np.where(both, rows, 1.0)
+        factor = 2.0 ** np.round(0.5 * np.log2(ratio))
+        if np.all(factor == 1.0):
+            break
+        scale = scale / factor  # D^-1 M D with D = scale: rows divided by it, columns times it
+        M = M * factor[..., :, None] / factor[..., None, :]
+    return scale
+
+
+def _contracted(M0: np.ndarray, vectors: np.ndarray, rho: np.ndarray, theta: float | None):
+    """A ``P`` per loop that the loop at the centre contracts (``nan`` where none is found):
+    ``V^-H V^-1`` from the eigenvectors (``theta`` None), else the Stein solution of
+    ``(M / r)' P (M / r) - P = -I`` with ``r = rho + theta (1 - rho)``."""
+    if theta is None:
+        with np.errstate(all="ignore"):
+            inverse = np.linalg.pinv(vectors)
+        P = np.real(np.conj(np.swapaxes(inverse, -1, -2)) @ inverse)
+    else:  # Smith's doubling: P = sum_k (A')^k A^k, A = M / r, batched
+        A = M0 / (rho + theta * (1.0 - rho))[:, None, None]
+        P = np.repeat(np.eye(M0.shape[-1])[None], len(M0), axis=0)
+        for _ in range(DOUBLINGS):  # P_k: the first 2^k terms
+            P = P + np.swapaxes(A, -1, -2) @ P @ A
+            A = A @ A
+            if np.all(np.abs(A).max(axis=(-2, -1)) < 1e-18):
+                break
+    return _symmetric(P)
+
+
+def _decreases(P: np.ndarray, terms: list[np.ndarray], sigma: np.ndarray) -> np.ndarray:
+    """Whether ``x' P x`` decreases along every loop ``sum t^j terms_j + R``, ``|t| <= 1``
+    (``||R||`` bounded through ``sigma``)."""
+    ok = np.isfinite(P).all(axis=(-2, -1))
+    P = np.where(ok[:, None, None], P, np.eye(P.shape[-1]))
+    spectrum = np.linalg.eigvalsh(P)
+    ok &= spectrum[:, 0] > 0
+    P = P / np.abs(spectrum).max(-1)[:, None, None]
+    G = [np.zeros_like(P) for _ in range(2 * len(terms) - 1)]
+    for i, term in enumerate(terms):
+        weighted = P @ term
+        for j, other in enumerate(terms):
+            G[i + j] += np.swapaxes(other, -1, -2) @ weighted
+    G[0] += sigma[:, None, None] * np.eye(P.shape[-1]) - P
+    values, vectors = np.linalg.eigh(-_symmetric(G[0]))  # -G(0) = U diag(values) U'
+    ok &= values[:, 0] > 0
+    index = np.flatnonzero(ok)
+    if not index.size:
+        return ok
+    whiten = np.swapaxes(vectors[index], -1, -2) / np.sqrt(values[index])[:, :, None]
+    total = np.zeros(len(index))
+    for k, g in enumerate(G[1:], start=1):
+        white = whiten @ _symmetric(g[index]) @ np.swapaxes(whiten, -1, -2)
+        if k <= 2:  # the leading terms: the spectral norm (the largest |eigenvalue|)
+            total += np.abs(np.linalg.eigvalsh(white)).max(-1)
+        else:  # the rest, orders of magnitude smaller: Frobenius, an upper bound
+            total += np.linalg.norm(white, axis=(-2, -1))
+    rounding = 1e3 * _EPS * values[index, -1] / values[index, 0]  # of the whitening
+    ok[index] = total < 1.0 - rounding
+    return ok
+
+
+def _symmetric(matrices: np.ndarray) -> np.ndarray:
+    return (matrices + np.swapaxes(matrices, -1, -2)) / 2
