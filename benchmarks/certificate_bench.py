@@ -60,7 +60,7 @@ def measure() -> dict:
             rate_coupling.certify_intervals = original
         high = environment.stiffness[1]
         gaps = [
-            0.0 if math.isinf(end) else ((high if math.isinf(wall) else wall) - end) / end
+            0.0 if math.isinf(end) else float(((high if math.isinf(wall) else wall) - end) / end)
             for (_, _, wall), end in zip(proven.walls, proven.certified, strict=True)
         ]
         rows[f"{case} at {rate / 1000:g} kHz"] = {
@@ -69,9 +69,11 @@ def measure() -> dict:
             "certified_cpu_seconds": proof_cpu,
             "intervals_tested": tested[0],
             "most_tests_a_line": stiffness_certificate.MOST_TESTS,
-            "largest_relative_gap_below_a_wall": max(gaps),
-            "lines_proven_to_within_1e-6": sum(gap <= 1e-6 for gap in gaps),
-            "same_verdict_and_walls": grid.walls == proven.walls and grid.stable == proven.stable,
+            "largest_relative_gap_below_a_wall": float(max(gaps)),
+            "lines_proven_to_within_1e-6": int(sum(gap <= 1e-6 for gap in gaps)),
+            "same_verdict_and_walls": bool(
+                grid.walls == proven.walls and grid.stable == proven.stable
+            ),
         }
     return rows
 

@@ -6,6 +6,7 @@ at which the class is met (issue 29). Every figure is checked against loops clos
 
 from __future__ import annotations
 
+import json
 import math
 import re
 
@@ -213,3 +214,27 @@ def test_a_sweep_of_a_safe_sampled_spec_draws_the_verified_design():
     assert (
         "is unstable against" in high.passive.reason and "certified at 1 kHz" in high.passive.reason
     )
+
+
+def test_a_safe_sampled_design_with_its_stiffnesses_proven_or_in_doubt(tmp_path, monkeypatch):
+    """The same design against a narrower class, every stiffness proven
+    (``environment.certify_stiffness``): delivered, and the report says the stiffnesses
+    between the samples are proven. With the proof cut to one interval a line, the verdict
+    is in doubt: exit 1, naming the line and how far it was proven, nothing written."""
+    from sea_hinf.analysis import stiffness_certificate
+
+    proven = {"mass": [0.0, 1.0], "damping": [1.0, 100.0], "mass_points": 3,
+              "damping_points": 2, "certify_stiffness": True}  # fmt: skip
+    waived = {"min_gain_margin": 0, "min_phase_margin": 0}
+    result = synth(str(tmp_path), "proven", proven, 300, waived)
+    assert result.exit_code == 0, result.output
+    report = (tmp_path / "out-proven" / "paper-k300" / "report.md").read_text()
+    assert "every stiffness between them proven stable" in report
+    data = json.loads((tmp_path / "out-proven" / "paper-k300" / "report.json").read_text())
+    assert data["coupled_stability"]["stiffness_between_samples"] == "proven"
+    monkeypatch.setattr(stiffness_certificate, "MOST_TESTS", 1)
+    doubt = synth(str(tmp_path), "doubt", proven, 300, waived)
+    assert doubt.exit_code == 1, doubt.output
+    text = " ".join(doubt.output.split())
+    assert "not proven between the sampled stiffnesses on 6 line(s)" in text
+    assert "certify_stiffness: false" in text and not (tmp_path / "out-doubt").exists()

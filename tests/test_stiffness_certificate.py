@@ -163,3 +163,34 @@ def test_the_tail_bound_holds_on_random_transitions():
         for delta in (-h, -h / 3, h / 2, h):
             tail = linalg.expm(X + delta * N) - sum(delta**j * t for j, t in enumerate(terms))
             assert np.linalg.norm(tail, 2) <= bound * (1 + 1e-9) + 1e-12
+
+
+@pytest.mark.oracle
+def test_proofs_agree_with_loops_closed_by_hand_on_random_designs():
+    """The seeded family of sampled designs at random targets, rates and delays (24, those of
+    ``make oracle``'s class test) against random classes: no line is proven beyond its wall,
+    loops closed by hand at 30 random stiffnesses below each proven end are stable, and
+    nine lines in ten or more are proven to within 1e-6 of their wall or up to the class's
+    stiffest."""
+    from tests.test_rate_coupling import random_class, random_sampled_designs
+
+    rng = np.random.default_rng(11)
+    close = total = 0
+    for spec, K, T, delay in random_sampled_designs(100, 24):
+        drawn = random_class(rng)
+        environment = EnvironmentClass(drawn.mass, drawn.damping, drawn.stiffness, 3, 2)
+        result = assess_rate_coupling(spec, K, T, delay, environment, certify=True)
+        for (mass, damping, wall), end in zip(result.walls, result.certified, strict=True):
+            total += 1
+            if wall == 0.0:
+                close += 1
+                continue
+            target = environment.stiffness[1] if math.isinf(wall) else wall
+            proven = target if math.isinf(end) else end
+            assert proven <= target
+            close += proven >= target * (1 - 1e-6)
+            low = max(proven * 1e-6, 1.0)
+            stiffnesses = [0.0, *np.exp(rng.uniform(np.log(low), np.log(proven), 30))]
+            radii = [oracle_radius(spec, K, T, mass, damping, k, delay=delay) for k in stiffnesses]
+            assert max(radii) < 1.0
+    assert close >= 0.9 * total

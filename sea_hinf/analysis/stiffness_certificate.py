@@ -38,15 +38,18 @@ import numpy as np
 from scipy import linalg
 
 ORDER = 6
-"""Taylor terms of the held transition in the stiffness: the remainder beyond them is
-below 1e-12 of the loop on the intervals certified (relative step ``h ||N||`` up to 0.05)."""
+"""Taylor terms of the held transition in the stiffness computed (one exponential of a
+``7 (n + 1)`` square matrix): the terms past :data:`KEPT` enter by their norms, the tail past
+this by its bound."""
 KEPT = 2
 """Taylor terms kept as a polynomial in the Lyapunov test (the rest enter through their
 norms): the test's matrix polynomial has degree ``2 KEPT``."""
 FRONT = 8
 """Intervals tested per line and round: more rounds with fewer, or fewer with more."""
 MOST_TESTS = 4000
-"""Intervals tested per line at most (the paper's sampled designs take 100 to 1,200)."""
+"""Intervals tested per line at most. The paper's k_des 300 N/m sampled design at 1 kHz
+uses them up on 6 of its 105 lines, proven there to 3e-4 below the wall (16,000 bring one of
+them to 1.2e-7, at twice its time); its k_des 3000 and 4500 N/m designs never do."""
 NARROWEST = 1e-9
 """Intervals narrower than this fraction of their stiffness are not split further: what
 stays uncertified next to a wall."""
@@ -104,18 +107,19 @@ def certify_intervals(
     scale = _balance(M[0])
     ratio = scale[:, None, :] / scale[:, :, None]
     h = np.asarray(half_widths, dtype=float)
-    terms = [M[j] * ratio * (h**j)[:, None, None] for j in range(p + 1)]  # in t = delta / h
-    norms = np.stack([np.linalg.norm(term, axis=(-2, -1)) for term in terms], axis=-1)
-    remainder = _remainder(transitions, direction, h, scale, held) + 8 * _EPS * norms.sum(-1)
-    remainder += norms[:, KEPT + 1 :].sum(-1)  # the terms past KEPT, bounded by their norms
-    terms = terms[: KEPT + 1]
-    reach = norms[:, : KEPT + 1].sum(-1)  # ||M_KEPT(delta)|| for |delta| <= h
-    nl = terms[0].shape[-1]
-    sigma = 2 * reach * remainder + remainder**2 + 10 * nl * _EPS * (reach**2 + 1)
+    with np.errstate(over="ignore", invalid="ignore"):  # too wide: not finite, refused
+        terms = [M[j] * ratio * (h**j)[:, None, None] for j in range(p + 1)]  # in t = delta / h
+        norms = np.stack([np.linalg.norm(term, axis=(-2, -1)) for term in terms], axis=-1)
+        remainder = _remainder(transitions, direction, h, scale, held) + 8 * _EPS * norms.sum(-1)
+        remainder += norms[:, KEPT + 1 :].sum(-1)  # the terms past KEPT, bounded by their norms
+        terms = terms[: KEPT + 1]
+        reach = norms[:, : KEPT + 1].sum(-1)  # ||M_KEPT(delta)|| for |delta| <= h
+        nl = terms[0].shape[-1]
+        sigma = 2 * reach * remainder + remainder**2 + 10 * nl * _EPS * (reach**2 + 1)
     values, vectors = np.linalg.eig(terms[0])
     rho = np.abs(values).max(-1)
     certified = np.zeros(batch, dtype=bool)
-    pending = rho < 1.0
+    pending = (rho < 1.0) & np.isfinite(sigma)  # an interval too wide for the bound: refused
     for theta in (None, STEIN_RADIUS):
         index = np.flatnonzero(pending)
         if not index.size:
@@ -201,7 +205,9 @@ def _remainder(
     g = np.exp(np.maximum(mu, 0.0))
     step = h * np.linalg.norm(N, 2, axis=(-2, -1)) * g
     spread = np.linalg.norm(weighted / columns[:, :, None], 2, axis=(-2, -1))
-    return spread * g * step ** (ORDER + 1) / math.factorial(ORDER + 1) * np.exp(step)
+    with np.errstate(over="ignore", invalid="ignore"):  # a wide interval's bound: inf, refused
+        tail = spread * g * step ** (ORDER + 1) / math.factorial(ORDER + 1) * np.exp(step)
+    return np.where(np.isnan(tail), np.inf, tail)
 
 
 def _balance(matrices: np.ndarray, sweeps: int = 8) -> np.ndarray:
@@ -234,11 +240,12 @@ def _contracted(M0: np.ndarray, vectors: np.ndarray, rho: np.ndarray, theta: flo
     else:  # Smith's doubling: P = sum_k (A')^k A^k, A = M / r, batched
         A = M0 / (rho + theta * (1.0 - rho))[:, None, None]
         P = np.repeat(np.eye(M0.shape[-1])[None], len(M0), axis=0)
-        for _ in range(DOUBLINGS):  # P_k: the first 2^k terms
-            P = P + np.swapaxes(A, -1, -2) @ P @ A
-            A = A @ A
-            if np.all(np.abs(A).max(axis=(-2, -1)) < 1e-18):
-                break
+        with np.errstate(over="ignore", invalid="ignore"):  # overflowed: not finite, refused
+            for _ in range(DOUBLINGS):  # P_k: the first 2^k terms
+                P = P + np.swapaxes(A, -1, -2) @ P @ A
+                A = A @ A
+                if np.all(np.abs(A).max(axis=(-2, -1)) < 1e-18):
+                    break
     return _symmetric(P)
 
 
@@ -251,11 +258,15 @@ def _decreases(P: np.ndarray, terms: list[np.ndarray], sigma: np.ndarray) -> np.
     ok &= spectrum[:, 0] > 0
     P = P / np.abs(spectrum).max(-1)[:, None, None]
     G = [np.zeros_like(P) for _ in range(2 * len(terms) - 1)]
-    for i, term in enumerate(terms):
-        weighted = P @ term
-        for j, other in enumerate(terms):
-            G[i + j] += np.swapaxes(other, -1, -2) @ weighted
+    with np.errstate(over="ignore", invalid="ignore"):  # overflowed: not finite, refused
+        for i, term in enumerate(terms):
+            weighted = P @ term
+            for j, other in enumerate(terms):
+                G[i + j] += np.swapaxes(other, -1, -2) @ weighted
     G[0] += sigma[:, None, None] * np.eye(P.shape[-1]) - P
+    ok &= np.all([np.isfinite(g).all(axis=(-2, -1)) for g in G], axis=0)
+    G = [np.where(ok[:, None, None], g, -np.eye(P.shape[-1]) if k == 0 else 0.0)
+         for k, g in enumerate(G)]  # fmt: skip
     values, vectors = np.linalg.eigh(-_symmetric(G[0]))  # -G(0) = U diag(values) U'
     ok &= values[:, 0] > 0
     index = np.flatnonzero(ok)
