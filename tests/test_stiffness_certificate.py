@@ -141,8 +141,9 @@ def test_the_terms_left_out_of_the_polynomial_cannot_hide_an_unstable_end():
 
 def test_the_tail_bound_holds_on_random_transitions():
     """The bound on the Taylor terms past ``ORDER`` (the Dyson series with the logarithmic
-    norm) against the tail computed: ``expm(X + delta N)`` less the terms, from the block
-    exponential checked against it at a small step first."""
+    norm, in the best of two scalings carried back) against the tail computed, on badly
+    scaled transitions: ``expm(X + delta N)`` less the terms, from the block exponential
+    checked against it at a small step first."""
     from scipy import linalg
 
     rng = np.random.default_rng(5)
@@ -150,6 +151,8 @@ def test_the_tail_bound_holds_on_random_transitions():
     for _ in range(40):
         s = int(rng.integers(2, 6))
         X, N = rng.normal(size=(s, s)), rng.normal(size=(s, s)) * 10.0 ** rng.uniform(-2, 0)
+        units = 10.0 ** rng.uniform(-3, 3, s)  # badly scaled: its own balancing is far off
+        X, N = X * units[None, :] / units[:, None], N * units[None, :] / units[:, None]
         big = np.kron(np.eye(p + 1), X) + np.kron(np.eye(p + 1, k=1), N)
         flow = linalg.expm(big)
         terms = [flow[:s, j * s : (j + 1) * s] for j in range(p + 1)]
@@ -161,8 +164,10 @@ def test_the_tail_bound_holds_on_random_transitions():
         bound = stiffness_certificate._remainder(X[None], N[None], np.array([h]), np.ones((1, s)),
                                                  np.eye(s))[0]  # fmt: skip
         for delta in (-h, -h / 3, h / 2, h):
-            tail = linalg.expm(X + delta * N) - sum(delta**j * t for j, t in enumerate(terms))
-            assert np.linalg.norm(tail, 2) <= bound * (1 + 1e-9) + 1e-12
+            exact = linalg.expm(X + delta * N)
+            tail = exact - sum(delta**j * t for j, t in enumerate(terms))
+            rounding = 1e-12 * np.linalg.norm(exact, 2) * max(1.0, h) ** p
+            assert np.linalg.norm(tail, 2) <= bound * (1 + 1e-9) + rounding
 
 
 @pytest.mark.oracle

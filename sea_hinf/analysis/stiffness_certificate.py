@@ -48,8 +48,9 @@ FRONT = 8
 """Intervals tested per line and round: more rounds with fewer, or fewer with more."""
 MOST_TESTS = 4000
 """Intervals tested per line at most. The paper's k_des 300 N/m sampled design at 1 kHz
-uses them up on 6 of its 105 lines, proven there to 3e-4 below the wall (16,000 bring one of
-them to 1.2e-7, at twice its time); its k_des 3000 and 4500 N/m designs never do."""
+uses them up on 5 of its 105 lines, proven there to within 1.2e-4 of the wall (16,000 bring
+one of them from 5.5e-6 to 6.9e-8, at 1.4 times its time); its k_des 3000 and 4500 N/m
+designs never do."""
 NARROWEST = 1e-9
 """Intervals narrower than this fraction of their stiffness are not split further: what
 stays uncertified next to a wall."""
@@ -193,39 +194,59 @@ def _remainder(
     """Bound ``||sum_{j > ORDER} delta^j F_j||`` for ``|delta| <= h``, mapped into the loop
     in its scaling ``scale``: the transition's rows are the loop's first, its columns are
     scaled by ``W``'s rows (each of unit norm in the loop's scaling) and the map's norm
-    ``||W||`` multiplies the bound."""
+    ``||W||`` multiplies the bound.
+
+    The Dyson bound is taken in two scalings of the transition, the loop's and the
+    transition's own balancing (then carried into the loop's by the scalings' ratio), and
+    the smaller kept: either can be orders of magnitude the smaller.
+    """
     n = transitions.shape[-1] - 1
     weighted = held[None] * scale[:, None, :]
-    columns = np.linalg.norm(weighted, axis=-1)  # D_s: W's rows in the loop's scaling
-    columns[:, :n] = scale[:, :n]
-    columns[columns == 0.0] = 1.0
-    ratio = columns[:, None, :] / columns[:, :, None]
-    X, N = transitions * ratio, direction * ratio
-    mu = np.linalg.eigvalsh(_symmetric(X))[:, -1]
-    g = np.exp(np.maximum(mu, 0.0))
-    step = h * np.linalg.norm(N, 2, axis=(-2, -1)) * g
-    spread = np.linalg.norm(weighted / columns[:, :, None], 2, axis=(-2, -1))
+    loop = np.linalg.norm(weighted, axis=-1)  # D_s: W's rows in the loop's scaling
+    loop[:, :n] = scale[:, :n]
+    loop[loop == 0.0] = 1.0
+    spread = np.linalg.norm(weighted / loop[:, :, None], 2, axis=(-2, -1))
+    own = _balance(transitions)
+    carried = (own / loop).max(-1) * (loop / own).max(-1)  # ||D_s^-1 D|| ||D^-1 D_s||
+    bounds = [_dyson_tail(transitions, direction, h, loop), carried * _dyson_tail(
+        transitions, direction, h, own)]  # fmt: skip
+    return spread * np.minimum(*bounds)
+
+
+def _dyson_tail(X: np.ndarray, N: np.ndarray, h: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """``g sum_{j > ORDER} (h ||N|| g)^j / j!`` in the scaling ``D^-1 X D``, with
+    ``g = exp(max(mu(X), 0))`` bounding ``||exp(X t)||`` for ``0 <= t <= 1``."""
+    ratio = scale[:, None, :] / scale[:, :, None]
+    X, N = X * ratio, N * ratio
     with np.errstate(over="ignore", invalid="ignore"):  # a wide interval's bound: inf, refused
-        tail = spread * g * step ** (ORDER + 1) / math.factorial(ORDER + 1) * np.exp(step)
+        g = np.exp(np.maximum(np.linalg.eigvalsh(_symmetric(X))[:, -1], 0.0))
+        step = h * np.linalg.norm(N, 2, axis=(-2, -1)) * g
+        tail = g * step ** (ORDER + 1) / math.factorial(ORDER + 1) * np.exp(step)
     return np.where(np.isnan(tail), np.inf, tail)
 
 
-def _balance(matrices: np.ndarray, sweeps: int = 8) -> np.ndarray:
+def _balance(matrices: np.ndarray, sweeps: int = 20) -> np.ndarray:
     """Diagonal scalings (powers of 2) that balance each matrix's rows against its columns
-    (Osborne's iteration, as LAPACK's gebal without permutations): ``D^-1 M D``."""
-    scale = np.ones(matrices.shape[:-1])
-    M = matrices.copy()
-    diagonal = np.eye(M.shape[-1], dtype=bool)
+    (Osborne's iteration one index at a time, as LAPACK's gebal without permutations; all
+    at once it cycles): ``D^-1 M D`` is balanced for ``D = diag(scale)``."""
+    M = np.abs(matrices)
+    M[..., np.arange(M.shape[-1]), np.arange(M.shape[-1])] = 0.0
+    scale = np.ones(M.shape[:-1])
     for _ in range(sweeps):
-        off = np.where(diagonal, 0.0, np.abs(M))
-        rows, cols = off.sum(-1), off.sum(-2)
-        both = (rows > 0) & (cols > 0)
-        ratio = np.where(both, cols, 1.0) / np.where(both, rows, 1.0)
-        factor = 2.0 ** np.round(0.5 * np.log2(ratio))
-        if np.all(factor == 1.0):
+        moved = False
+        for i in range(M.shape[-1]):
+            rows, cols = M[..., i, :].sum(-1), M[..., :, i].sum(-1)
+            both = (rows > 0) & (cols > 0)
+            ratio = np.where(both, rows, 1.0) / np.where(both, cols, 1.0)
+            d = 2.0 ** np.round(0.5 * np.log2(ratio))  # row i / d and column i * d meet
+            if np.all(d == 1.0):
+                continue
+            moved = True
+            scale[..., i] *= d
+            M[..., i, :] /= d[..., None]
+            M[..., :, i] *= d[..., None]
+        if not moved:
             break
-        scale = scale / factor  # D^-1 M D with D = scale: rows divided by it, columns times it
-        M = M * factor[..., :, None] / factor[..., None, :]
     return scale
 
 
