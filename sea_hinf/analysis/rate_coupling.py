@@ -204,7 +204,7 @@ def assess_rate_coupling(
         grids = [np.unique(np.append(grid[grid < end], end)) for end in ends]
         masses = np.array([mass for mass, _, _ in lines])
         dampings = np.array([damping for _, damping, _ in lines])
-        held = _held_inputs(loops, n, delay)
+        held = _held_inputs(loops, n)
         direction = np.zeros((n + 1, n + 1))
         direction[v, q] = -sample_time
 
@@ -223,7 +223,7 @@ def assess_rate_coupling(
         unstable=unstable,
         worst=worst,
         radius=largest,
-        walls=tuple(lines) if walls or certify else (),
+        walls=tuple(lines),
         certified=certified,
         method=METHOD + CERTIFIED if certify else METHOD,
     )
@@ -235,7 +235,7 @@ def _with_force(held: np.ndarray) -> np.ndarray:
     return np.concatenate([held, np.zeros((*held.shape[:-1], 1))], axis=-1)
 
 
-def _held_inputs(loops: Callable[[np.ndarray], np.ndarray], n: int, delay: int) -> np.ndarray:
+def _held_inputs(loops: Callable[[np.ndarray], np.ndarray], n: int) -> np.ndarray:
     """``W``: the SEA's state and the force the hold applies, ``[x; u_applied] = W x``, for
     the loop's state ``x`` (the SEA's first; the force: the oldest delay state, or the
     controller's command itself without delay), read off the loop's affine map."""

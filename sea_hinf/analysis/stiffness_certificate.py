@@ -5,22 +5,25 @@ damping) line of the class on a stiffness grid: an unstable band narrower than a
 interval would be missed. This module proves a whole stiffness interval ``[c - h, c + h]``
 stable at once, with one quadratic Lyapunov function ``V(x) = x' P x`` that decreases along
 the sampled loop at every stiffness of the interval (then no eigenvalue of any of those
-loops reaches the unit circle):
+loops reaches the unit circle, defective ones included):
 
 1. the loop depends on the stiffness only through the SEA's held transition, the top rows
    of ``expm(X + delta N)`` (``N``: the stiffness's one entry), and affinely. Its Taylor
-   coefficients ``F_0 .. F_p`` in ``delta`` come exact from one exponential of a block
-   bidiagonal matrix (Van Loan), so the loop is ``M(delta) = sum delta^j M_j + R``;
-2. the remainder ``R`` is bounded from the Dyson series, ``||F_j|| <= g^(j+1) ||N||^j / j!``
-   with ``g = exp(max(mu(X), 0))`` and ``mu`` the logarithmic norm, in the loop's balanced
-   coordinates, plus an allowance for the exponential's rounding;
+   coefficients ``F_0 .. F_ORDER`` in ``delta`` come exact from one exponential of a block
+   bidiagonal matrix (C. F. Van Loan, "Computing integrals involving the matrix
+   exponential", IEEE TAC 23(3), 1978), so the loop is ``M(delta) = sum delta^j M_j + R``;
+2. the tail ``R`` past ``ORDER`` is bounded from the Dyson series,
+   ``||F_j|| <= g^(j+1) ||N||^j / j!`` with ``g = exp(max(mu(X), 0))`` and ``mu`` the
+   logarithmic norm, in the better of two balanced scalings, plus an allowance for the
+   exponential's rounding; the terms past :data:`KEPT` join it through their norms;
 3. ``P`` makes the loop at the centre contract: ``V^-H V^-1`` from its eigenvectors (the
-   least conservative where they are well conditioned), else the Stein solution of ``M / r``
-   for ``r`` between the spectral radius and 1 (robust where two poles meet);
-4. with ``G(t) = M_p(t h)' P M_p(t h) - P + sigma I`` (``sigma`` bounds the remainder's
-   terms) and ``-G(0) = L L'``, the interval is certified when
-   ``sum_k ||L^-1 G_k L^-T|| < 1`` for the coefficients ``G_k`` of ``t^k``, ``k >= 1``: then
-   ``G(t)`` is negative definite for every ``|t| <= 1``.
+   least conservative where they are well conditioned), else the Stein solution for
+   ``M / r`` with ``r`` between the spectral radius and 1 (robust where two poles meet);
+4. with ``G(t) = M_KEPT(t h)' P M_KEPT(t h) - P + sigma I`` (``sigma`` bounds what the tail
+   and the rounding can add) and ``-G(0) = U diag(l) U'``, the interval is certified when
+   the spectral norms of ``diag(l)^-1/2 U' G_k U diag(l)^-1/2`` (``G_k`` the coefficient of
+   ``t^k``, ``k >= 1``) sum below 1: then ``G(t)`` is negative definite for every
+   ``|t| <= 1``.
 
 An interval that fails is halved, down to :data:`NARROWEST` of its stiffness. Everything is
 evaluated in floating point with the rounding allowances above: a certificate of the
@@ -56,8 +59,8 @@ NARROWEST = 1e-9
 stays uncertified next to a wall."""
 STEIN_RADIUS = 0.5
 """Where ``P`` from the eigenvectors fails, the Stein solution for ``M / r`` is tried, with
-``r = rho + theta (1 - rho)`` at this theta (on the paper's k_des 3000 N/m design at 1 kHz it
-certified 5,008 of the 21,577 intervals the eigenvectors did not; theta 0.15 after it, 12)."""
+``r = rho + theta (1 - rho)`` at this theta: on the paper's k_des 3000 N/m design at 1 kHz it
+certifies 6,124 of the 22,523 intervals the eigenvectors do not (11,589 of 34,112)."""
 DOUBLINGS = 40
 """Most squarings of Smith's iteration for the Stein solution (it stops once the powers of
 ``M / r`` are negligible; any truncation still gives a ``P > 0`` that the test then checks)."""
