@@ -199,8 +199,9 @@ def check_requirements(
         if rate_coupling.unproven:
             mass, damping, end = rate_coupling.unproven[0]
             detail += (f"; in doubt: not proven between the sampled stiffnesses on "
-                       f"{len(rate_coupling.unproven)} line(s), first m = {mass:.4g}, "
-                       f"b = {damping:.4g} beyond {end:.4g}")  # fmt: skip
+                       f"{len(rate_coupling.unproven)} line(s), first "
+                       f"{spec.units.environment(mass, damping, end)}: proven up to that "
+                       "stiffness")  # fmt: skip
         stable = rate_coupling.stable
         if analysis is not None and not analysis.safety.coupled.stable:  # nothing contradicts
             stable = False

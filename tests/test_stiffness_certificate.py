@@ -199,3 +199,27 @@ def test_proofs_agree_with_loops_closed_by_hand_on_random_designs():
             radii = [oracle_radius(spec, K, T, mass, damping, k, delay=delay) for k in stiffnesses]
             assert max(radii) < 1.0
     assert close >= 0.9 * total
+
+
+def test_coupled_stable_fails_on_a_verdict_in_doubt(monkeypatch):
+    """``requirements.coupled_stable`` on the sampled design against that class with its
+    stiffnesses to be proven: met when proven, missed (with the line named) when in doubt."""
+    from sea_hinf.pipeline import design
+    from tests.conftest import spec_with
+
+    soft = {"mass": [0.0, 1.0], "damping": [0.0, 1.0], "stiffness": [0.0, 2e4],
+            "mass_points": 2, "damping_points": 2, "certify_stiffness": True}  # fmt: skip
+    implementation = {"control_rate_hz": 1000, "design": "sampled", "computation_delay": 1}
+    spec = spec_with(3000, implementation=implementation, environment=soft,
+                     requirements={"coupled_stable": True})  # fmt: skip
+
+    def check(result):
+        return next(c for c in result.checks if c.name == "coupled_stable")
+
+    assert check(design(spec)).passed
+    monkeypatch.setattr(stiffness_certificate, "MOST_TESTS", 1)
+    doubt = check(design(spec))
+    assert (
+        not doubt.passed and "in doubt: not proven between the sampled stiffnesses" in doubt.detail
+    )
+    assert "first m = 0 kg, b = 0 N s/m, k = " in doubt.detail, doubt.detail

@@ -160,8 +160,13 @@ def _proven_table(rows: list[dict], units: Units) -> list[str]:
         f"| environment mass ({units.mass.unit}) | stiffest wall | every stiffness proven up to |",
         "|---|---|---|",
         *(f"| {number(row['mass'])} | {_wall(row['stiffest_wall'])} | "
-          f"{_wall(row['proven_up_to'])} |" for row in rows),
+          f"{_proven(row['proven_up_to'])} |" for row in rows),
     ]  # fmt: skip
+
+
+def _proven(end: float | None) -> str:
+    """A line's proven end: ``all`` when proven up to the class's stiffest (``None``)."""
+    return "all of the class" if end is None else number(end)
 
 
 def _baseline_at_rate(doc: dict, units: Units) -> str:
