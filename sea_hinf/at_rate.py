@@ -105,13 +105,11 @@ def check_safe_at_rate(
     sampled = spec.implementation.design == "sampled"
     what = "the sampled design" if sampled else "the safe design, discretized"
     if coupling.unproven:
-        mass, damping, end = coupling.unproven[0]
+        end = coupling.unproven[0][2]
         raise DeploymentError(
             f"{what}, at {loop_rate(coupling.rate_hz)} with {coupling.delay} sample(s) of "
             f"delay, is stable against all {coupling.environments} sampled environments of "
-            f"the class but not proven between the sampled stiffnesses on "
-            f"{len(coupling.unproven)} line(s) of constant mass and damping (first "
-            f"{spec.units.environment(mass, damping, end)}: proven up to that stiffness)",
+            f"the class but {coupling.describe_doubt(spec.units)}",
             f"narrow environment.stiffness to [{spec.environment.stiffness[0]:g}, {end:.4g}], "
             "or set environment.certify_stiffness: false to accept the sampled verdict",
         )

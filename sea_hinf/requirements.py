@@ -197,11 +197,7 @@ def check_requirements(
             f": spectral radius {rate_coupling.radius:.8g}"
         )
         if rate_coupling.unproven:
-            mass, damping, end = rate_coupling.unproven[0]
-            detail += (f"; in doubt: not proven between the sampled stiffnesses on "
-                       f"{len(rate_coupling.unproven)} line(s), first "
-                       f"{spec.units.environment(mass, damping, end)}: proven up to that "
-                       "stiffness")  # fmt: skip
+            detail += f"; in doubt: {rate_coupling.describe_doubt(spec.units)}"
         stable = rate_coupling.stable
         if analysis is not None and not analysis.safety.coupled.stable:  # nothing contradicts
             stable = False

@@ -42,6 +42,7 @@ from sea_hinf.analysis.coupled import Environment, EnvironmentClass
 from sea_hinf.analysis.stiffness_certificate import certify_intervals, cover_lines
 from sea_hinf.lti import Lti
 from sea_hinf.plant import CONTROL, build_physical_loop_plant
+from sea_hinf.quantities import Units
 from sea_hinf.sampled_plant import SampledSea, bound_spectral_radii, sampled_loop_matrices
 from sea_hinf.spec import Spec
 from sea_hinf.spec_fields import STATE_NAMES
@@ -114,6 +115,15 @@ class RateCoupling:
         return tuple((mass, damping, end)
                      for (mass, damping, wall), end in zip(self.walls, self.certified, strict=True)
                      if math.isinf(wall) and not math.isinf(end))  # fmt: skip
+
+    def describe_doubt(self, units: Units) -> str:
+        """The doubt as a clause for a message, in the actuator's units ('' without one)."""
+        if not self.unproven:
+            return ""
+        mass, damping, end = self.unproven[0]
+        return (f"not proven between the sampled stiffnesses on {len(self.unproven)} line(s) of "
+                f"constant mass and damping (first {units.environment(mass, damping, end)}: "
+                "proven up to that stiffness)")  # fmt: skip
 
 
 def assess_rate_coupling(
@@ -205,12 +215,13 @@ def assess_rate_coupling(
         masses = np.array([mass for mass, _, _ in lines])
         dampings = np.array([damping for _, damping, _ in lines])
         held = _held_inputs(loops, n)
-        direction = np.zeros((n + 1, n + 1))
-        direction[v, q] = -sample_time
+        ones, zeros = np.ones(len(lines)), np.zeros(len(lines))
+        # the change per unit of stiffness, read off the transition (which is affine in it)
+        directions = transitions(masses, dampings, ones) - transitions(masses, dampings, zeros)
 
         def certify_batch(line: np.ndarray, centre: np.ndarray, half: np.ndarray) -> np.ndarray:
             X = transitions(masses[line], dampings[line], centre)[:, : n + 1, : n + 1]
-            N = direction[None] / (link_mass + masses[line])[:, None, None]
+            N = directions[line][:, : n + 1, : n + 1]
             return certify_intervals(X, N, half, lambda S: loops(_with_force(S)), held)
 
         ends = cover_lines(certify_batch, grids)
