@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy import optimize
 
 from sea_hinf.analysis import stiffness_certificate
 from sea_hinf.analysis.coupled import EnvironmentClass
@@ -122,9 +123,15 @@ def test_a_class_met_on_the_grid_is_proven_or_in_doubt(monkeypatch):
 
 
 def test_the_terms_left_out_of_the_polynomial_cannot_hide_an_unstable_end():
-    """A held growth ``0.8 exp(k - 0.224)`` on ``[0, 0.448]``: its first three Taylor terms
-    stay below 1 on the whole interval, the loop itself reaches 1.0008 at its end."""
-    shift = 0.224
+    """A held growth ``0.8 exp(k - s)`` on ``[0, 2 s]``: its Taylor terms up to ``KEPT`` (the
+    test's polynomial) stay below 1 on the whole interval, the loop itself exceeds 1 at its
+    end (``s`` between ``ln 1.25`` and where the truncated series reaches 1.25)."""
+    kept = stiffness_certificate.KEPT
+
+    def truncated(s: float) -> float:
+        return 0.8 * sum(s**j / math.factorial(j) for j in range(kept + 1))
+
+    shift = (math.log(1.25) + optimize.brentq(lambda s: truncated(s) - 1.0, 0.2, 0.5)) / 2
     X0 = np.zeros((2, 2))
     N = np.zeros((2, 2))
     N[0, 0] = 1.0
@@ -132,8 +139,7 @@ def test_the_terms_left_out_of_the_polynomial_cannot_hide_an_unstable_end():
     def loops(S: np.ndarray) -> np.ndarray:
         return 0.8 * math.exp(-shift) * S[..., :1]
 
-    truncated = 0.8 * (1 + shift + shift**2 / 2)
-    assert truncated < 1.0 < 0.8 * math.exp(shift)
+    assert truncated(shift) < 1.0 < 0.8 * math.exp(shift)
     X = X0[None] + shift * N[None]
     ok = certify_intervals(X, N[None], np.array([shift]), loops, np.eye(2)[:, :1])
     assert not ok[0]

@@ -16,14 +16,17 @@ loops reaches the unit circle, defective ones included):
    ``||F_j|| <= g^(j+1) ||N||^j / j!`` with ``g = exp(max(mu(X), 0))`` and ``mu`` the
    logarithmic norm, in the better of two balanced scalings, plus an allowance for the
    exponential's rounding; the terms past :data:`KEPT` join it through their norms;
-3. ``P`` makes the loop at the centre contract: ``V^-H V^-1`` from its eigenvectors (the
-   least conservative where they are well conditioned), else the Stein solution for
-   ``M / r`` with ``r`` between the spectral radius and 1 (robust where two poles meet);
-4. with ``G(t) = M_KEPT(t h)' P M_KEPT(t h) - P + sigma I`` (``sigma`` bounds what the tail
-   and the rounding can add) and ``-G(0) = U diag(l) U'``, the interval is certified when
-   the spectral norms of ``diag(l)^-1/2 U' G_k U diag(l)^-1/2`` (``G_k`` the coefficient of
-   ``t^k``, ``k >= 1``) sum below 1: then ``G(t)`` is negative definite for every
-   ``|t| <= 1``.
+3. ``P`` makes the loop contract: ``P(t) = W(t)^H W(t)`` with ``W(t)`` the loop's inverse
+   eigenvectors followed to first order in the stiffness (the least conservative where they
+   are well conditioned: the poles may move along the circle across the interval), else a
+   fixed ``P``, the Stein solution for ``M / r`` at the centre with ``r`` between the
+   spectral radius and 1 (robust where two poles meet). ``P(t)`` may depend on the
+   stiffness, which does not change with time: one ``P`` per stiffness suffices;
+4. with ``G(t) = M_KEPT(t h)' P(t) M_KEPT(t h) - P(t) + sigma I`` (``sigma`` bounds what the
+   tail and the rounding can add) and ``-G(0) = U diag(l) U'``, the interval is certified
+   when the spectral norms of ``diag(l)^-1/2 U' G_k U diag(l)^-1/2`` (``G_k`` the
+   coefficient of ``t^k``, ``k >= 1``) sum below 1: then ``G(t)`` is negative definite for
+   every ``|t| <= 1``.
 
 An interval that fails is halved, down to :data:`NARROWEST` of its stiffness. Everything is
 evaluated in floating point with the rounding allowances above: a certificate of the
@@ -44,23 +47,24 @@ ORDER = 6
 """Taylor terms of the held transition in the stiffness computed (one exponential of a
 ``7 (n + 1)`` square matrix): the terms past :data:`KEPT` enter by their norms, the tail past
 this by its bound."""
-KEPT = 2
+KEPT = 4
 """Taylor terms kept as a polynomial in the Lyapunov test (the rest enter through their
-norms): the test's matrix polynomial has degree ``2 KEPT``."""
+norms, isotropically, which an ill-conditioned ``P`` pays for): the test's matrix polynomial
+has degree ``2 KEPT + 2``. On a class the paper's k_des 300 N/m sampled design meets at
+1 kHz on the grid (contact damping from 1 N s/m), 4 proves every line in 6,508 intervals
+(2.1 s); 2 takes 25,942 (7.8 s), and 3 and 5 take more time than 4."""
 FRONT = 8
 """Intervals tested per line and round: more rounds with fewer, or fewer with more."""
 MOST_TESTS = 4000
-"""Intervals tested per line at most. The paper's k_des 300 N/m sampled design at 1 kHz
-uses them up on 5 of its 105 lines, proven there to within 1.2e-4 of the wall (16,000 bring
-one of them from 5.5e-6 to 6.9e-8, at 1.4 times its time); its k_des 3000 and 4500 N/m
-designs never do."""
+"""Intervals tested per line at most. The paper's sampled designs at 1 kHz never use them
+up (the k_des 300 N/m design's hardest line takes 3,892; its median, 52)."""
 NARROWEST = 1e-9
 """Intervals narrower than this fraction of their stiffness are not split further: what
 stays uncertified next to a wall."""
 STEIN_RADIUS = 0.5
 """Where ``P`` from the eigenvectors fails, the Stein solution for ``M / r`` is tried, with
 ``r = rho + theta (1 - rho)`` at this theta: on the paper's k_des 3000 N/m design at 1 kHz it
-certifies 6,124 of the 22,523 intervals the eigenvectors do not (11,589 of 34,112)."""
+certifies 5,692 of the 14,170 intervals the eigenvectors do not (9,818 of 18,296)."""
 DOUBLINGS = 40
 """Most squarings of Smith's iteration for the Stein solution (it stops once the powers of
 ``M / r`` are negligible; any truncation still gives a ``P > 0`` that the test then checks)."""
@@ -128,8 +132,12 @@ def certify_intervals(
         index = np.flatnonzero(pending)
         if not index.size:
             break
-        P = _contracted(terms[0][index], vectors[index], rho[index], theta)
-        ok = _decreases(P, [term[index] for term in terms], sigma[index])
+        mine = [term[index] for term in terms]
+        if theta is None:
+            P = _following(mine[:2], values[index], vectors[index])
+        else:
+            P = [_stein(mine[0], rho[index], theta)]
+        ok = _decreases(P, mine, sigma[index])
         certified[index[ok]] = True
         pending[index[ok]] = False
     return certified
@@ -253,60 +261,90 @@ def _balance(matrices: np.ndarray, sweeps: int = 20) -> np.ndarray:
     return scale
 
 
-def _contracted(M0: np.ndarray, vectors: np.ndarray, rho: np.ndarray, theta: float | None):
-    """A ``P`` per loop that the loop at the centre contracts (``nan`` where none is found):
-    ``V^-H V^-1`` from the eigenvectors (``theta`` None), else the Stein solution of
-    ``(M / r)' P (M / r) - P = -I`` with ``r = rho + theta (1 - rho)``."""
-    if theta is None:
-        with np.errstate(all="ignore"):
-            inverse = np.linalg.pinv(vectors)
-        P = np.real(np.conj(np.swapaxes(inverse, -1, -2)) @ inverse)
-    else:  # Smith's doubling: P = sum_k (A')^k A^k, A = M / r, batched
-        A = M0 / (rho + theta * (1.0 - rho))[:, None, None]
-        P = np.repeat(np.eye(M0.shape[-1])[None], len(M0), axis=0)
-        with np.errstate(over="ignore", invalid="ignore"):  # overflowed: not finite, refused
-            for _ in range(DOUBLINGS):  # P_k: the first 2^k terms
-                P = P + np.swapaxes(A, -1, -2) @ P @ A
-                A = A @ A
-                if np.all(np.abs(A).max(axis=(-2, -1)) < 1e-18):
-                    break
+def _following(
+    terms: list[np.ndarray], values: np.ndarray, vectors: np.ndarray
+) -> list[np.ndarray]:
+    """``P(t) = P_0 + t P_1 + t^2 P_2 = W(t)^H W(t)``, ``W(t) = (I - t C) V^-1``: the inverse
+    eigenvectors of the loop ``M_0 + t M_1`` to first order in ``t`` (``C_ij = E_ij / (l_j -
+    l_i)``, ``E = V^-1 M_1 V``), so that ``W M W^-1`` stays diagonal to first order while the
+    poles move along the circle: a ``P`` fixed over the interval would have to absorb that
+    motion in its margin (``nan`` where the eigenvectors are singular)."""
+    with np.errstate(all="ignore"):
+        inverse = np.linalg.pinv(vectors)
+        E = inverse @ terms[1] @ vectors
+        gap = values[:, None, :] - values[:, :, None]
+        C = E / gap
+        C[~np.isfinite(C) | np.eye(values.shape[-1], dtype=bool)] = 0.0  # met poles: not followed
+        moved = C @ inverse
+        P0 = np.conj(np.swapaxes(inverse, -1, -2)) @ inverse
+        P1 = -np.conj(np.swapaxes(inverse, -1, -2)) @ moved
+        P2 = np.conj(np.swapaxes(moved, -1, -2)) @ moved
+    return [_symmetric(np.real(P0)), _symmetric(np.real(P1 + np.conj(np.swapaxes(P1, -1, -2)))),
+            _symmetric(np.real(P2))]  # fmt: skip
+
+
+def _stein(M0: np.ndarray, rho: np.ndarray, theta: float) -> np.ndarray:
+    """The Stein solution of ``(M / r)' P (M / r) - P = -I`` with ``r = rho + theta (1 -
+    rho)`` per loop (Smith's doubling: ``P = sum_k (A')^k A^k``, ``A = M / r``; robust where
+    two poles meet and the eigenvectors are not; ``nan`` where it overflows)."""
+    A = M0 / (rho + theta * (1.0 - rho))[:, None, None]
+    P = np.repeat(np.eye(M0.shape[-1])[None], len(M0), axis=0)
+    with np.errstate(over="ignore", invalid="ignore"):  # overflowed: not finite, refused
+        for _ in range(DOUBLINGS):  # P_k: the first 2^k terms
+            P = P + np.swapaxes(A, -1, -2) @ P @ A
+            A = A @ A
+            if np.all(np.abs(A).max(axis=(-2, -1)) < 1e-18):
+                break
     return _symmetric(P)
 
 
-def _decreases(P: np.ndarray, terms: list[np.ndarray], sigma: np.ndarray) -> np.ndarray:
-    """Whether ``x' P x`` decreases along every loop ``sum t^j terms_j + R``, ``|t| <= 1``
-    (``||R||`` bounded through ``sigma``)."""
-    ok = np.isfinite(P).all(axis=(-2, -1))
-    P = np.where(ok[:, None, None], P, np.eye(P.shape[-1]))
-    spectrum = np.linalg.eigvalsh(P)
+def _decreases(P: list[np.ndarray], terms: list[np.ndarray], sigma: np.ndarray) -> np.ndarray:
+    """Whether ``x' P(t) x``, ``P(t) = sum t^k P_k``, decreases along every loop
+    ``sum t^j terms_j + R``, ``|t| <= 1`` (``||R||`` bounded through ``sigma``, for a ``P`` of
+    unit norm). ``P(t)`` is then positive definite on the whole interval, since ``P_0`` is: at
+    a first ``t`` where it turned singular, ``x' G(t) x >= 0`` for ``x`` in its kernel."""
+    eye = np.eye(P[0].shape[-1])
+    ok = np.all([np.isfinite(p).all(axis=(-2, -1)) for p in P], axis=0)
+    P = [np.where(ok[:, None, None], p, eye if k == 0 else 0.0) for k, p in enumerate(P)]
+    spectrum = np.linalg.eigvalsh(P[0])
     ok &= spectrum[:, 0] > 0
-    P = P / np.abs(spectrum).max(-1)[:, None, None]
-    G = [np.zeros_like(P) for _ in range(2 * len(terms) - 1)]
+    top = np.abs(spectrum).max(-1)
+    P = [p / top[:, None, None] for p in P]
+    size = 1.0 + sum(np.linalg.norm(p, 2, axis=(-2, -1)) for p in P[1:])  # ||P(t)|| at most
+    G = [np.zeros_like(P[0]) for _ in range(2 * len(terms) + len(P) - 2)]
     with np.errstate(over="ignore", invalid="ignore"):  # overflowed: not finite, refused
-        for i, term in enumerate(terms):
-            weighted = P @ term
-            for j, other in enumerate(terms):
-                G[i + j] += np.swapaxes(other, -1, -2) @ weighted
-    G[0] += sigma[:, None, None] * np.eye(P.shape[-1]) - P
+        for k, p in enumerate(P):
+            G[k] -= p
+            for i, term in enumerate(terms):
+                weighted = p @ term
+                for j, other in enumerate(terms):
+                    G[i + j + k] += np.swapaxes(other, -1, -2) @ weighted
+    G[0] += (sigma * size)[:, None, None] * eye
     ok &= np.all([np.isfinite(g).all(axis=(-2, -1)) for g in G], axis=0)
-    G = [np.where(ok[:, None, None], g, -np.eye(P.shape[-1]) if k == 0 else 0.0)
-         for k, g in enumerate(G)]  # fmt: skip
+    G = [np.where(ok[:, None, None], g, -eye if k == 0 else 0.0) for k, g in enumerate(G)]
     values, vectors = np.linalg.eigh(-_symmetric(G[0]))  # -G(0) = U diag(values) U'
     ok &= values[:, 0] > 0
     index = np.flatnonzero(ok)
     if not index.size:
         return ok
-    whiten = np.swapaxes(vectors[index], -1, -2) / np.sqrt(values[index])[:, :, None]
-    total = np.zeros(len(index))
-    for k, g in enumerate(G[1:], start=1):
-        white = whiten @ _symmetric(g[index]) @ np.swapaxes(whiten, -1, -2)
-        if k <= 2:  # the leading terms: the spectral norm (the largest |eigenvalue|)
-            total += np.abs(np.linalg.eigvalsh(white)).max(-1)
-        else:  # the rest, orders of magnitude smaller: Frobenius, an upper bound
-            total += np.linalg.norm(white, axis=(-2, -1))
+    total = _whitened_sum([g[index] for g in G[1:]], vectors[index], values[index])
     rounding = 1e3 * _EPS * values[index, -1] / values[index, 0]  # of the whitening
     ok[index] = total < 1.0 - rounding
     return ok
+
+
+def _whitened_sum(G: list[np.ndarray], basis: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``sum_k ||D^-1/2 U' G_k U D^-1/2||`` for ``U diag(D) U'`` (the first two terms in the
+    spectral norm, the rest, orders of magnitude smaller, in Frobenius: an upper bound)."""
+    whiten = np.swapaxes(basis, -1, -2) / np.sqrt(values)[:, :, None]
+    total = np.zeros(len(values))
+    for k, g in enumerate(G, start=1):
+        white = whiten @ _symmetric(g) @ np.swapaxes(whiten, -1, -2)
+        if k <= 2:
+            total += np.abs(np.linalg.eigvalsh(white)).max(-1)
+        else:
+            total += np.linalg.norm(white, axis=(-2, -1))
+    return total
 
 
 def _symmetric(matrices: np.ndarray) -> np.ndarray:
