@@ -172,6 +172,24 @@ def test_probe_between_is_inside_the_interval(low, high, probe):
     assert many.tolist() == [probe, 4.0]
 
 
+@pytest.mark.parametrize(
+    ("low", "high", "points", "expected"),
+    [
+        (0.0, 20.0, 2, [0.0, 20.0]),  # the two ends (was 0 and 0.02: the heavy end untested)
+        (0.0, 100.0, 3, [0.0, 0.1, 100.0]),
+        (0.0, 100.0, 5, [0.0, 0.1, 1.0, 10.0, 100.0]),
+        (1.0, 100.0, 2, [1.0, 100.0]),
+        (1.0, 100.0, 3, [1.0, 10.0, 100.0]),
+        (5.0, 5.0, 4, [5.0]),
+    ],
+)
+def test_an_axis_holds_both_ends_of_its_range(low, high, points, expected):
+    axis = EnvironmentClass(mass=(low, high), damping=(low, high), mass_points=points,
+                            damping_points=points)  # fmt: skip
+    assert axis.masses() == pytest.approx(expected, rel=1e-12)
+    assert axis.dampings() == pytest.approx(expected, rel=1e-12)
+
+
 def test_a_softer_class_is_survived(cases):
     # k3000's stiffest undamped wall is 1.36e5 N/m (no added mass): 1e5 N/m walls are fine.
     loop = cases["hinf3000"][3]

@@ -392,9 +392,11 @@ def _axis(low: float, high: float, points: int) -> np.ndarray:
 
     A zero lower end is kept and the log grid starts at ``high / 1000``: the effect of an
     environment parameter is relative to the actuator's own, so tiny values add nothing.
+    Two points are the two ends (a log grid of one point would be its start, not ``high``).
     """
     if high == low:
         return np.array([low])
     if low > 0:
         return np.geomspace(low, high, points)
-    return np.concatenate([[0.0], np.geomspace(high * 1e-3, high, points - 1)])
+    return np.concatenate([[0.0], np.geomspace(high * (1e-3 if points > 2 else 1.0), high,
+                                               points - 1)])  # fmt: skip
