@@ -105,13 +105,16 @@ def check_safe_at_rate(
     sampled = spec.implementation.design == "sampled"
     what = "the sampled design" if sampled else "the safe design, discretized"
     if coupling.unproven:
-        end = coupling.unproven[0][2]
+        low = spec.environment.stiffness[0]
+        end = min(end for _, _, end in coupling.unproven)  # what every line is proven up to
+        narrow = [f"narrow environment.stiffness to [{low:g}, {end:.4g}]"] if end > low else []
         raise DeploymentError(
             f"{what}, at {loop_rate(coupling.rate_hz)} with {coupling.delay} sample(s) of "
             f"delay, is stable against all {coupling.environments} sampled environments of "
             f"the class but {coupling.describe_doubt(spec.units)}",
-            f"narrow environment.stiffness to [{spec.environment.stiffness[0]:g}, {end:.4g}], "
-            "or set environment.certify_stiffness: false to accept the sampled verdict",
+            ", or ".join(
+                [*narrow, "set environment.certify_stiffness: false to accept the sampled verdict"]
+            ),
         )
     worst = coupling.worst
     shortfall = assess_shortfall(spec, coupling, controller, controller_at)

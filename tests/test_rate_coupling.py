@@ -168,6 +168,32 @@ def test_a_safe_design_unstable_at_its_rate_fails_with_the_worst_wall(k300_passi
     check_safe_at_rate(shipped, narrowed, K, again)  # no error
 
 
+@pytest.mark.parametrize(
+    ("low", "proven", "hint"),
+    [
+        (0.0, (5e4, 2e4), "narrow environment.stiffness to [0, 2e+04], or set environment."
+                          "certify_stiffness: false"),  # the least proven line's end
+        (0.0, (0.0, 0.0), "set environment.certify_stiffness: false"),  # none: no narrowing
+        (1e3, (1e3, 7e4), "set environment.certify_stiffness: false"),
+    ],
+)  # fmt: skip
+def test_a_safe_design_in_doubt_is_told_what_every_line_is_proven_for(low, proven, hint):
+    """A verdict in doubt names a stiffness range that every line is proven over (not the
+    first line's), and none when some line is proven nowhere past the class's softest."""
+    from sea_hinf.analysis.coupled import Environment
+    from sea_hinf.analysis.rate_coupling import RateCoupling
+
+    spec = spec_with(300, synthesis={"passive": "environment"}, implementation=SAMPLED,
+                     environment={"stiffness": [low, 1e6]})  # fmt: skip
+    coupling = RateCoupling(stable=False, rate_hz=1000.0, delay=1, environments=10, unstable=0,
+                            worst=Environment(0.0, 0.0, 1e6), radius=0.99,
+                            walls=((0.0, 0.0, np.inf), (1.0, 0.0, np.inf)),
+                            certified=proven)  # fmt: skip
+    with pytest.raises(DeploymentError, match="not proven between the sampled") as e:
+        check_safe_at_rate(spec, coupling, None, None)
+    assert e.value.hint == hint + " to accept the sampled verdict"
+
+
 def test_a_pole_on_the_circle_is_in_doubt_not_stable():
     """Poles exactly on the unit circle: the SEA without any damping, not controlled (each
     coupled pole is exp(+-j w T)), and the paper's SEA free of walls (its rigid-body pole is

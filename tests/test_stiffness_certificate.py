@@ -75,6 +75,20 @@ def test_a_line_stops_where_its_tests_run_out(monkeypatch):
     assert cover_lines(certify, [np.array([0.0, 1.0, 10.0])])[0] < 10.0
 
 
+def test_a_line_unprovable_from_zero_stops_there_without_using_up_its_tests():
+    """Halving an interval that starts at 0 never makes it narrow relative to its own end:
+    near 0 the floor is relative to the grid's first positive stiffness (30 halvings), not
+    the 4,000 tests a line may use."""
+    calls = []
+
+    def never(line: np.ndarray, centre: np.ndarray, half: np.ndarray) -> np.ndarray:
+        calls.append(len(line))
+        return np.zeros(len(line), dtype=bool)
+
+    assert cover_lines(never, [np.array([0.0, 1.0, 10.0])])[0] == 0.0
+    assert sum(calls) < 400  # 30 halvings of the 8 intervals a round tests (4,000 before)
+
+
 SMALL = EnvironmentClass(mass=(0.0, 5.0), damping=(0.0, 10.0), mass_points=3, damping_points=2)
 
 

@@ -153,11 +153,14 @@ def cover_lines(
     line's in one batch. A line's intervals start as its grid's; each round tests the
     :data:`FRONT` leftmost untested intervals of every line (only the part certified
     without a gap from the first point counts), and an interval that fails is replaced by
-    its halves until it is :data:`NARROWEST` of its stiffness wide: there the line stops.
+    its halves until it is :data:`NARROWEST` of its stiffness wide (near 0: of the grid's
+    first positive stiffness, so that a line unprovable from 0 stops there): there the line
+    stops.
     A line also stops after :data:`MOST_TESTS` intervals. The result is, per line, the end
     of its certified part.
     """
     queues = [[(float(a), float(b)) for a, b in itertools.pairwise(grid)] for grid in grids]
+    floors = [float(grid[grid > 0][0]) if np.any(grid > 0) else 0.0 for grid in grids]
     done: list[list[tuple[float, float]]] = [[] for _ in grids]
     tests = [0 for _ in grids]
     while any(queues):
@@ -175,7 +178,7 @@ def cover_lines(
             for index, (lo, hi) in zip(mine, tested, strict=True):
                 if ok[index]:
                     done[which].append((lo, hi))
-                elif hi - lo > NARROWEST * hi:
+                elif hi - lo > NARROWEST * max(hi, floors[which]):
                     halves += [(lo, (lo + hi) / 2), ((lo + hi) / 2, hi)]
                 else:  # too narrow to split: the line's certified part ends at lo
                     rest = []
