@@ -51,20 +51,20 @@ KEPT = 4
 """Taylor terms kept as a polynomial in the Lyapunov test (the rest enter through their
 norms, isotropically, which an ill-conditioned ``P`` pays for): the test's matrix polynomial
 has degree ``2 KEPT + 2``. On a class the paper's k_des 300 N/m sampled design meets at
-1 kHz on the grid (contact damping from 1 N s/m), 4 proves every line in 6,508 intervals
-(2.1 s); 2 takes 25,942 (7.8 s), and 3 and 5 take more time than 4."""
+1 kHz on the grid (contact damping from 1 N s/m), 4 proves every line in 6,484 intervals
+(2.0 s); 2 takes 25,942 (7.9 s), and 3 and 5 take more time than 4."""
 FRONT = 8
 """Intervals tested per line and round: more rounds with fewer, or fewer with more."""
 MOST_TESTS = 4000
 """Intervals tested per line at most. The paper's sampled designs at 1 kHz never use them
-up (the k_des 300 N/m design's hardest line takes 3,892; its median, 52)."""
+up (the k_des 300 N/m design's hardest line takes 3,890; its median, 52)."""
 NARROWEST = 1e-9
 """Intervals narrower than this fraction of their stiffness are not split further: what
 stays uncertified next to a wall."""
 STEIN_RADIUS = 0.5
 """Where ``P`` from the eigenvectors fails, the Stein solution for ``M / r`` is tried, with
 ``r = rho + theta (1 - rho)`` at this theta: on the paper's k_des 3000 N/m design at 1 kHz it
-certifies 5,692 of the 14,170 intervals the eigenvectors do not (9,818 of 18,296)."""
+certifies 5,692 of the 14,167 intervals the eigenvectors do not (9,815 of 18,290)."""
 DOUBLINGS = 40
 """Most squarings of Smith's iteration for the Stein solution (it stops once the powers of
 ``M / r`` are negligible; any truncation still gives a ``P > 0`` that the test then checks)."""
@@ -271,7 +271,8 @@ def _following(
     eigenvectors of the loop ``M_0 + t M_1`` to first order in ``t`` (``C_ij = E_ij / (l_j -
     l_i)``, ``E = V^-1 M_1 V``), so that ``W M W^-1`` stays diagonal to first order while the
     poles move along the circle: a ``P`` fixed over the interval would have to absorb that
-    motion in its margin (``nan`` where the eigenvectors are singular)."""
+    motion in its margin. Poles that meet are not followed (their ``C_ij`` is not finite);
+    near-singular eigenvectors give an ill-conditioned ``P(t)``, which the test refuses."""
     with np.errstate(all="ignore"):
         inverse = np.linalg.pinv(vectors)
         E = inverse @ terms[1] @ vectors
