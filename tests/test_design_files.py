@@ -51,3 +51,23 @@ def test_a_continuous_design_stable_in_its_class_writes_its_plots(tmp_path):
     assert design.analysis.safety.coupled.stable and design.running is None
     report = write_design_files(design, tmp_path, plots=True)
     assert "coupled.png" in report["plots"] and (tmp_path / "coupled.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize(("box", "ticks"), [((0.0, 0.0, 2e5), [0.0]), ((5.0, 5.0, 1e6), [5.0])])
+def test_a_class_of_one_mass_is_a_column_at_that_mass(monkeypatch, tmp_path, box, ticks):
+    """coupled.png of a class with one mass (``environment.mass: [m, m]``): the class is a
+    column around m, the axis's only tick (a band of no width did not show, and the axis
+    reached -0.055 kg for a class at 0 kg)."""
+    import numpy as np
+
+    from sea_hinf.outputs import plots
+
+    drawn = {}
+    monkeypatch.setattr(plots, "save_figure", lambda fig, path: drawn.setdefault("fig", fig))
+    traces = [plots.Trace(np.array([box[0]]), np.array([np.inf]), "loop at 1 kHz", "rate")]
+    plots.plot_boundary(traces, box, ("mass", "wall"), "one mass", tmp_path / "c.png")
+    ax = drawn["fig"].axes[0]
+    low, high = ax.get_xlim()
+    assert low < box[0] < high and ax.get_xticks().tolist() == ticks
+    band = ax.collections[0].get_paths()[0].vertices[:, 0]
+    assert low < band.min() < box[0] < band.max() < high

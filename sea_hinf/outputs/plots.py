@@ -309,13 +309,17 @@ def plot_boundary(
 
     ``box = (x_low, x_high, y_high)`` is shaded; points with ``y = inf`` (no boundary) are
     drawn as upward triangles at the top of the axis. The x axis is symmetric-log, so that
-    ``x = 0`` (no added mass) sits beside a log range.
+    ``x = 0`` (no added mass) sits beside a log range; a class of one mass is a column at
+    that mass, its only tick (a band of no width would not show, and the axis would reach
+    negative masses).
     """
     fig, ax = new_figure(figsize=(6.4, 4.0))
     finite = [y for t in traces for y in t.y if np.isfinite(y) and y > 0]
     top = max([box[2] * 10, *finite]) * 3
+    one = box[0] == box[1]
+    half = 0.05  # of the axis: the column's half width when the class is one mass
     ax.fill_between(
-        [box[0], box[1]],
+        [box[0] - half, box[1] + half] if one else [box[0], box[1]],
         [0, 0],
         [box[2], box[2]],
         color="tab:green",
@@ -331,8 +335,12 @@ def plot_boundary(
             row = np.full(int(unbounded.sum()), 1.0 - (i + 1) * NO_LIMIT_STRIP / (len(traces) + 1))
             ax.plot(trace.x[unbounded], row, "^", color=STYLES[trace.role]["color"], markersize=6,
                     transform=ax.get_xaxis_transform())  # fmt: skip
-    positive = [x for t in traces for x in t.x if x > 0]
-    ax.set_xscale("symlog", linthresh=min(positive) if positive else 1.0)
+    if one:
+        ax.set_xlim(box[0] - 10 * half, box[0] + 10 * half)
+        ax.xaxis.set_major_locator(ticker.FixedLocator([box[0]]))
+    else:
+        positive = [x for t in traces for x in t.x if x > 0]
+        ax.set_xscale("symlog", linthresh=min(positive) if positive else 1.0)
     ax.set_yscale("log")
     low = min([box[2] / 1e3, *finite]) / 2
     if any(not np.all(np.isfinite(t.y)) for t in traces):  # room for the strip, ticks below it
