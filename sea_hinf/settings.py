@@ -357,7 +357,7 @@ class EnvironmentRange(StrictModel):
         for name in ("mass", "damping", "stiffness"):
             low, high = getattr(self, name)
             if low > high:
-                raise ValueError(f"{name}: the range [{low:g}, {high:g}] is empty (low > high)")
+                raise FieldError((name,), f"the range [{low:g}, {high:g}] is empty (low > high)")
         return self
 
 
