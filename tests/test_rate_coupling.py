@@ -194,6 +194,36 @@ def test_a_safe_design_in_doubt_is_told_what_every_line_is_proven_for(low, prove
     assert e.value.hint == hint + " to accept the sampled verdict"
 
 
+def test_a_loop_unstable_in_its_class_is_not_called_in_doubt(monkeypatch):
+    """One line with a wall inside the class, another stable on the grid whose proof stops
+    short: the verdict is unstable, not in doubt (the report said "in doubt: stable against
+    all ... sampled environments"), and a safe design fails on the unstable environments."""
+    from sea_hinf import at_rate
+    from sea_hinf.analysis.coupled import Environment
+    from sea_hinf.analysis.rate_coupling import RateCoupling
+    from sea_hinf.outputs.coupled_report import rate_coupling_document, rate_coupling_markdown
+
+    spec = spec_with(300, synthesis={"passive": "environment"}, implementation=SAMPLED)
+    coupling = RateCoupling(stable=False, rate_hz=1000.0, delay=1, environments=10, unstable=3,
+                            worst=Environment(0.0, 0.0, 2e5), radius=1.02,
+                            walls=((0.0, 0.0, 1e5), (1.0, 0.0, np.inf)),
+                            certified=(1e5 * (1 - 1e-8), 3e4))  # fmt: skip
+    assert coupling.unproven == () and coupling.describe_doubt(spec.units) == ""
+    doc = rate_coupling_document(coupling, spec.units)
+    text = " ".join(rate_coupling_markdown(doc, spec.units, "The sampled design"))
+    assert "**UNSTABLE** against 3 of the 10" in text and "**in doubt**" not in text
+
+    class ShortfallCalledError(Exception):
+        pass
+
+    def shortfall(*args):
+        raise ShortfallCalledError
+
+    monkeypatch.setattr(at_rate, "assess_shortfall", shortfall)
+    with pytest.raises(ShortfallCalledError):  # the unstable branch: what the loop is certified for
+        check_safe_at_rate(spec, coupling, None, None)
+
+
 def test_a_pole_on_the_circle_is_in_doubt_not_stable():
     """Poles exactly on the unit circle: the SEA without any damping, not controlled (each
     coupled pole is exp(+-j w T)), and the paper's SEA free of walls (its rigid-body pole is

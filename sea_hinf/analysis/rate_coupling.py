@@ -109,8 +109,9 @@ class RateCoupling:
     @property
     def unproven(self) -> tuple[tuple[float, float, float], ...]:
         """``(mass, damping, proven up to)`` of each line that no stiffness of the class
-        destabilizes on the grid but whose certificate stops short: the verdict's doubt."""
-        if not self.certified:
+        destabilizes on the grid but whose certificate stops short: the verdict's doubt
+        (none when an environment of the class is unstable: that verdict is not in doubt)."""
+        if not self.certified or self.unstable:
             return ()
         return tuple((mass, damping, end)
                      for (mass, damping, wall), end in zip(self.walls, self.certified, strict=True)
