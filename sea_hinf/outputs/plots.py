@@ -317,7 +317,7 @@ def plot_boundary(
     finite = [y for t in traces for y in t.y if np.isfinite(y) and y > 0]
     top = max([box[2] * 10, *finite]) * 3
     one = box[0] == box[1]
-    half = 0.05  # of the axis: the column's half width when the class is one mass
+    half = 0.05  # the column's half width (the axis's unit), a tenth of the axis, for one mass
     ax.fill_between(
         [box[0] - half, box[1] + half] if one else [box[0], box[1]],
         [0, 0],
