@@ -28,7 +28,8 @@ loops reaches the unit circle, defective ones included):
    coefficient of ``t^k``, ``k >= 1``) sum below 1: then ``G(t)`` is negative definite for
    every ``|t| <= 1``.
 
-An interval that fails is halved, down to :data:`NARROWEST` of its stiffness. Everything is
+An interval that fails is halved, down to :data:`NARROWEST` of its stiffness (near 0, of the
+grid's first positive one: :func:`cover_lines`). Everything is
 evaluated in floating point with the rounding allowances above: a certificate of the
 algebra, not of interval arithmetic. It cannot certify the stiffness where a pole reaches
 the circle (the wall), so a line is certified up to a stiffness just below its wall.
